@@ -1,0 +1,40 @@
+# vlv: `make help` lists the targets.
+PY      ?= python3.11
+VENV    ?= .venv
+BIN     := $(VENV)/bin
+STAMP   := $(VENV)/.installed
+
+.DEFAULT_GOAL := help
+.PHONY: help install test test-fast lint format run bench clean
+
+help: ## show this help
+	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  \033[36m%-10s\033[0m %s\n", $$1, $$2}'
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PY) -m venv $(VENV)
+	$(BIN)/pip install -q --upgrade pip
+	$(BIN)/pip install -q -e '.[dev]'
+	touch $(STAMP)
+
+install: $(STAMP) ## create .venv and install vlv (editable) with the dev extra
+
+test: install ## run the whole test suite (tiny scale, includes slow end-to-end smoke runs)
+	WANDB_MODE=offline $(BIN)/pytest -q
+
+test-fast: install ## run the tests not marked slow
+	WANDB_MODE=offline $(BIN)/pytest -q -m "not slow"
+
+lint: install ## ruff check of src/ and tests/
+	$(BIN)/ruff check src tests
+
+format: install ## ruff format + fix
+	$(BIN)/ruff format src tests && $(BIN)/ruff check --fix src tests
+
+run: install ## the main job: vlv_yt end to end at scale=small
+	WANDB_MODE=offline $(BIN)/python -m vlv.train +experiment=vlv_yt
+
+bench: install ## all benchmarks (sim, data, labels, learn, nav)
+	$(BIN)/python -m vlv.bench all
+
+clean: ## remove caches and run outputs (keeps .venv)
+	rm -rf outputs multirun/* .cache wandb

@@ -1,0 +1,9 @@
+# @package hydra
+# Single runs under outputs/, sweeps under multirun/ (both git-ignored).
+run:
+  dir: ${paths.root}/outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}
+sweep:
+  dir: ${paths.root}/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  subdir: ${hydra.job.num}
+job:
+  chdir: false

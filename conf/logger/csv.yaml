@@ -1,0 +1,4 @@
+# CSV only (no W&B).
+wandb: null
+csv: true
+tensorboard: false

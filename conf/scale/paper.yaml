@@ -1,0 +1,13 @@
+# The paper's sizes (supplementary S3-S4), for a GPU.
+name: paper
+image_size: 224
+houses: {train: 15, test: 5, video: 85}
+interaction_frames: 40000
+tours_per_house: 300
+walkthrough: {videos: 85, seconds: 600}
+inverse: {steps: 20000, batch: 64}
+detector: {images: 20000, steps: 20000, batch: 16}
+learner: {steps: 300000, batch: 16}
+test_episodes: 1075
+calib_episodes: 100
+max_steps: 500

@@ -1,0 +1,13 @@
+# The default: the whole vlv_yt pipeline on a 2-core CPU in under an hour.
+name: small
+image_size: 64
+houses: {train: 15, test: 5, video: 85}
+interaction_frames: 6000
+tours_per_house: 12
+walkthrough: {videos: 85, seconds: 60}
+inverse: {steps: 1500, batch: 64}
+detector: {images: 3000, steps: 1500, batch: 32}
+learner: {steps: 4000, batch: 32}
+test_episodes: 150
+calib_episodes: 30
+max_steps: 500

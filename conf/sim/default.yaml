@@ -1,0 +1,7 @@
+# The procedural pybullet world (vlv.sim).
+world_seed: 0             # all houses derive from this; another value gives wholly new houses
+renderer: tiny            # tiny (TinyRenderer, CPU) | egl (pybullet EGL plugin, probed first)
+image_size: ${scale.image_size}
+grid_resolution: 0.05     # metres per occupancy cell
+rooms: [5, 12]            # rooms per house (min, max)
+splits: {train: 15, test: 5, video: 85}   # house counts per split (scale decides how many are used)

@@ -1,0 +1,20 @@
+# vlv: one run is one row of a table. Pick the row with +experiment=NAME (conf/experiment/).
+# Every group below is sweepable: python -m vlv.train -m +experiment=vlv_syn ablation=base,pano360
+defaults:
+  - sim: default          # world generator and renderer
+  - scale: small          # sizes only (tiny | small | paper); never the method
+  - paths: default        # cache, outputs
+  - dataset: yt           # which videos the value function learns from
+  - reward: detector      # how frames are labelled with goals
+  - model: dqn            # the value learner (or bc)
+  - ablation: none        # Table S6 toggles
+  - nav: vlv              # navigation weights (l1, l2, l3)
+  - eval: default         # ObjectGoal evaluation
+  - logger: wandb         # wandb (offline by default) + csv
+  - trainer: default      # Lightning Trainer arguments
+  - hydra: default        # run and sweep directories
+  - _self_
+
+seed: 0
+# Stages to run; vlv.train resolves and caches their inputs (world -> data -> labels -> learner -> eval).
+stages: [data, inverse, detector, labels, learner, calibrate, evaluate]

@@ -1,0 +1,1 @@
+"""vlv: Value Learning from Videos."""
