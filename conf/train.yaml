@@ -7,14 +7,16 @@ defaults:
   - dataset: yt           # which videos the value function learns from
   - reward: detector      # how frames are labelled with goals
   - model: dqn            # the value learner (or bc)
-  - ablation: none        # Table S6 toggles
   - nav: vlv              # navigation weights (l1, l2, l3)
   - eval: default         # ObjectGoal evaluation
+  - ablation: none        # Table S6 toggles; after the groups it modifies
   - logger: wandb         # wandb (offline by default) + csv
   - trainer: default      # Lightning Trainer arguments
   - hydra: default        # run and sweep directories
   - _self_
 
 seed: 0
+experiment_name: default  # set by each conf/experiment file; groups runs in W&B and vlv.compare
+table: null               # Table 1 row label and supervision columns, set by each experiment
 # Stages to run; vlv.train resolves and caches their inputs (world -> data -> labels -> learner -> eval).
 stages: [data, inverse, detector, labels, learner, calibrate, evaluate]

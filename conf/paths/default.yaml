@@ -1,4 +1,5 @@
-# Where artifacts live. The cache is shared by every run; run outputs go under Hydra's run dir.
-root: ${oc.env:VLV_ROOT,${hydra:runtime.cwd}}
+# Where artifacts live. The cache is shared by every run (VLV_ROOT, else the current folder);
+# run outputs go to Hydra's run dir (outputs/ for single runs, multirun/ for sweeps).
+root: ${oc.env:VLV_ROOT,.}
 cache_dir: ${paths.root}/.cache/vlv
-output_dir: ${hydra:runtime.output_dir}
+output_dir: null          # null: Hydra's run directory

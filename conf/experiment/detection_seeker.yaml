@@ -1,0 +1,10 @@
+# @package _global_
+# Table 1: Detection Seeker
+defaults:
+  - override /dataset: yt
+  - override /model: none
+  - override /nav: detection_seeker
+
+experiment_name: detection_seeker
+stages: [detector, calibrate, evaluate]
+table: {row: "Detection Seeker", active_frames: "-", reward: "-", other: "-"}

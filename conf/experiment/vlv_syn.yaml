@@ -1,0 +1,10 @@
+# @package _global_
+# Table 1: Ours (VLV), V_syn
+defaults:
+  - override /dataset: syn
+  - override /model: dqn
+  - override /nav: vlv
+
+experiment_name: vlv_syn
+stages: [data, inverse, detector, labels, learner, calibrate, evaluate]
+table: {row: "Ours (VLV), V_syn", active_frames: "40K (E_train)", reward: "-", other: "V_syn (pseudo-labelled)"}

@@ -1,0 +1,84 @@
+"""Find evaluated runs under sweep folders and read what vlv.compare needs: `metrics.json` and the
+run's `.hydra/config.yaml` / `.hydra/overrides.yaml` (nothing else)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+
+@dataclass
+class Run:
+    """One evaluated run: where it is, what it was, and its metrics."""
+
+    path: Path
+    experiment: str
+    ablation: str
+    seed: int
+    learner: str | None
+    metrics: dict[str, Any]
+    overrides: list[str] = field(default_factory=list)
+    table: dict[str, Any] = field(default_factory=dict)
+    active_frames: int = 0
+
+    @property
+    def kind(self) -> str:
+        """'branching' runs report reach fractions; every other run reports navigation metrics."""
+        return "branching" if "reach_near" in self.metrics else "nav"
+
+
+def _read_yaml(path: Path) -> Any:
+    return yaml.safe_load(path.read_text()) if path.is_file() else None
+
+
+def _override_value(overrides: list[str], key: str) -> str | None:
+    for o in overrides:
+        k, _, v = o.lstrip("+~").partition("=")
+        if k == key:
+            return v
+    return None
+
+
+def load_run(metrics_path: Path) -> Run:
+    """Read one run from its metrics.json and the Hydra files beside it."""
+    run_dir = metrics_path.parent
+    metrics = json.loads(metrics_path.read_text())
+    overrides = _read_yaml(run_dir / ".hydra" / "overrides.yaml") or []
+    config = _read_yaml(run_dir / ".hydra" / "config.yaml") or {}
+    experiment = (
+        config.get("experiment_name") or _override_value(overrides, "experiment") or run_dir.name
+    )
+    ablation = (config.get("ablation") or {}).get("name") or _override_value(overrides, "ablation") or "none"
+    seed = int(config.get("seed", _override_value(overrides, "seed") or 0))
+    model = config.get("model") or {}
+    stages = config.get("stages") or []
+    scale = config.get("scale") or {}
+    uses_interaction = "inverse" in stages and not (config.get("ablation") or {}).get("true_actions", False)
+    active = int(scale.get("interaction_frames", 0)) if uses_interaction else 0
+    return Run(
+        path=run_dir,
+        experiment=str(experiment),
+        ablation=str(ablation),
+        seed=seed,
+        learner=metrics.get("learner") or model.get("name"),
+        metrics=metrics,
+        overrides=list(overrides),
+        table=config.get("table") or {},
+        active_frames=active,
+    )
+
+
+def collect(dirs: list[Path]) -> list[Run]:
+    """Every run with a metrics.json under the given folders, in a stable order."""
+    runs = []
+    for d in dirs:
+        d = Path(d)
+        if not d.exists():
+            raise FileNotFoundError(f"no such sweep folder: {d}")
+        for p in sorted(d.rglob("metrics.json")):
+            runs.append(load_run(p))
+    return runs

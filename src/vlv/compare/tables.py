@@ -1,0 +1,202 @@
+"""Aggregate runs (seeds pooled) into the paper's tables: Table 1, S2-S5 breakdowns, S6, branching."""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from vlv.compare.collect import Run
+from vlv.evaluate.bootstrap import bootstrap_ci
+
+MODES = ("oracle_stop", "policy_stop")
+METRICS = ("spl", "success")
+DIFFICULTIES = ("easy", "medium", "hard")
+
+# Table 1 rows in the paper's order (experiment name, label). RL rows arrive with the RL issue.
+TABLE1_ROWS: tuple[tuple[str, str], ...] = (
+    ("topological_exploration", "Topological Exploration"),
+    ("detection_seeker", "Detection Seeker"),
+    ("rl_rgbd_resnet_sparse_100k", "RL (RGB-D ResNet+3CNN), 100K, sparse"),
+    ("rl_rgbd_resnet_dense", "RL (RGB-D ResNet+3CNN), dense"),
+    ("rl_rgbd_3cnn_dense", "RL (RGB-D 3CNN), dense"),
+    ("rl_rgb_resnet_dense", "RL (RGB ResNet), dense"),
+    ("rl_depth_3cnn_dense", "RL (Depth 3CNN), dense"),
+    ("bc_yt", "Behavior Cloning, V_yt"),
+    ("bc_rl_yt", "Behavior Cloning + RL, V_yt"),
+    ("vlv_yt", "Ours (VLV), V_yt"),
+    ("bc_syn", "Behavior Cloning, V_syn"),
+    ("bc_rl_syn", "Behavior Cloning + RL, V_syn"),
+    ("vlv_syn", "Ours (VLV), V_syn"),
+    ("strong_sup", "Strong Supervision Values"),
+    ("strong_sup_vlv", "Strong Supervision + VLV"),
+)
+ABLATION_ROWS: tuple[tuple[str, str], ...] = (
+    ("base", "Base (V_syn, pseudo-labels, detector rewards, l=(1,0,1))"),
+    ("true_actions", "+ true actions"),
+    ("true_detections", "+ true detections"),
+    ("true_rewards", "+ true rewards"),
+    ("no_video_noise", "+ no noise in videos"),
+    ("dcoco_score", "+ detector score for short-term goals"),
+    ("pano360", "+ 360-degree videos"),
+)
+
+
+def episode_value(ep: dict[str, Any], mode: str, metric: str) -> float | None:
+    """One episode's value of a metric under a stop mode (nested `ep[mode][metric]`), or None."""
+    v = ep.get(mode, {})
+    if isinstance(v, dict) and metric in v and v[metric] is not None:
+        return float(v[metric])
+    return None
+
+
+@dataclass
+class Cell:
+    """A mean with its 90% bootstrap interval over pooled episodes."""
+
+    mean: float | None = None
+    ci90: tuple[float, float] | None = None
+    n: int = 0
+
+    def fmt(self) -> str:
+        if self.mean is None:
+            return "-"
+        if self.ci90 is None:
+            return f"{self.mean:.3f}"
+        return f"{self.mean:.3f} [{self.ci90[0]:.3f}, {self.ci90[1]:.3f}]"
+
+
+@dataclass
+class Agg:
+    """Pooled results of every seed of one (experiment, ablation)."""
+
+    experiment: str
+    ablation: str
+    label: str
+    seeds: list[int] = field(default_factory=list)
+    active_frames: int = 0
+    table: dict[str, Any] = field(default_factory=dict)
+    summary: dict[str, dict[str, Cell]] = field(default_factory=dict)
+    by_difficulty: dict[str, dict[str, dict[str, Cell]]] = field(default_factory=dict)
+    by_class: dict[str, dict[str, dict[str, Cell]]] = field(default_factory=dict)
+
+
+def _cells(episodes: list[dict[str, Any]], seed: int = 0) -> dict[str, dict[str, Cell]]:
+    out: dict[str, dict[str, Cell]] = {}
+    for mode in MODES:
+        out[mode] = {}
+        for metric in METRICS:
+            vals = [v for ep in episodes if (v := episode_value(ep, mode, metric)) is not None]
+            if not vals:
+                out[mode][metric] = Cell()
+                continue
+            arr = np.asarray(vals, dtype=np.float64)
+            lo, hi = bootstrap_ci(arr, seed=seed)
+            out[mode][metric] = Cell(float(arr.mean()), (lo, hi), len(vals))
+    return out
+
+
+def aggregate(runs: list[Run]) -> list[Agg]:
+    """Pool the per-episode results of all seeds of each (experiment, ablation)."""
+    groups: dict[tuple[str, str], list[Run]] = defaultdict(list)
+    for r in runs:
+        if r.kind == "nav":
+            groups[(r.experiment, r.ablation)].append(r)
+    aggs = []
+    for (exp, abl), rs in sorted(groups.items()):
+        eps = [ep for r in rs for ep in r.metrics.get("per_episode", [])]
+        label = str(rs[0].table.get("row") or exp)
+        agg = Agg(exp, abl, label, sorted(r.seed for r in rs), max(r.active_frames for r in rs), rs[0].table)
+        agg.summary = _cells(eps)
+        for d in DIFFICULTIES:
+            agg.by_difficulty[d] = _cells([e for e in eps if e.get("difficulty") == d])
+        for c in sorted({str(e.get("class")) for e in eps}):
+            agg.by_class[c] = _cells([e for e in eps if str(e.get("class")) == c])
+        aggs.append(agg)
+    return aggs
+
+
+def _find(aggs: list[Agg], experiment: str, ablation: str | None = None) -> Agg | None:
+    for a in aggs:
+        if a.experiment == experiment and (ablation is None or a.ablation == ablation):
+            return a
+    return None
+
+
+HEAD = ["Method", "# Active Frames", "Other", "Seeds", "OS-SPL", "OS-SR", "PS-SPL", "PS-SR"]
+
+
+def _row(label: str, agg: Agg | None) -> list[str]:
+    if agg is None:
+        return [label, "", "", "missing", "missing", "missing", "missing", "missing"]
+    s = agg.summary
+    return [
+        label,
+        str(agg.table.get("active_frames", agg.active_frames or "-")),
+        str(agg.table.get("other", "-")),
+        ",".join(map(str, agg.seeds)),
+        s["oracle_stop"]["spl"].fmt(),
+        s["oracle_stop"]["success"].fmt(),
+        s["policy_stop"]["spl"].fmt(),
+        s["policy_stop"]["success"].fmt(),
+    ]
+
+
+def table1(aggs: list[Agg]) -> tuple[list[str], list[list[str]]]:
+    """The paper's Table 1: every row in order, missing rows marked as missing, never invented."""
+    known = {name for name, _ in TABLE1_ROWS}
+    nav_rows = [a for a in aggs if a.experiment in known and a.ablation in ("none", "base")]
+    rows = [_row(label, _find(nav_rows, name)) for name, label in TABLE1_ROWS]
+    extra = [a for a in aggs if a.experiment not in known and a.experiment != "vlv_syn_ablation"]
+    rows += [_row(a.label, a) for a in extra]
+    return HEAD, rows
+
+
+def ablation_table(aggs: list[Agg]) -> tuple[list[str], list[list[str]]]:
+    """Table S6: oracle-stop SPL and success on E_train for each ablation."""
+    head = ["Ablation", "Seeds", "OS-SPL", "OS-SR"]
+    rows = []
+    for name, label in ABLATION_ROWS:
+        a = _find(aggs, "vlv_syn_ablation", name)
+        if a is None:
+            rows.append([label, "missing", "missing", "missing"])
+        else:
+            s = a.summary["oracle_stop"]
+            rows.append([label, ",".join(map(str, a.seeds)), s["spl"].fmt(), s["success"].fmt()])
+    return head, rows
+
+
+def breakdown_table(aggs: list[Agg], by: str, mode: str) -> tuple[list[str], list[list[str]]]:
+    """Tables S2-S5: SPL and success per difficulty (`by="difficulty"`) or per class under one stop mode."""
+    keys = list(DIFFICULTIES) if by == "difficulty" else sorted({c for a in aggs for c in a.by_class})
+    head = ["Method"] + [f"{k} {m}" for k in keys for m in ("SPL", "SR")]
+    rows = []
+    for a in aggs:
+        parts = a.by_difficulty if by == "difficulty" else a.by_class
+        row = [a.label if a.ablation in ("none", "base") else f"{a.label} ({a.ablation})"]
+        for k in keys:
+            cells = parts.get(k, {}).get(mode, {})
+            row += [cells.get("spl", Cell()).fmt(), cells.get("success", Cell()).fmt()]
+        rows.append(row)
+    return head, rows
+
+
+def branching_table(runs: list[Run]) -> tuple[list[str], list[list[str]]]:
+    """The branching experiment: fraction of greedy rollouts reaching G_near / G_far per learner."""
+    head = ["Learner", "Seeds", "reach G_near", "reach G_far"]
+    by_learner: dict[str, list[Run]] = defaultdict(list)
+    for r in runs:
+        if r.kind == "branching":
+            by_learner[str(r.metrics.get("learner") or r.learner)].append(r)
+    rows = []
+    for learner in ("dqn", "td0", "mc"):
+        rs = by_learner.get(learner, [])
+        if not rs:
+            rows.append([learner, "missing", "missing", "missing"])
+            continue
+        near = float(np.mean([r.metrics["reach_near"] for r in rs]))
+        far = float(np.mean([r.metrics["reach_far"] for r in rs]))
+        rows.append([learner, ",".join(str(r.seed) for r in rs), f"{near:.2f}", f"{far:.2f}"])
+    return head, rows

@@ -1,0 +1,106 @@
+"""Typed checks of a composed config, run before any stage starts.
+
+Hydra already rejects unknown groups, options and keys (configs are struct). This module rejects bad
+*values* (a negative size, an unknown class name, a probability above 1) with a message naming the key,
+so a sweep fails at its start, not an hour in.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+from vlv.sim.classes import TARGET_CLASSES
+
+
+class ConfigError(ValueError):
+    """A config value that cannot be used; the message names the key."""
+
+
+def _positive_int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool) and v > 0
+
+
+def _non_negative_int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool) and v >= 0
+
+
+def _probability(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and 0.0 <= float(v) <= 1.0
+
+
+def _non_negative(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and float(v) >= 0.0
+
+
+def _positive(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and float(v) > 0.0
+
+
+def _one_of(*options: str) -> Callable[[Any], bool]:
+    def check(v: Any) -> bool:
+        return v in options
+
+    check.__doc__ = f"one of {options}"
+    return check
+
+
+def _class_list(v: Any) -> bool:
+    return isinstance(v, list | tuple) and all(c in TARGET_CLASSES for c in v)
+
+
+# (key, check, what is expected). Keys absent from a config are skipped: not every run has every group.
+RULES: list[tuple[str, Callable[[Any], bool], str]] = [
+    ("seed", _non_negative_int, "an integer >= 0"),
+    ("sim.world_seed", _non_negative_int, "an integer >= 0"),
+    ("sim.renderer", _one_of("tiny", "egl"), "'tiny' or 'egl'"),
+    ("sim.grid_resolution", _positive, "a positive number of metres"),
+    ("scale.image_size", _positive_int, "a positive integer (pixels)"),
+    ("scale.houses.train", _positive_int, "a positive integer"),
+    ("scale.houses.test", _positive_int, "a positive integer"),
+    ("scale.houses.video", _positive_int, "a positive integer"),
+    ("scale.interaction_frames", _positive_int, "a positive integer"),
+    ("scale.tours_per_house", _positive_int, "a positive integer"),
+    ("scale.walkthrough.videos", _positive_int, "a positive integer"),
+    ("scale.walkthrough.seconds", _positive, "a positive number of seconds"),
+    ("scale.inverse.steps", _positive_int, "a positive integer"),
+    ("scale.inverse.batch", _positive_int, "a positive integer"),
+    ("scale.detector.images", _positive_int, "a positive integer"),
+    ("scale.detector.steps", _positive_int, "a positive integer"),
+    ("scale.learner.steps", _positive_int, "a positive integer"),
+    ("scale.learner.batch", _positive_int, "a positive integer"),
+    ("scale.test_episodes", _positive_int, "a positive integer"),
+    ("scale.calib_episodes", _positive_int, "a positive integer"),
+    ("scale.max_steps", _positive_int, "a positive integer"),
+    ("dataset.noise_prob", _probability, "a probability in [0, 1]"),
+    ("dataset.sample_every_s", _positive, "a positive number of seconds"),
+    ("reward.quantile", _probability, "a fraction in [0, 1]"),
+    ("model.gamma", _probability, "a discount in [0, 1]"),
+    ("model.lr", _positive, "a positive learning rate"),
+    ("model.views", _one_of(1, 4), "1 (one view) or 4 (360-degree panorama)"),
+    ("nav.l1", _non_negative, "a weight >= 0"),
+    ("nav.l2", _non_negative, "a weight >= 0"),
+    ("nav.l3", _non_negative, "a weight >= 0"),
+    ("nav.k", _positive_int, "a positive integer"),
+    ("eval.tau", _probability, "a detector score in [0, 1]"),
+    ("eval.workers", _positive_int, "a positive integer"),
+    ("eval.classes", _class_list, f"a list of class names from {TARGET_CLASSES}"),
+    ("eval.split", _one_of("train", "test", "video"), "'train', 'test' or 'video'"),
+]
+
+
+def validate(cfg: DictConfig) -> None:
+    """Raise ConfigError naming the first key whose value is unusable."""
+    problems = []
+    for key, check, expected in RULES:
+        value = OmegaConf.select(cfg, key, default="__absent__", throw_on_missing=False)
+        if isinstance(value, str) and value == "__absent__":
+            continue
+        if OmegaConf.is_config(value):
+            value = OmegaConf.to_container(value, resolve=True)
+        if not check(value):
+            problems.append(f"{key}={value!r} is invalid: expected {expected}")
+    if problems:
+        raise ConfigError("bad config value(s):\n  " + "\n  ".join(problems))

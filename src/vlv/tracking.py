@@ -1,0 +1,82 @@
+"""Experiment tracking: W&B (offline by default) and CSV loggers for Lightning, one run per job.
+
+Runs are grouped by `experiment_name` and tagged with the ablation, so the dashboard compares table rows.
+`wandb sync <run dir>/wandb/offline-run-*` uploads an offline run later.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+
+def make_loggers(cfg: DictConfig, run_dir: Path, stage: str) -> list[Any]:
+    """Lightning loggers for one training stage of a run (CSV always; W&B and TensorBoard when configured)."""
+    from lightning.pytorch.loggers import CSVLogger, TensorBoardLogger, WandbLogger
+
+    loggers: list[Any] = []
+    lcfg = cfg.logger
+    if lcfg.get("csv", True):
+        loggers.append(CSVLogger(save_dir=str(run_dir / "logs"), name=stage, version=""))
+    if lcfg.get("tensorboard", False):
+        loggers.append(TensorBoardLogger(save_dir=str(run_dir / "tb"), name=stage, version=""))
+    wcfg = lcfg.get("wandb")
+    if wcfg and wcfg.get("mode", "offline") != "disabled":
+        os.environ.setdefault("WANDB_SILENT", "true")
+        ablation = OmegaConf.select(cfg, "ablation.name", default="none")
+        loggers.append(
+            WandbLogger(
+                project=wcfg.project,
+                name=f"{cfg.experiment_name}-{stage}-s{cfg.seed}",
+                group=str(cfg.experiment_name),
+                job_type=stage,
+                tags=[*list(wcfg.get("tags", [])), f"ablation:{ablation}", f"scale:{cfg.scale.name}"],
+                save_dir=str(run_dir),
+                offline=wcfg.get("mode", "offline") == "offline",
+                config=OmegaConf.to_container(cfg, resolve=True),
+            )
+        )
+    return loggers
+
+
+def finish_wandb() -> None:
+    """Close the current W&B run (each stage opens its own)."""
+    try:
+        import wandb
+
+        if wandb.run is not None:
+            wandb.finish()
+    except ImportError:  # pragma: no cover - wandb is a dependency
+        pass
+
+
+def log_summary(cfg: DictConfig, run_dir: Path, metrics: dict[str, Any]) -> None:
+    """Log the evaluation summary of a run as its own W&B run (job_type=evaluate) for the dashboard."""
+    wcfg = cfg.logger.get("wandb")
+    if not wcfg or wcfg.get("mode", "offline") == "disabled":
+        return
+    import wandb
+
+    os.environ.setdefault("WANDB_SILENT", "true")
+    ablation = OmegaConf.select(cfg, "ablation.name", default="none")
+    run = wandb.init(
+        project=wcfg.project,
+        name=f"{cfg.experiment_name}-evaluate-s{cfg.seed}",
+        group=str(cfg.experiment_name),
+        job_type="evaluate",
+        tags=[*list(wcfg.get("tags", [])), f"ablation:{ablation}", f"scale:{cfg.scale.name}"],
+        dir=str(run_dir),
+        mode=wcfg.get("mode", "offline"),
+        config=OmegaConf.to_container(cfg, resolve=True),
+        reinit="finish_previous",
+    )
+    flat = {}
+    for mode, vals in metrics.get("summary", {}).items():
+        for k, v in vals.items():
+            if not isinstance(v, list):
+                flat[f"{mode}/{k}"] = v
+    run.summary.update(flat)
+    run.finish()

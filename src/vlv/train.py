@@ -1,0 +1,61 @@
+"""`python -m vlv.train +experiment=NAME`: run every stage an experiment needs, end to end.
+
+`train(cfg)` is the plain function; `main` is the thin Hydra entry that returns the metric a sweeper
+optimises (oracle-stop SPL).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+from typing import Any
+
+import hydra
+from omegaconf import DictConfig, OmegaConf
+
+from vlv.config import validate
+
+log = logging.getLogger("vlv.train")
+
+
+def run_dir_of(cfg: DictConfig) -> Path:
+    """The run's output directory: `paths.output_dir`, else Hydra's run directory."""
+    if cfg.paths.get("output_dir"):
+        return Path(cfg.paths.output_dir).resolve()
+    from hydra.core.hydra_config import HydraConfig
+
+    return Path(HydraConfig.get().runtime.output_dir)
+
+
+def train(cfg: DictConfig, run_dir: Path | None = None) -> dict[str, Any]:
+    """Run the stages listed in `cfg.stages` (and what they depend on); return the run's metrics."""
+    from lightning.pytorch import seed_everything
+
+    from vlv.pipeline.stages import Pipeline
+
+    validate(cfg)
+    run_dir = Path(run_dir) if run_dir is not None else run_dir_of(cfg)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "resolved_config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    seed_everything(int(cfg.seed), workers=True)
+    pipeline = Pipeline(cfg, run_dir)
+    for stage in cfg.stages:
+        pipeline.get(str(stage))
+    metrics_path = run_dir / "metrics.json"
+    metrics = json.loads(metrics_path.read_text()) if metrics_path.exists() else {}
+    (run_dir / "artifacts.json").write_text(json.dumps(pipeline.artifact_paths(), indent=2))
+    return metrics
+
+
+@hydra.main(version_base="1.3", config_path="../../conf", config_name="train")
+def main(cfg: DictConfig) -> float | None:
+    metrics = train(cfg)
+    spl = metrics.get("summary", {}).get("oracle_stop", {}).get("spl")
+    if spl is not None:
+        log.info("oracle-stop SPL %.3f", spl)
+    return spl
+
+
+if __name__ == "__main__":
+    main()
