@@ -49,9 +49,7 @@ def load_run(metrics_path: Path) -> Run:
     metrics = json.loads(metrics_path.read_text())
     overrides = _read_yaml(run_dir / ".hydra" / "overrides.yaml") or []
     config = _read_yaml(run_dir / ".hydra" / "config.yaml") or {}
-    experiment = (
-        config.get("experiment_name") or _override_value(overrides, "experiment") or run_dir.name
-    )
+    experiment = config.get("experiment_name") or _override_value(overrides, "experiment") or run_dir.name
     ablation = (config.get("ablation") or {}).get("name") or _override_value(overrides, "ablation") or "none"
     seed = int(config.get("seed", _override_value(overrides, "seed") or 0))
     model = config.get("model") or {}

@@ -1,0 +1,249 @@
+"""The experiment pipeline: each stage a plain call into its package, cached by what it depends on.
+
+    interaction --> inverse --.
+    walkthrough --> data -----+--> labels --> learner --> calibrate --> evaluate (run dir)
+                    detector -'                          episodes -'
+Stage artifacts depend on `sim` and `scale` (not on `seed`), except the learner and what follows it, so
+every seed and every table row reuses one world, one data set, one inverse model and one detector.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+from vlv.pipeline.cache import cached_stage, stage_info
+
+log = logging.getLogger("vlv.pipeline")
+
+# Bump when an artifact's format changes, so old caches are not reused.
+PIPELINE_VERSION = 1
+CONF_DIR = Path(__file__).resolve().parents[3] / "conf"
+
+
+def _c(cfg: DictConfig, key: str) -> Any:
+    """The resolved plain-Python value at `key` (None when absent)."""
+    v = OmegaConf.select(cfg, key, default=None)
+    return OmegaConf.to_container(v, resolve=True) if OmegaConf.is_config(v) else v
+
+
+class Pipeline:
+    """Resolves and runs the stages of one run; `get(stage)` returns the stage's artifact directory."""
+
+    def __init__(self, cfg: DictConfig, run_dir: Path):
+        self.cfg = cfg
+        self.run_dir = Path(run_dir)
+        self.cache_dir = Path(cfg.paths.cache_dir).resolve()
+        self._paths: dict[str, Path] = {}
+        self._stages: dict[str, Callable[[], Path]] = {
+            "interaction": self._interaction,
+            "walkthrough": self._walkthrough,
+            "data": self._data,
+            "inverse": self._inverse,
+            "detector": self._detector,
+            "labels": self._labels,
+            "learner": self._learner,
+            "calibrate": self._calibrate,
+            "evaluate": self._evaluate,
+        }
+
+    # -- plumbing -------------------------------------------------------------------------------
+    def get(self, stage: str) -> Path:
+        if stage not in self._stages:
+            raise ValueError(f"unknown stage {stage!r} in `stages`; expected some of {list(self._stages)}")
+        if stage not in self._paths:
+            self._paths[stage] = self._stages[stage]()
+        return self._paths[stage]
+
+    def artifact_paths(self) -> dict[str, str]:
+        return {k: str(v) for k, v in self._paths.items()}
+
+    def key(self, stage: str) -> str:
+        return stage_info(self.get(stage))["key"]
+
+    def cached(self, stage: str, deps: dict[str, Any], build: Callable[[Path], None]) -> Path:
+        return cached_stage(self.cache_dir, stage, {"version": PIPELINE_VERSION, **deps}, build, log.info)
+
+    def world(self) -> dict[str, Any]:
+        return {"sim": _c(self.cfg, "sim"), "image_size": _c(self.cfg, "scale.image_size")}
+
+    def loggers(self, stage: str) -> list[Any]:
+        from vlv.tracking import make_loggers
+
+        return make_loggers(self.cfg, self.run_dir, stage)
+
+    def trainer_cfg(self) -> dict[str, Any]:
+        return dict(_c(self.cfg, "trainer") or {})
+
+    def dataset_cfg(self, name: str) -> DictConfig:
+        """`conf/dataset/<name>.yaml` resolved against this run's config (for the sources a run needs
+        besides its own `dataset`, e.g. the interaction data)."""
+        if self.cfg.dataset.name == name:
+            return self.cfg.dataset
+        merged = OmegaConf.merge(self.cfg, {"dataset": OmegaConf.load(CONF_DIR / "dataset" / f"{name}.yaml")})
+        return merged.dataset
+
+    def _build_source(self, ds: DictConfig, out: Path, **kw: Any) -> None:
+        from vlv.data import build_dataset
+
+        build_dataset(ds, self.cfg.scale, self.cfg.sim, out, **kw)
+
+    # -- stages ---------------------------------------------------------------------------------
+    def _interaction(self) -> Path:
+        ds = self.dataset_cfg("interaction")
+        deps = {
+            **self.world(),
+            "dataset": OmegaConf.to_container(ds, resolve=True),
+            "houses": _c(self.cfg, "scale.houses.train"),
+            "frames": _c(self.cfg, "scale.interaction_frames"),
+        }
+        return self.cached("interaction", deps, lambda out: self._build_source(ds, out))
+
+    def _walkthrough(self) -> Path:
+        ds = self.dataset_cfg("walkthrough")
+        deps = {
+            **self.world(),
+            "dataset": OmegaConf.to_container(ds, resolve=True),
+            "houses": _c(self.cfg, "scale.houses.video"),
+            "walkthrough": _c(self.cfg, "scale.walkthrough"),
+        }
+        return self.cached("walkthrough", deps, lambda out: self._build_source(ds, out))
+
+    def _data(self) -> Path:
+        """The videos the value function learns from: V_syn, or real-video ingestion (V_yt)."""
+        ds = self.cfg.dataset
+        deps: dict[str, Any] = {
+            "dataset": _c(self.cfg, "dataset"),
+            "image_size": _c(self.cfg, "scale.image_size"),
+        }
+        kw: dict[str, Any] = {}
+        if ds.name == "yt":
+            video_dir = ds.get("video_dir")
+            if not video_dir:  # default input: our walkthrough corpus, the YouTube stand-in
+                video_dir = str(self.get("walkthrough"))
+                deps["walkthrough"] = self.key("walkthrough")
+            kw["video_dir"] = video_dir
+            deps["video_dir"] = str(video_dir)
+        else:
+            deps.update(self.world())
+            deps["houses"] = _c(self.cfg, "scale.houses.video")
+            deps["tours"] = _c(self.cfg, "scale.tours_per_house")
+        return self.cached(f"data_{ds.name}", deps, lambda out: self._build_source(ds, out, **kw))
+
+    def _inverse(self) -> Path:
+        from vlv.data.store import FrameStore
+        from vlv.labels.inverse import train_inverse
+
+        icfg = {**(_c(self.cfg, "inverse") or {}), **(_c(self.cfg, "scale.inverse") or {})}
+        deps = {"interaction": self.key("interaction"), "inverse": icfg}
+        store = self.get("interaction")
+
+        def build(out: Path) -> None:
+            train_inverse(FrameStore(store), icfg, self.trainer_cfg(), out, logger=self.loggers("inverse"))
+
+        return self.cached("inverse", deps, build)
+
+    def _detector(self) -> Path:
+        from vlv.labels.detector import train_detector
+
+        dcfg = {**(_c(self.cfg, "detector") or {}), **(_c(self.cfg, "scale.detector") or {})}
+        deps = {**self.world(), "detector": dcfg, "houses": _c(self.cfg, "scale.houses.train")}
+
+        def build(out: Path) -> None:
+            train_detector(
+                int(self.cfg.sim.world_seed),
+                int(self.cfg.scale.houses.train),
+                int(dcfg["images"]),
+                int(self.cfg.scale.image_size),
+                dcfg,
+                out,
+                self.trainer_cfg(),
+                logger=self.loggers("detector"),
+            )
+
+        return self.cached("detector", deps, build)
+
+    def _labels(self) -> Path:
+        from vlv.data.store import FrameStore
+        from vlv.labels.detector import load_detector
+        from vlv.labels.pseudo import pseudo_label
+
+        true_actions = bool(OmegaConf.select(self.cfg, "ablation.true_actions", default=False))
+        reward = _c(self.cfg, "reward")
+        deps: dict[str, Any] = {"data": self.key("data"), "reward": reward, "true_actions": true_actions}
+        if not true_actions:
+            deps["inverse"] = self.key("inverse")
+        if reward["name"] == "detector":
+            deps["detector"] = self.key("detector")
+        data = self.get("data")
+
+        def build(out: Path) -> None:
+            inv = None if true_actions else _ckpt(self.get("inverse"))
+            det = load_detector(_ckpt(self.get("detector"))) if "detector" in deps else None
+            pseudo_label(FrameStore(data), inv, reward, det, out, true_actions=true_actions)
+
+        return self.cached("labels", deps, build)
+
+    def _learner(self) -> Path:
+        from vlv.learn.stage import train_value_learner
+
+        model = _c(self.cfg, "model")
+        if model["name"] == "none":
+            raise ValueError("model=none has no learner stage; remove 'learner' from `stages`")
+        deps = {
+            "model": model,
+            "learner": _c(self.cfg, "scale.learner"),
+            "seed": int(self.cfg.seed),
+            "labels": self.key("labels") if model["name"] != "strong" else None,
+            "data": self.key("data"),
+        }
+
+        def build(out: Path) -> None:
+            labels = self.get("labels") if model["name"] != "strong" else None
+            train_value_learner(self.cfg, self.get("data"), labels, out, self.loggers("learner"))
+
+        return self.cached("learner", deps, build)
+
+    def _calibrate(self) -> Path:
+        from vlv.evaluate.stage import calibrate_run
+
+        learned = _c(self.cfg, "model.name") != "none"
+        deps = {
+            **self.world(),
+            "nav": _c(self.cfg, "nav"),
+            "eval": _c(self.cfg, "eval"),
+            "learner": self.key("learner") if learned else None,
+            "detector": self.key("detector"),
+            "episodes": _c(self.cfg, "scale.calib_episodes"),
+            "seed": int(self.cfg.seed),
+        }
+
+        def build(out: Path) -> None:
+            calibrate_run(self.cfg, self.get("learner") if learned else None, self.get("detector"), out)
+
+        return self.cached("calibrate", deps, build)
+
+    def _evaluate(self) -> Path:
+        """Not cached: writes metrics.json (and pictures) into the run directory."""
+        from vlv.evaluate.stage import evaluate_run
+        from vlv.tracking import log_summary
+
+        learned = _c(self.cfg, "model.name") != "none"
+        calib = self.get("calibrate") if "calibrate" in self.cfg.stages else None
+        metrics = evaluate_run(
+            self.cfg, self.get("learner") if learned else None, self.get("detector"), calib, self.run_dir
+        )
+        log_summary(self.cfg, self.run_dir, metrics)
+        return self.run_dir
+
+
+def _ckpt(d: Path) -> Path:
+    """The single checkpoint in a stage directory."""
+    found = sorted(Path(d).glob("*.ckpt"))
+    if not found:
+        raise FileNotFoundError(f"no checkpoint in {d}")
+    return found[0]

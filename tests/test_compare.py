@@ -1,0 +1,85 @@
+"""vlv.compare on sweep folders written here: table values equal what their metrics.json files hold."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from vlv.compare.__main__ import compare
+from vlv.evaluate.bootstrap import bootstrap_ci
+
+
+def _episode(i: int, spl: float, success: float, cls: str, diff: str) -> dict:
+    return {
+        "episode": i,
+        "house": 0,
+        "class": cls,
+        "difficulty": diff,
+        "start_distance": 3.0,
+        "oracle_stop": {"spl": spl, "success": success, "path_length": 4.0},
+        "policy_stop": {"spl": spl / 2, "success": success / 2, "path_length": 4.0},
+        "steps": 40,
+        "failure_mode": "success" if success else "out_of_steps",
+    }
+
+
+def _write_run(root: Path, name: str, experiment: str, seed: int, spls: list[float], ablation="none"):
+    run = root / name
+    (run / ".hydra").mkdir(parents=True)
+    eps = [
+        _episode(i, s, float(s > 0), "bed" if i % 2 else "toilet", "easy" if i < 2 else "hard")
+        for i, s in enumerate(spls)
+    ]
+    (run / "metrics.json").write_text(json.dumps({"per_episode": eps, "summary": {}}))
+    cfg = {
+        "experiment_name": experiment,
+        "seed": seed,
+        "ablation": {"name": ablation},
+        "table": {"row": experiment.upper(), "active_frames": "40K"},
+        "stages": ["evaluate"],
+    }
+    (run / ".hydra" / "config.yaml").write_text(yaml.safe_dump(cfg))
+    (run / ".hydra" / "overrides.yaml").write_text(
+        yaml.safe_dump([f"+experiment={experiment}", f"seed={seed}"])
+    )
+
+
+def test_tables_match_metrics(tmp_path: Path):
+    sweep = tmp_path / "multirun" / "day" / "time"
+    _write_run(sweep, "0", "vlv_yt", 0, [0.5, 0.7, 0.0, 0.9])
+    _write_run(sweep, "1", "vlv_yt", 1, [0.6, 0.2, 0.4, 0.0])
+    _write_run(sweep, "2", "topological_exploration", 0, [0.1, 0.3, 0.0, 0.2])
+    _write_run(sweep, "3", "vlv_syn_ablation", 0, [0.4, 0.4, 0.4, 0.4], ablation="pano360")
+    paths = compare([sweep], tmp_path / "out")
+
+    with paths["table_1__objectgoal_in_e_test"].open() as f:
+        rows = {r["Method"]: r for r in csv.DictReader(f)}
+    pooled = np.array([0.5, 0.7, 0.0, 0.9, 0.6, 0.2, 0.4, 0.0])  # both seeds pooled
+    lo, hi = bootstrap_ci(pooled)
+    assert rows["Ours (VLV), V_yt"]["OS-SPL"] == f"{pooled.mean():.3f} [{lo:.3f}, {hi:.3f}]"
+    assert rows["Ours (VLV), V_yt"]["Seeds"] == "0,1"
+    assert rows["Ours (VLV), V_yt"]["PS-SPL"].startswith(f"{pooled.mean() / 2:.3f}")
+    assert rows["Topological Exploration"]["OS-SPL"].startswith("0.150")
+    assert rows["Detection Seeker"]["OS-SPL"] == "missing"  # absent rows are shown, never invented
+
+    with paths["table_s6__ablations__e_train__oracle_stop"].open() as f:
+        abl = {r["Ablation"]: r for r in csv.DictReader(f)}
+    assert abl["+ 360-degree videos"]["OS-SPL"].startswith("0.400")
+    assert abl["+ true actions"]["OS-SPL"] == "missing"
+
+    with paths["table_s2__oracle_stop_by_difficulty"].open() as f:
+        diff = {r["Method"]: r for r in csv.DictReader(f)}
+    assert diff["VLV_YT"]["easy SPL"].startswith(f"{np.mean([0.5, 0.7, 0.6, 0.2]):.3f}")
+    html = paths["html"].read_text()
+    assert "data:image/png;base64," in html and "Table 1" in html
+
+
+def test_empty_folder_is_a_clear_error(tmp_path: Path):
+    import pytest
+
+    with pytest.raises(FileNotFoundError, match="no metrics.json"):
+        compare([tmp_path], tmp_path / "out")

@@ -1,0 +1,81 @@
+"""Every experiment and sweep composes; bad values are rejected at start with the key named."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from hydra.errors import ConfigCompositionException
+from omegaconf import OmegaConf
+
+from tests.conftest import CONF_DIR, compose_cfg
+from vlv.config import ConfigError, validate
+
+EXPERIMENTS = sorted(p.stem for p in (Path(CONF_DIR) / "experiment").glob("*.yaml"))
+SWEEPS = sorted(p.stem for p in (Path(CONF_DIR) / "sweep").glob("*.yaml"))
+ABLATIONS = sorted(p.stem for p in (Path(CONF_DIR) / "ablation").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("name", EXPERIMENTS)
+@pytest.mark.parametrize("scale", ["tiny", "small", "paper"])
+def test_every_experiment_composes_and_validates(name: str, scale: str):
+    cfg = compose_cfg([f"+experiment={name}", f"scale={scale}", "paths.output_dir=/tmp/x"])
+    OmegaConf.resolve(cfg)
+    validate(cfg)
+    assert cfg.experiment_name == name
+    assert cfg.stages, "an experiment runs at least one stage"
+
+
+@pytest.mark.parametrize("name", SWEEPS)
+def test_every_sweep_composes(name: str):
+    cfg = compose_cfg([f"+sweep={name}", "scale=tiny"])
+    assert cfg.hydra.mode == "MULTIRUN" if "hydra" in cfg else True
+
+
+@pytest.mark.parametrize("ablation", ABLATIONS)
+def test_ablations_change_what_they_name(ablation: str):
+    cfg = compose_cfg(["+experiment=vlv_syn_ablation", f"ablation={ablation}", "scale=tiny"])
+    base = compose_cfg(["+experiment=vlv_syn_ablation", "scale=tiny"])
+    assert cfg.ablation.name == ablation
+    expected = {
+        "true_actions": ("ablation.true_actions", True),
+        "true_detections": ("reward.name", "true_detections"),
+        "true_rewards": ("reward.name", "true_rewards"),
+        "no_video_noise": ("dataset.noise_prob", 0.0),
+        "dcoco_score": ("nav.l2", 1.0),
+        "pano360": ("model.views", 4),
+    }
+    if ablation in expected:
+        key, value = expected[ablation]
+        assert OmegaConf.select(cfg, key) == value != OmegaConf.select(base, key)
+
+
+def test_ablation_base_uses_the_papers_weights():
+    cfg = compose_cfg(["+experiment=vlv_syn_ablation", "scale=tiny"])
+    assert (cfg.nav.l1, cfg.nav.l2, cfg.nav.l3) == (1, 0, 1)
+    assert cfg.eval.split == "train" and cfg.dataset.name == "syn"
+
+
+@pytest.mark.parametrize(
+    "override, key",
+    [
+        ("scale.image_size=-4", "scale.image_size"),
+        ("dataset.noise_prob=1.5", "dataset.noise_prob"),
+        ("sim.renderer=vulkan", "sim.renderer"),
+        ("eval.classes=[bed,sofa]", "eval.classes"),
+        ("model.gamma=2", "model.gamma"),
+    ],
+)
+def test_bad_values_name_the_key(override: str, key: str):
+    cfg = compose_cfg(["+experiment=vlv_syn", "scale=tiny", "paths.output_dir=/tmp/x", override])
+    with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
+        validate(cfg)
+
+
+def test_unknown_experiment_group_or_key_is_hydras_error():
+    with pytest.raises(ConfigCompositionException):
+        compose_cfg(["+experiment=no_such_row"])
+    with pytest.raises(ConfigCompositionException):
+        compose_cfg(["scale=huge"])
+    with pytest.raises(ConfigCompositionException):
+        compose_cfg(["model.no_such_key=1"])
