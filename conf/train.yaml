@@ -5,6 +5,8 @@ defaults:
   - scale: small          # sizes only (tiny | small | paper); never the method
   - paths: default        # cache, outputs
   - dataset: yt           # which videos the value function learns from
+  - inverse: default      # the inverse model psi that pseudo-labels actions
+  - detector: ours        # the object detector D (ours, or coco_maskrcnn from a local weights file)
   - reward: detector      # how frames are labelled with goals
   - model: dqn            # the value learner (or bc)
   - nav: vlv              # navigation weights (l1, l2, l3)

@@ -39,8 +39,8 @@ def test_ablations_change_what_they_name(ablation: str):
     assert cfg.ablation.name == ablation
     expected = {
         "true_actions": ("ablation.true_actions", True),
-        "true_detections": ("reward.name", "true_detections"),
-        "true_rewards": ("reward.name", "true_rewards"),
+        "true_detections": ("reward.source", "true_detections"),
+        "true_rewards": ("reward.source", "true_rewards"),
         "no_video_noise": ("dataset.noise_prob", 0.0),
         "dcoco_score": ("nav.l2", 1.0),
         "pano360": ("model.views", 4),

@@ -138,7 +138,7 @@ class Pipeline:
         from vlv.data.store import FrameStore
         from vlv.labels.inverse import train_inverse
 
-        icfg = {**(_c(self.cfg, "inverse") or {}), **(_c(self.cfg, "scale.inverse") or {})}
+        icfg = _c(self.cfg, "inverse")
         deps = {"interaction": self.key("interaction"), "inverse": icfg}
         store = self.get("interaction")
 
@@ -150,7 +150,7 @@ class Pipeline:
     def _detector(self) -> Path:
         from vlv.labels.detector import train_detector
 
-        dcfg = {**(_c(self.cfg, "detector") or {}), **(_c(self.cfg, "scale.detector") or {})}
+        dcfg = _c(self.cfg, "detector")
         deps = {**self.world(), "detector": dcfg, "houses": _c(self.cfg, "scale.houses.train")}
 
         def build(out: Path) -> None:
@@ -177,7 +177,7 @@ class Pipeline:
         deps: dict[str, Any] = {"data": self.key("data"), "reward": reward, "true_actions": true_actions}
         if not true_actions:
             deps["inverse"] = self.key("inverse")
-        if reward["name"] == "detector":
+        if reward["source"] == "detector":
             deps["detector"] = self.key("detector")
         data = self.get("data")
 

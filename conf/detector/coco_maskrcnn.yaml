@@ -1,0 +1,11 @@
+# D_coco of the paper: torchvision maskrcnn_resnet50_fpn with MS-COCO weights from a LOCAL file (nothing is
+# downloaded). COCO bed/chair/couch/dining table/toilet map to our classes; person scores are kept.
+name: coco_maskrcnn
+weights_path: ${oc.env:VLV_COCO_WEIGHTS,null}   # state dict of maskrcnn_resnet50_fpn (91 classes)
+min_size: 800             # Mask R-CNN's resize (COCO default 800/1333); smaller is faster on a CPU
+max_size: 1333
+batch_size: 4
+score_threshold: 0.05     # detections kept by the ROI heads
+mask_threshold: 0.5
+stop_score: 0.75          # tau_c of the stopping rule (supplementary S1), read by vlv.nav
+eval_images: 200

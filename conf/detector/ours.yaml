@@ -1,0 +1,23 @@
+# Our detector D (vlv.labels.detector): a semantic-segmentation net trained on E_train renders with the
+# simulator's true masks; per class score = mean of the top `score_topk` pixel probabilities, instances =
+# connected components of the confident arg-max map.
+name: ours
+arch: unet                # unet (small, ours, torchvision BasicBlocks) | lraspp (torchvision LR-ASPP MobileNetV3)
+width: 16                 # unet: channels of the first stage
+depth: 3                  # unet: encoder stages
+lr: 2.0e-3
+weight_decay: 1.0e-4
+class_weight_power: 0.5   # cross-entropy weights ~ pixel frequency^-power (rare classes count more)
+images: ${scale.detector.images}
+steps: ${scale.detector.steps}
+batch: ${scale.detector.batch}
+houses: ${scale.houses.train}
+image_size: ${scale.image_size}
+look_at_prob: 0.7         # fraction of training views aimed at a target instance
+score_topk: 0.01          # fraction of pixels averaged for an image's class score
+mask_threshold: 0.5       # pixel probability for instance masks
+min_area: 0.003           # smallest instance, as a fraction of the image
+stop_score: 0.75          # tau_c of the stopping rule (supplementary S1), read by vlv.nav
+eval_images: 200          # held-out E_test renders for evaluate_detector
+renderer: ${sim.renderer}
+seed: ${seed}

@@ -1,0 +1,11 @@
+# ObjectGoal evaluation (vlv.evaluate): success and SPL with 90% bootstrap intervals.
+stop: both                 # oracle | policy | both (one run measures both settings)
+tau: 0.75                  # detector score threshold of the stop criterion (supplementary S1)
+d_grid: [0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0]   # candidate d_c (m), chosen per class on E_train
+calib_episodes: ${scale.calib_episodes}          # E_train episodes for choosing d_c (100 in the paper)
+workers: 2                 # episode worker processes (spawned, one World each)
+max_steps: ${scale.max_steps}
+episodes: ${scale.test_episodes}
+split: test
+bootstrap: 1000            # resamples for the 90% intervals
+seed: 0                    # bootstrap and agent seeds

@@ -1,0 +1,4 @@
+# Ablation: r^c = 1 where the geodesic distance to the nearest instance of c is <= success_distance
+# (the evaluation's success rule; needs ground truth; V_syn only).
+source: true_rewards
+success_distance: 1.0

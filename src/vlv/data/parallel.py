@@ -1,0 +1,95 @@
+"""Per-house generation in worker processes, with one progress bar and index updates in the parent.
+
+A generator defines `job(task, emit)`, which renders the videos of one house and calls
+`emit(video_info)` after writing each video's files (`store.write_video_files`). `run_jobs` runs the
+jobs inline (`workers <= 1`) or in a spawn-context process pool, and enters every emitted video
+in the store's index as it arrives (committing at most every `commit_every_s` seconds and at the
+end), so a crash loses at most the uncommitted entries and never lists a half-written video.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import queue as queue_mod
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from tqdm.auto import tqdm
+
+from vlv.data.store import FrameStore, VideoInfo
+
+Emit = Callable[[VideoInfo], None]
+Job = Callable[[Any, Emit], None]
+
+_QUEUE: Any = None
+
+
+def _init_worker(q: Any) -> None:
+    global _QUEUE
+    _QUEUE = q
+
+
+def _run_in_worker(job: Job, task: Any) -> int:
+    n = 0
+
+    def emit(v: VideoInfo) -> None:
+        nonlocal n
+        _QUEUE.put(v)
+        n += 1
+
+    job(task, emit)
+    return n
+
+
+def run_jobs(store: FrameStore, job: Job, tasks: Sequence[Any], *, total: int, workers: int = 1,
+             desc: str = "videos", unit: str = "video", count: Callable[[VideoInfo], int] | None = None,
+             commit_every_s: float = 2.0) -> None:
+    """Run `job(task, emit)` for every task; each emitted video is added to `store` (see module doc).
+
+    `total` sizes the progress bar, which advances by `count(video)` (default 1) per video.
+    """
+    count = count or (lambda v: 1)
+    bar = tqdm(total=total, desc=desc, unit=unit, dynamic_ncols=True)
+    last = time.monotonic()
+
+    def receive(v: VideoInfo) -> None:
+        nonlocal last
+        store.add(v, commit=False)
+        bar.update(count(v))
+        if time.monotonic() - last > commit_every_s:
+            store.commit()
+            last = time.monotonic()
+
+    try:
+        if workers <= 1 or len(tasks) <= 1:
+            for t in tasks:
+                job(t, receive)
+            return
+        ctx = mp.get_context("spawn")
+        q = ctx.Queue()
+        received = 0
+        with ctx.Pool(min(workers, len(tasks)), initializer=_init_worker, initargs=(q,)) as pool:
+            results = [pool.apply_async(_run_in_worker, (job, t)) for t in tasks]
+            while not all(r.ready() for r in results):
+                try:
+                    receive(q.get(timeout=0.2))
+                    received += 1
+                except queue_mod.Empty:
+                    pass
+            expected = sum(r.get() for r in results)  # re-raises a worker's exception here
+            while received < expected:  # what was still in the pipe when the last job finished
+                receive(q.get(timeout=60))
+                received += 1
+    finally:
+        store.commit()
+        bar.close()
+
+
+def load_houses(world_seed: int, split: str, n: int) -> list[Any]:
+    """The first `n` houses of `split` for `world_seed` (vlv.sim.splits)."""
+    from vlv.sim.splits import make_split
+
+    if n <= 0:
+        raise ValueError(f"number of houses must be positive, got {n} for split {split!r}")
+    return list(make_split(world_seed, split, n))

@@ -1,0 +1,334 @@
+"""The frame store: one on-disk format for every video source (interaction, V_syn, walkthrough, yt).
+
+Layout of a store rooted at `<root>`::
+
+    <root>/index.json                  the index (the commit point; written atomically)
+    <root>/videos/<name>.frames.npy    uint8 (T, V, H, W, 3), one file per video (np.save)
+    <root>/videos/<name>.meta.npz      per-frame ground truth where the source has it (np.savez)
+
+`index.json` holds::
+
+    {"format": 1, "source": "syn", "image_size": 64, "views": 4, "info": {...store-wide...},
+     "videos": [{"name": ..., "length": T, "views": V, "shard": "videos/<name>.frames.npy",
+                 "meta": "videos/<name>.meta.npz", "content_hash": ..., "frames_sha256": ...,
+                 "info": {...per-source...}}, ...]}
+
+`content_hash` is the caller's key for the video (a hash of the config that produced it, or the
+sha256 of the source file for ingested videos); `frames_sha256` is the sha256 of the frames array
+bytes, used to verify a video on resume.
+
+Meta keys (present when the source has the ground truth):
+`action` (T-1,) int8 true action between t and t+1 (-1 unknown); `collided` (T-1,) bool; `pose` (T, 3) float32 (x, y, yaw);
+`visible` (T, 5) bool (class visible in the front view's segmentation); `dist` (T, 5) float32
+geodesic metres to the nearest instance; `dist_next` (T, 3, 5) float32 the same after each move
+action; `depth` (T, H, W) float16 (interaction data only). For 4-view tours the views are front,
+left, back, right relative to the direction of motion (view 0 = front).
+
+Writes are atomic: a video's files are written to temporary names, fsynced and renamed into place,
+and only then is the video entered in the index (itself written to a temporary file and renamed).
+A crash mid-write therefore never leaves a video that the index lists; `has(..., verify=True)`
+re-hashes the frames on resume.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import re
+import tempfile
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+FORMAT_VERSION = 1
+INDEX_NAME = "index.json"
+VIDEO_DIR = "videos"
+TRANSITION_KEYS = frozenset({"action", "collided"})  # meta arrays with one entry per transition (T-1)
+_NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.\-]{0,199}$")
+
+
+@dataclass(frozen=True)
+class VideoInfo:
+    """One video's index entry."""
+
+    name: str
+    length: int
+    views: int
+    hash: str
+    shard: str
+    meta_file: str
+    frames_sha256: str
+    info: dict[str, Any] = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "name": self.name, "length": self.length, "views": self.views, "shard": self.shard,
+            "meta": self.meta_file, "content_hash": self.hash, "frames_sha256": self.frames_sha256,
+            "info": self.info,
+        }
+
+    @classmethod
+    def from_json(cls, d: Mapping[str, Any]) -> VideoInfo:
+        try:
+            return cls(name=str(d["name"]), length=int(d["length"]), views=int(d["views"]),
+                       hash=str(d["content_hash"]), shard=str(d["shard"]), meta_file=str(d["meta"]),
+                       frames_sha256=str(d["frames_sha256"]), info=dict(d.get("info", {})))
+        except KeyError as e:
+            raise ValueError(f"index entry {d.get('name', '?')!r} lacks key {e.args[0]!r}") from None
+
+
+def config_hash(obj: Any) -> str:
+    """sha256 hex of a JSON-serialisable object in canonical form (sorted keys)."""
+    blob = json.dumps(obj, sort_keys=True, separators=(",", ":"), default=str).encode()
+    return hashlib.sha256(blob).hexdigest()
+
+
+def file_sha256(path: str | os.PathLike[str], chunk: int = 1 << 20) -> str:
+    """sha256 hex of a file's bytes, read in chunks."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        while block := f.read(chunk):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _array_sha256(a: np.ndarray) -> str:
+    return hashlib.sha256(np.ascontiguousarray(a).data).hexdigest()
+
+
+def _fsync_dir(path: Path) -> None:
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def _atomic_write(path: Path, write) -> None:
+    """Write via `write(fileobj)` to a temporary file beside `path`, fsync, then rename over `path`."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+class FrameStore:
+    """A directory of videos in the format above. `FrameStore(root)` opens an existing store."""
+
+    def __init__(self, root: str | os.PathLike[str]):
+        self.root = Path(root)
+        index = self.root / INDEX_NAME
+        if not index.is_file():
+            raise FileNotFoundError(f"no frame store at {self.root}: {index} does not exist")
+        try:
+            data = json.loads(index.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as e:
+            raise ValueError(f"corrupt frame store index {index}: {e}") from None
+        if not isinstance(data, dict):
+            raise ValueError(f"corrupt frame store index {index}: not a JSON object")
+        for key in ("format", "source", "image_size", "views", "videos"):
+            if key not in data:
+                raise ValueError(f"corrupt frame store index {index}: missing key {key!r}")
+        if data["format"] != FORMAT_VERSION:
+            raise ValueError(f"frame store {index} has format {data['format']}, expected {FORMAT_VERSION}")
+        self.source: str = str(data["source"])
+        self.image_size: int = int(data["image_size"])
+        self.views: int = int(data["views"])
+        self.info: dict[str, Any] = dict(data.get("info", {}))
+        self._videos: dict[str, VideoInfo] = {}
+        for d in data["videos"]:
+            v = VideoInfo.from_json(d)
+            self._videos[v.name] = v
+        self._dirty = False
+
+    # ------------------------------------------------------------------ creation
+    @classmethod
+    def create(cls, root: str | os.PathLike[str], *, source: str, image_size: int, views: int,
+               info: Mapping[str, Any] | None = None) -> FrameStore:
+        """Create an empty store, or open the existing one at `root` for resuming.
+
+        An existing store must agree on `source`, `image_size` and `views` (ValueError otherwise).
+        """
+        if image_size <= 0 or views <= 0:
+            raise ValueError(f"image_size and views must be positive, got {image_size}, {views}")
+        root = Path(root)
+        if (root / INDEX_NAME).is_file():
+            store = cls(root)
+            for key, want, have in (("source", source, store.source), ("image_size", image_size,
+                                    store.image_size), ("views", views, store.views)):
+                if want != have:
+                    raise ValueError(f"frame store {root} has {key}={have!r}, requested {want!r}")
+            if info:
+                store.info.update(info)
+                store._dirty = True
+                store.commit()
+            return store
+        (root / VIDEO_DIR).mkdir(parents=True, exist_ok=True)
+        index = {"format": FORMAT_VERSION, "source": source, "image_size": int(image_size),
+                 "views": int(views), "info": dict(info or {}), "videos": []}
+        _atomic_write(root / INDEX_NAME, lambda f: f.write(json.dumps(index, indent=1).encode()))
+        _fsync_dir(root)
+        return cls(root)
+
+    # ------------------------------------------------------------------ reading
+    @property
+    def videos(self) -> list[VideoInfo]:
+        """Index entries of the committed videos, in insertion order."""
+        return list(self._videos.values())
+
+    def __len__(self) -> int:
+        return len(self._videos)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._videos
+
+    def video(self, name: str) -> VideoInfo:
+        try:
+            return self._videos[name]
+        except KeyError:
+            raise KeyError(f"video {name!r} is not in the frame store {self.root}") from None
+
+    def frames(self, name: str) -> np.ndarray:
+        """uint8 (T, V, H, W, 3), memory-mapped read-only."""
+        v = self.video(name)
+        path = self.root / v.shard
+        if not path.is_file():
+            raise FileNotFoundError(f"frames of video {name!r} missing: {path}")
+        return np.load(path, mmap_mode="r")
+
+    def meta(self, name: str, keys: Iterable[str] | None = None) -> dict[str, np.ndarray]:
+        """Per-frame ground truth of a video (empty dict when the source has none); `keys` selects
+        which arrays to load (those present)."""
+        v = self.video(name)
+        path = self.root / v.meta_file
+        if not path.is_file():
+            raise FileNotFoundError(f"meta of video {name!r} missing: {path}")
+        with np.load(path) as z:
+            return {k: z[k] for k in z.files if keys is None or k in keys}
+
+    @property
+    def total_frames(self) -> int:
+        return sum(v.length for v in self._videos.values())
+
+    def has(self, name: str, content_hash: str | None = None, *, verify: bool = False) -> bool:
+        """True if `name` is committed, its files exist, its content hash equals `content_hash`
+        (when given) and, with `verify`, its frames file still hashes to the recorded sha256."""
+        v = self._videos.get(name)
+        if v is None:
+            return False
+        if content_hash is not None and v.hash != content_hash:
+            return False
+        fpath, mpath = self.root / v.shard, self.root / v.meta_file
+        if not (fpath.is_file() and mpath.is_file()):
+            return False
+        try:
+            arr = np.load(fpath, mmap_mode="r")
+        except (ValueError, OSError, EOFError):
+            return False
+        if arr.shape[:2] != (v.length, v.views):
+            return False
+        return not verify or _array_sha256(np.asarray(arr)) == v.frames_sha256
+
+    # ------------------------------------------------------------------ writing
+    def write_video(self, name: str, frames: np.ndarray, meta: Mapping[str, np.ndarray] | None = None,
+                    info: Mapping[str, Any] | None = None, *, content_hash: str | None = None,
+                    commit: bool = True) -> VideoInfo:
+        """Write one video atomically and enter it in the index.
+
+        `frames` uint8 (T, V, H, W, 3) with V = store.views and H = W = store.image_size; `meta`
+        arrays whose first axis is T (or T-1 for `action` and `collided`). `content_hash` defaults to the frames'
+        sha256. With `commit=False` the index is written at the next `commit()` (for batches; a
+        crash before it only loses the uncommitted entries, whose files are rewritten on resume).
+        """
+        if name in self._videos:  # overwriting: un-list it first so a crash cannot mix old and new
+            del self._videos[name]
+            self._dirty = True
+            self.commit()
+        v = write_video_files(self.root, name, frames, meta, info, views=self.views,
+                              image_size=self.image_size, content_hash=content_hash)
+        self.add(v, commit=commit)
+        return v
+
+    def add(self, video: VideoInfo, *, commit: bool = True) -> None:
+        """Enter a video whose files `write_video_files` has written (e.g. in a worker process)."""
+        if video.views != self.views:
+            raise ValueError(f"video {video.name!r} has {video.views} views, store has {self.views}")
+        if not (self.root / video.shard).is_file():
+            raise FileNotFoundError(f"frames of video {video.name!r} missing: {self.root / video.shard}")
+        self._videos.pop(video.name, None)
+        self._videos[video.name] = video
+        self._dirty = True
+        if commit:
+            self.commit()
+
+    def commit(self) -> None:
+        """Write the index atomically (no-op when nothing changed)."""
+        if not self._dirty:
+            return
+        index = {"format": FORMAT_VERSION, "source": self.source, "image_size": self.image_size,
+                 "views": self.views, "info": self.info,
+                 "videos": [v.to_json() for v in self._videos.values()]}
+        _atomic_write(self.root / INDEX_NAME, lambda f: f.write(json.dumps(index, indent=1).encode()))
+        _fsync_dir(self.root)
+        self._dirty = False
+
+    def set_info(self, **info: Any) -> None:
+        """Update store-wide info (e.g. an ingestion manifest) and commit it."""
+        self.info.update(info)
+        self._dirty = True
+        self.commit()
+
+    def __repr__(self) -> str:
+        return (f"FrameStore({str(self.root)!r}, source={self.source!r}, videos={len(self)}, "
+                f"frames={self.total_frames}, views={self.views}, image_size={self.image_size})")
+
+
+def write_video_files(root: str | os.PathLike[str], name: str, frames: np.ndarray,
+                      meta: Mapping[str, np.ndarray] | None, info: Mapping[str, Any] | None, *,
+                      views: int, image_size: int, content_hash: str | None = None) -> VideoInfo:
+    """Validate and atomically write one video's frames and meta files under `root`; returns the
+    index entry (not yet listed: pass it to `FrameStore.add`). Safe to call from worker processes."""
+    if not isinstance(name, str) or not _NAME_RE.match(name):
+        raise ValueError(f"invalid video name {name!r}: use letters, digits, '_', '-', '.'")
+    frames = np.asarray(frames)
+    s = image_size
+    if frames.dtype != np.uint8:
+        raise ValueError(f"video {name!r}: frames must be uint8, got {frames.dtype}")
+    if frames.ndim != 5 or frames.shape[1:] != (views, s, s, 3):
+        raise ValueError(f"video {name!r}: frames shape {frames.shape}, expected (T, {views}, {s}, {s}, 3)")
+    t = frames.shape[0]
+    if t < 1:
+        raise ValueError(f"video {name!r}: no frames")
+    meta = dict(meta or {})
+    for k, a in meta.items():
+        a = np.asarray(a)
+        want = t - 1 if k in TRANSITION_KEYS else t
+        if a.ndim == 0 or a.shape[0] != want:
+            raise ValueError(f"video {name!r}: meta[{k!r}] has shape {a.shape}, first axis must be {want}")
+        meta[k] = a
+    root = Path(root)
+    vdir = root / VIDEO_DIR
+    vdir.mkdir(parents=True, exist_ok=True)
+    shard = f"{VIDEO_DIR}/{name}.frames.npy"
+    meta_file = f"{VIDEO_DIR}/{name}.meta.npz"
+    sha = _array_sha256(frames)
+    _atomic_write(root / meta_file, lambda f: np.savez(f, **meta))
+    _atomic_write(root / shard, lambda f: np.save(f, np.ascontiguousarray(frames)))
+    _fsync_dir(vdir)
+    return VideoInfo(name=name, length=t, views=views, hash=content_hash or sha, shard=shard,
+                     meta_file=meta_file, frames_sha256=sha, info=dict(info or {}))

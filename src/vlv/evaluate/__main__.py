@@ -1,0 +1,142 @@
+"""Re-evaluate a trained run with other navigation weights or stop settings.
+
+    python -m vlv.evaluate run_dir=outputs/2026-01-01/12-00-00 nav=detection_seeker stop=oracle
+    python -m vlv.evaluate run_dir=RUN value_fn=oracle detector=true   # the perfect value function
+    python -m vlv.evaluate value_fn=PATH detector=PATH episodes=EPISODES.json houses=test [out=DIR]
+
+Arguments are key=value: run_dir (reads RUN/.hydra/config.yaml and RUN/artifacts.json), nav
+(a conf/nav/ name), stop (oracle | policy | both), value_fn (checkpoint, "oracle" or "none"),
+detector (checkpoint or "true"), thresholds (stop.json), episodes (an episodes JSON file),
+out (default: RUN/reeval/<nav>_<stop>/), and any dotted config key (eval.workers=1).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+CONF_DIR = Path(__file__).resolve().parents[3] / "conf"
+SPECIAL = ("run_dir", "nav", "stop", "value_fn", "detector", "thresholds", "episodes", "out")
+
+
+def parse_args(argv: list[str]) -> tuple[dict[str, str], list[str]]:
+    """Split key=value arguments into the special ones and dotted config overrides."""
+    special: dict[str, str] = {}
+    dotted: list[str] = []
+    for arg in argv:
+        if "=" not in arg:
+            raise ValueError(f"argument {arg!r} is not key=value (see python -m vlv.evaluate --help)")
+        key, value = arg.split("=", 1)
+        if key in SPECIAL:
+            special[key] = value
+        else:
+            dotted.append(arg)
+    return special, dotted
+
+
+def load_config(args: dict[str, str], dotted: list[str]) -> tuple[DictConfig, dict[str, str]]:
+    """The run's resolved config with nav / stop / dotted overrides, and its artifact paths."""
+    artifacts: dict[str, str] = {}
+    if "run_dir" in args:
+        run = Path(args["run_dir"])
+        path = run / ".hydra" / "config.yaml"
+        if not path.is_file():
+            raise FileNotFoundError(f"run config not found: {path}")
+        cfg = OmegaConf.load(path)
+        if (run / "artifacts.json").is_file():
+            artifacts = json.loads((run / "artifacts.json").read_text())
+    else:
+        cfg = OmegaConf.merge(
+            {"scale": OmegaConf.load(CONF_DIR / "scale" / "small.yaml")},
+            {"sim": OmegaConf.load(CONF_DIR / "sim" / "default.yaml")},
+            {"eval": OmegaConf.load(CONF_DIR / "eval" / "default.yaml")},
+            {"nav": OmegaConf.load(CONF_DIR / "nav" / "vlv.yaml")},
+        )
+    if "nav" in args:
+        nav_file = CONF_DIR / "nav" / f"{args['nav']}.yaml"
+        if not nav_file.is_file():
+            raise FileNotFoundError(f"unknown nav config {args['nav']!r}: {nav_file} not found")
+        cfg = OmegaConf.merge(cfg, {"nav": OmegaConf.load(nav_file)})
+    if "stop" in args:
+        cfg = OmegaConf.merge(cfg, {"eval": {"stop": args["stop"]}})
+    if dotted:
+        cfg = OmegaConf.merge(cfg, OmegaConf.from_dotlist(dotted))
+    return cfg, artifacts  # type: ignore[return-value]
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if any(a in ("-h", "--help") for a in argv):
+        print(__doc__)
+        return {}
+    from vlv.evaluate.runner import HouseWorlds, evaluate
+    from vlv.evaluate.stage import STOP_FILE, agent_factory, split_episodes
+    from vlv.nav.stopping import DEFAULT_D, load_thresholds
+    from vlv.sim.episodes import load_episodes
+
+    args, dotted = parse_args(argv)
+    cfg, artifacts = load_config(args, dotted)
+    learner = artifacts.get("learner")
+    detector = args.get("detector", artifacts.get("detector"))
+    factory = agent_factory(
+        cfg, Path(learner) if learner else None, Path(detector) if detector else None, None
+    )
+    if "value_fn" in args:
+        factory.value_fn = None if args["value_fn"] == "none" else args["value_fn"]
+    if "detector" in args:
+        factory.detector = args["detector"]
+    stop = str(cfg.eval.stop)
+    if stop != "oracle":
+        tpath = args.get("thresholds") or (
+            str(Path(artifacts["calibrate"]) / STOP_FILE) if "calibrate" in artifacts else None
+        )
+        factory.thresholds = load_thresholds(tpath) if tpath else DEFAULT_D
+    split = str(cfg.eval.split)
+    if "episodes" in args:
+        episodes = load_episodes(args["episodes"])
+        worlds = HouseWorlds(
+            int(cfg.scale.image_size),
+            str(cfg.sim.get("renderer", "tiny")),
+            float(cfg.sim.get("grid_resolution", 0.05)),
+            {},
+            tuple(cfg.sim.get("rooms", (5, 12))),
+        )
+    else:
+        episodes, worlds = split_episodes(cfg, split, int(cfg.eval.episodes), int(cfg.eval.get("seed", 0)))
+    name = f"{cfg.nav.get('name', 'nav')}_{stop}"
+    out = Path(args["out"]) if "out" in args else Path(args.get("run_dir", ".")) / "reeval" / name
+    metrics = evaluate(
+        factory,
+        episodes,
+        worlds,
+        int(cfg.eval.workers),
+        out,
+        stop=stop,
+        max_steps=int(cfg.eval.max_steps),
+        bootstrap=int(cfg.eval.bootstrap),
+        seed=int(cfg.eval.get("seed", 0)),
+        meta={
+            "split": split,
+            "nav": OmegaConf.to_container(cfg.nav, resolve=True),
+            "value_fn": factory.value_fn,
+            "detector": factory.detector,
+        },
+    )
+    s = metrics["summary"]
+    print(
+        json.dumps(
+            {
+                "out": str(out / "metrics.json"),
+                **{m: {"spl": s[m]["spl"], "success": s[m]["success"]} for m in s},
+            }
+        )
+    )
+    return metrics
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,279 @@
+"""One evaluation loop for every agent: run ObjectGoal episodes, serially or in worker processes.
+
+Both stop settings come from ONE run (`stop="both"`):
+- Policy Stop: the episode ends at the agent's first STOP (success iff within 1 m geodesic of the
+  target class then) or after `max_steps` actions (the STOP counts as an action).
+- Oracle Stop: the same trajectory with STOP ignored; success iff the agent comes within 1 m at
+  any time within `max_steps` moves, path length measured up to that first arrival.
+The agent's stop criterion does not change what it does before it fires (it only emits STOP), so
+after a STOP the loop disarms it (obs["stop_armed"] = False) and keeps stepping: the poses that
+follow are exactly those of an Oracle Stop run. `stop="oracle"` or `"policy"` run one setting only.
+
+Episodes are independent: each is seeded from its own content and every worker builds its own
+World, so parallel and serial runs give identical results (sorted by episode index).
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing as mp
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from vlv.evaluate.metrics import spl
+from vlv.nav.stopping import class_of
+from vlv.nav.timing import Timers
+from vlv.sim.classes import HFOV_DEG, STOP, SUCCESS_DISTANCE, TARGET_CLASSES
+from vlv.sim.episodes import difficulty_of
+
+STOP_MODES = ("oracle", "policy", "both")
+STUCK_WINDOW = 50  # steps; an unsuccessful episode whose last STUCK_WINDOW positions all lie
+STUCK_RADIUS = 0.5  # within STUCK_RADIUS metres of its final position ended "stuck"
+
+
+@dataclass
+class EpisodeResult:
+    """Outcome of one episode under each stop setting that was measured."""
+
+    index: int
+    house: int
+    cls: str
+    difficulty: str
+    start_distance: float
+    steps: int
+    oracle_stop: dict[str, Any] | None
+    policy_stop: dict[str, Any] | None
+    probes: list[tuple[int, float, float, bool]] = field(default_factory=list)  # step, proxy, path, reached
+    timers: dict[str, float] = field(default_factory=dict)
+
+    def record(self) -> dict[str, Any]:
+        """The per_episode entry of metrics.json."""
+        return {
+            "episode": self.index,
+            "house": self.house,
+            "class": self.cls,
+            "difficulty": self.difficulty,
+            "start_distance": self.start_distance,
+            "steps": self.steps,
+            "oracle_stop": self.oracle_stop,
+            "policy_stop": self.policy_stop,
+        }
+
+
+def make_obs(frame: Any, pose: Any, c: int, stop_armed: bool) -> dict[str, Any]:
+    """The observation dict agents receive."""
+    return {
+        "rgb": frame.rgb,
+        "depth": frame.depth,
+        "seg": frame.seg,
+        "pose": (pose[0], pose[1], pose[2]),
+        "goal": c,
+        "stop_armed": stop_armed,
+    }
+
+
+def _stuck(positions: list[tuple[float, float]]) -> bool:
+    if len(positions) < STUCK_WINDOW:
+        return False
+    tail = np.asarray(positions[-STUCK_WINDOW:])
+    return bool(np.hypot(*(tail - tail[-1]).T).max() < STUCK_RADIUS)
+
+
+def _outcome(success: bool, shortest: float, path: float, steps: int, mode: str) -> dict[str, Any]:
+    return {
+        "success": float(success),
+        "spl": spl(success, shortest, path),
+        "path_length": float(path),
+        "steps": int(steps),
+        "failure_mode": mode,
+    }
+
+
+def run_episode(
+    agent: Any,
+    world: Any,
+    episode: Any,
+    index: int = 0,
+    stop: str = "both",
+    max_steps: int = 500,
+    hfov: float = HFOV_DEG,
+    probe_floor: float | None = None,
+    timers: Timers | None = None,
+) -> EpisodeResult:
+    """Run one episode; see the module docstring for the stop settings.
+
+    `stop="probe"` (stop calibration) never honours STOP and runs to `max_steps`, recording every
+    stop-criterion check (agent.probes) with the step, path length and success at that moment; it
+    ends early once a proxy <= `probe_floor` was seen (every candidate threshold has fired).
+    """
+    if stop not in (*STOP_MODES, "probe"):
+        raise ValueError(f"eval.stop must be one of {STOP_MODES}, got {stop!r}")
+    timers = timers or Timers()
+    c = class_of(episode.target)
+    grid = world.grid
+    pose = episode.start
+    agent.reset(episode, world)
+    agent_timers = getattr(agent, "timers", None)
+    if agent_timers is not None:
+        agent_timers.total.clear()
+    start_distance = float(episode.start_distance)
+    shortest = float(getattr(episode, "shortest_path", max(start_distance - SUCCESS_DISTANCE, 0.0)))
+    path, moves, actions = 0.0, 0, 0
+    positions = [(pose[0], pose[1])]
+    reached_at: tuple[int, float] | None = None
+    stop_at: tuple[int, float, bool] | None = None
+    probes: list[tuple[int, float, float, bool]] = []
+    want_policy = stop in ("policy", "both")
+    with timers("rendering"):
+        frame = world.observe(pose, hfov=hfov)
+    while True:
+        reached = grid.distance_to_class(pose[0], pose[1], c) <= SUCCESS_DISTANCE
+        if reached and reached_at is None:
+            reached_at = (moves, path)
+        oracle_done = reached_at is not None or moves >= max_steps
+        policy_done = stop_at is not None or actions >= max_steps
+        if stop == "oracle" and oracle_done:
+            break
+        if stop == "policy" and policy_done:
+            break
+        if stop == "both" and oracle_done and policy_done:
+            break
+        if stop == "probe" and moves >= max_steps:
+            break
+        armed = want_policy and stop_at is None and actions < max_steps
+        n_probes = len(getattr(agent, "probes", ()))
+        with timers("agent"):
+            a = int(agent.act(make_obs(frame, pose, c, armed)))
+        for p in getattr(agent, "probes", ())[n_probes:]:
+            probes.append((moves, float(p), path, bool(reached)))
+        if (
+            stop == "probe"
+            and probe_floor is not None
+            and probes
+            and min(q[1] for q in probes) <= probe_floor
+        ):
+            break
+        if a == STOP:
+            if armed:
+                actions += 1
+                stop_at = (actions, path, bool(reached))
+                continue
+            a = None  # a STOP that ends nothing: a no-op that still costs a step
+        if stop != "oracle" and stop_at is None:
+            actions += 1
+        moves += 1
+        if a is not None:
+            new_pose, _ = world.step(pose, a)
+            path += math.hypot(new_pose[0] - pose[0], new_pose[1] - pose[1])
+            if new_pose != pose:
+                with timers("rendering"):
+                    frame = world.observe(new_pose, hfov=hfov)
+            pose = new_pose
+        positions.append((pose[0], pose[1]))
+    stuck = _stuck(positions)
+    oracle = policy = None
+    if stop in ("oracle", "both", "probe"):
+        if reached_at is not None:
+            oracle = _outcome(True, shortest, reached_at[1], reached_at[0], "success")
+        else:
+            oracle = _outcome(False, shortest, path, moves, "stuck" if stuck else "out_of_steps")
+    if want_policy:
+        if stop_at is not None:
+            mode = "success" if stop_at[2] else "stopped_wrong"
+            policy = _outcome(stop_at[2], shortest, stop_at[1], stop_at[0], mode)
+        else:
+            policy = _outcome(False, shortest, path, actions, "stuck" if stuck else "out_of_steps")
+    t = dict(timers.total)
+    t.update(getattr(getattr(agent, "timers", None), "total", {}))
+    diff = getattr(episode, "difficulty", None) or difficulty_of(start_distance)
+    return EpisodeResult(
+        index,
+        int(episode.house_seed),
+        TARGET_CLASSES[c],
+        str(diff),
+        start_distance,
+        moves,
+        oracle,
+        policy,
+        probes,
+        t,
+    )
+
+
+# ---------------------------------------------------------------------------------- workers
+_WORKER: dict[str, Any] = {}
+
+
+def _init_worker(
+    agent_factory: Callable[[], Any], world_factory: Callable[[int], Any], options: dict
+) -> None:
+    torch.set_num_threads(1)
+    _WORKER.clear()
+    _WORKER.update(agent=agent_factory(), world_factory=world_factory, worlds={}, options=options)
+
+
+def _world(house: int) -> Any:
+    worlds = _WORKER["worlds"]
+    if house not in worlds:
+        for old in list(worlds):
+            worlds.pop(old).close()
+        worlds[house] = _WORKER["world_factory"](house)
+    return worlds[house]
+
+
+def _run_one(item: tuple[int, Any]) -> EpisodeResult:
+    index, episode = item
+    return run_episode(
+        _WORKER["agent"], _world(int(episode.house_seed)), episode, index, **_WORKER["options"]
+    )
+
+
+def _close_worlds() -> None:
+    for w in _WORKER.get("worlds", {}).values():
+        w.close()
+    _WORKER.clear()
+
+
+def run_episodes(
+    agent_factory: Callable[[], Any],
+    episodes: Sequence[Any],
+    world_factory: Callable[[int], Any],
+    workers: int = 1,
+    stop: str = "both",
+    max_steps: int = 500,
+    hfov: float = HFOV_DEG,
+    probe_floor: float | None = None,
+    desc: str = "episodes",
+) -> list[EpisodeResult]:
+    """Run every episode (tqdm bar); `workers` > 1 uses that many spawned processes. Sorted by index."""
+    if workers < 1:
+        raise ValueError(f"eval.workers must be >= 1, got {workers}")
+    if len(episodes) == 0:
+        raise ValueError("run_episodes: no episodes to evaluate")
+    options = {"stop": stop, "max_steps": int(max_steps), "hfov": hfov, "probe_floor": probe_floor}
+    # house-major order keeps each worker's World cache warm
+    items = sorted(enumerate(episodes), key=lambda it: (int(it[1].house_seed), it[0]))
+    results: list[EpisodeResult] = []
+    if workers == 1:
+        threads = torch.get_num_threads()
+        torch.set_num_threads(1)  # same arithmetic as in a worker: identical results
+        try:
+            _init_worker(agent_factory, world_factory, options)
+            for it in tqdm(items, desc=desc, unit="ep"):
+                results.append(_run_one(it))
+        finally:
+            _close_worlds()
+            torch.set_num_threads(threads)
+    else:
+        ctx = mp.get_context("spawn")
+        with ctx.Pool(
+            workers, initializer=_init_worker, initargs=(agent_factory, world_factory, options)
+        ) as pool:
+            for r in tqdm(pool.imap_unordered(_run_one, items), total=len(items), desc=desc, unit="ep"):
+                results.append(r)
+    return sorted(results, key=lambda r: r.index)

@@ -1,0 +1,132 @@
+"""The pipeline's calibrate and evaluate stages (called by `vlv.pipeline.stages`).
+
+Episodes are sampled with `eval.seed` (not the run seed), so every method and every seed of a
+table is evaluated on the same episodes; calibration uses `eval.calib_episodes` E_train episodes.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+from vlv.evaluate.runner import HouseWorlds, evaluate
+from vlv.nav.factory import AgentFactory
+from vlv.nav.stopping import DEFAULT_D, calibrate_stop, load_thresholds
+
+log = logging.getLogger("vlv.evaluate")
+STOP_FILE = "stop.json"
+
+
+def _plain(cfg: DictConfig, key: str, default: Any = None) -> Any:
+    v = OmegaConf.select(cfg, key, default=default)
+    return OmegaConf.to_container(v, resolve=True) if OmegaConf.is_config(v) else v
+
+
+def split_houses(cfg: DictConfig, split: str) -> list[Any]:
+    """The houses of `split` this scale uses."""
+    from vlv.sim.splits import make_split
+
+    n = int(_plain(cfg, f"scale.houses.{split}"))
+    return make_split(int(cfg.sim.world_seed), split, n, tuple(_plain(cfg, "sim.rooms", [5, 12])))
+
+
+def split_episodes(cfg: DictConfig, split: str, n: int, seed: int) -> tuple[list[Any], HouseWorlds]:
+    """`n` episodes over the split's houses and a World factory holding those houses."""
+    from vlv.sim.episodes import sample_episodes
+
+    houses = split_houses(cfg, split)
+    episodes = sample_episodes(
+        houses, int(n), int(seed), split=split, resolution=float(_plain(cfg, "sim.grid_resolution", 0.05))
+    )
+    worlds = HouseWorlds(
+        int(cfg.scale.image_size),
+        str(_plain(cfg, "sim.renderer", "tiny")),
+        float(_plain(cfg, "sim.grid_resolution", 0.05)),
+        {h.seed: h for h in houses},
+        tuple(_plain(cfg, "sim.rooms", [5, 12])),
+    )
+    return episodes, worlds
+
+
+def agent_factory(
+    cfg: DictConfig,
+    learner_dir: Path | None,
+    detector_dir: Path | None,
+    thresholds: dict[str, float] | float | None,
+) -> AgentFactory:
+    """The run's hierarchical agent: nav weights from `nav`, value function from the learner stage."""
+    det = _plain(cfg, "eval.detector", "learned")
+    detector = "true" if det == "true" else (str(detector_dir) if detector_dir is not None else None)
+    value = (
+        "oracle"
+        if _plain(cfg, "eval.value_fn", "learned") == "oracle"
+        else (str(learner_dir) if learner_dir is not None else None)
+    )
+    return AgentFactory(
+        dict(_plain(cfg, "nav")),
+        value,
+        detector,
+        thresholds,
+        float(cfg.eval.tau),
+        int(_plain(cfg, "eval.seed", 0)),
+    )
+
+
+def calibrate_run(cfg: DictConfig, learner_dir: Path | None, detector_dir: Path | None, out: Path) -> Path:
+    """Choose d_c per class on E_train episodes; writes out/stop.json."""
+    seed = int(_plain(cfg, "eval.seed", 0)) + 1
+    episodes, worlds = split_episodes(cfg, "train", int(cfg.eval.calib_episodes), seed)
+    factory = agent_factory(cfg, learner_dir, detector_dir, DEFAULT_D)
+    calibrate_stop(
+        factory,
+        episodes,
+        worlds,
+        list(cfg.eval.d_grid),
+        int(cfg.eval.max_steps),
+        int(cfg.eval.workers),
+        out_path=Path(out) / STOP_FILE,
+    )
+    return Path(out) / STOP_FILE
+
+
+def evaluate_run(
+    cfg: DictConfig,
+    learner_dir: Path | None,
+    detector_dir: Path | None,
+    calib_dir: Path | None,
+    run_dir: Path,
+) -> dict[str, Any]:
+    """Evaluate the run's agent on `eval.split` and write run_dir/metrics.json."""
+    split = str(cfg.eval.split)
+    episodes, worlds = split_episodes(cfg, split, int(cfg.eval.episodes), int(_plain(cfg, "eval.seed", 0)))
+    stop = str(cfg.eval.stop)
+    thresholds: dict[str, float] | float | None = None
+    if stop != "oracle":
+        if calib_dir is not None:
+            thresholds = load_thresholds(Path(calib_dir) / STOP_FILE)
+        else:
+            log.warning("no calibrate stage: Policy Stop uses d_c = %.2f m for every class", DEFAULT_D)
+            thresholds = DEFAULT_D
+    factory = agent_factory(cfg, learner_dir, detector_dir, thresholds)
+    meta = {
+        "split": split,
+        "nav": _plain(cfg, "nav"),
+        "thresholds": thresholds,
+        "value_fn": factory.value_fn,
+        "detector": factory.detector,
+    }
+    return evaluate(
+        factory,
+        episodes,
+        worlds,
+        int(cfg.eval.workers),
+        run_dir,
+        stop=stop,
+        max_steps=int(cfg.eval.max_steps),
+        bootstrap=int(cfg.eval.bootstrap),
+        seed=int(_plain(cfg, "eval.seed", 0)),
+        meta=meta,
+    )

@@ -1,0 +1,135 @@
+"""D_coco: torchvision's Mask R-CNN (ResNet-50 FPN) with MS-COCO weights from a LOCAL file.
+
+Nothing is downloaded (`weights=None, weights_backbone=None`); `weights_path` must hold the state dict
+of `maskrcnn_resnet50_fpn` (91 COCO categories), e.g. saved elsewhere with
+`torch.save(maskrcnn_resnet50_fpn(weights="DEFAULT").state_dict(), path)`.
+COCO category ids map to our classes; `person` scores are kept for filtering frames with people.
+Same `detect` / `scores` API as our detector (`vlv.labels.detector.Detector`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+from torchvision.models.detection import maskrcnn_resnet50_fpn
+
+from vlv.labels.detector import Detections, Instance, as_batch_tensor
+from vlv.sim.classes import NUM_CLASSES, class_index
+
+COCO_NUM_CLASSES = 91  # torchvision's COCO label space (background + 90 ids, some unused)
+COCO_TO_OURS: dict[int, int] = {
+    65: class_index("bed"),
+    62: class_index("chair"),
+    63: class_index("couch"),
+    67: class_index("dining_table"),
+    70: class_index("toilet"),
+}
+COCO_PERSON = 1
+
+
+def map_coco_output(out: Mapping[str, torch.Tensor], mask_threshold: float = 0.5,
+                    score_threshold: float = 0.0) -> tuple[np.ndarray, list[Instance], float]:
+    """One image's Mask R-CNN output (`labels`, `scores`, `masks` (N,1,H,W)) -> our class scores (5,)
+    (max over detections of the class, 0 if none), instances `(class, score, bool mask)` and the person
+    score."""
+    labels = out["labels"].cpu().numpy().astype(np.int64)
+    scores = out["scores"].cpu().numpy().astype(np.float32)
+    masks = out["masks"].cpu().numpy() if "masks" in out else None
+    cls_scores = np.zeros(NUM_CLASSES, np.float32)
+    insts: list[Instance] = []
+    person = 0.0
+    for i, (lab, s) in enumerate(zip(labels, scores, strict=True)):
+        if lab == COCO_PERSON:
+            person = max(person, float(s))
+        c = COCO_TO_OURS.get(int(lab))
+        if c is None or s < score_threshold:
+            continue
+        cls_scores[c] = max(cls_scores[c], float(s))
+        if masks is not None:
+            insts.append((c, float(s), masks[i, 0] >= mask_threshold))
+    insts.sort(key=lambda inst: -inst[1])
+    return cls_scores, insts, person
+
+
+def load_maskrcnn(weights_path: str | Path, min_size: int = 800, max_size: int = 1333) -> nn.Module:
+    """Mask R-CNN with the COCO state dict at `weights_path` (clear errors for a missing/wrong file)."""
+    path = Path(weights_path)
+    if not path.is_file():
+        raise FileNotFoundError(f"COCO Mask R-CNN weights not found: {path} (set detector.weights_path)")
+    model = maskrcnn_resnet50_fpn(weights=None, weights_backbone=None, num_classes=COCO_NUM_CLASSES,
+                                  min_size=min_size, max_size=max_size)
+    state = torch.load(path, map_location="cpu", weights_only=True)
+    if isinstance(state, dict) and isinstance(state.get("model"), dict):
+        state = state["model"]
+    if not isinstance(state, dict):
+        raise ValueError(f"{path} does not hold a state dict (got {type(state).__name__})")
+    own = model.state_dict()
+    missing = [k for k in own if k not in state]
+    unexpected = [k for k in state if k not in own]
+    if missing or unexpected:
+        raise ValueError(f"{path} is not a maskrcnn_resnet50_fpn state dict: missing keys {missing[:3]}, "
+                         f"unexpected keys {unexpected[:3]}")
+    for k, v in own.items():
+        if tuple(state[k].shape) != tuple(v.shape):
+            raise ValueError(f"{path}: key {k!r} has shape {tuple(state[k].shape)}, "
+                             f"expected {tuple(v.shape)}")
+    model.load_state_dict(state)
+    return model.eval()
+
+
+class CocoDetector(nn.Module):
+    """`detect(rgb) -> Detections` / `scores(rgb) -> (B, 5)` with COCO Mask R-CNN."""
+
+    def __init__(self, weights_path: str | Path, min_size: int = 800, max_size: int = 1333,
+                 batch_size: int = 4, mask_threshold: float = 0.5, score_threshold: float = 0.05) -> None:
+        super().__init__()
+        self.model = load_maskrcnn(weights_path, min_size, max_size)
+        self.model.roi_heads.score_thresh = float(score_threshold)
+        self.batch_size, self.mask_threshold = int(batch_size), float(mask_threshold)
+
+    @property
+    def device(self) -> torch.device:
+        return next(self.model.parameters()).device
+
+    @torch.no_grad()
+    def detect(self, rgb: np.ndarray | torch.Tensor) -> Detections:
+        x = as_batch_tensor(rgb)
+        scores, masks, person = [], [], []
+        for i in range(0, len(x), self.batch_size):
+            imgs = [im.to(self.device).float() / 255.0 for im in x[i : i + self.batch_size]]
+            for out in self.model(imgs):
+                s, m, p = map_coco_output(out, self.mask_threshold)
+                scores.append(s)
+                masks.append(m)
+                person.append(p)
+        s = np.stack(scores) if scores else np.zeros((0, NUM_CLASSES), np.float32)
+        return Detections(scores=s.astype(np.float32), masks=masks, person=np.asarray(person, np.float32))
+
+    def scores(self, rgb: np.ndarray | torch.Tensor) -> np.ndarray:
+        return self.detect(rgb).scores
+
+
+def build_detector(cfg: Mapping[str, Any], checkpoint: str | Path | None = None) -> Any:
+    """The detector a `detector` config names: `ours` loads `checkpoint` (from `train_detector`),
+    `coco_maskrcnn` loads `cfg.weights_path`."""
+    from vlv.labels.detector import load_detector
+
+    name = cfg.get("name")
+    if name == "ours":
+        if checkpoint is None:
+            raise ValueError("detector=ours needs the checkpoint written by train_detector")
+        return load_detector(checkpoint)
+    if name == "coco_maskrcnn":
+        if not cfg.get("weights_path"):
+            raise ValueError("detector=coco_maskrcnn needs detector.weights_path (a local COCO state dict)")
+        return CocoDetector(
+            cfg["weights_path"], int(cfg.get("min_size", 800)), int(cfg.get("max_size", 1333)),
+            int(cfg.get("batch_size", 4)), float(cfg.get("mask_threshold", 0.5)),
+            float(cfg.get("score_threshold", 0.05)),
+        )
+    raise ValueError(f"unknown detector {name!r}; choose 'ours' or 'coco_maskrcnn'")

@@ -1,0 +1,156 @@
+"""Detector training and evaluation sets rendered from the simulator, and `evaluate_detector`.
+
+Views are taken from random navigable poses; with probability `look_at_prob` the pose is instead chosen
+0.6-4 m from a random target instance and turned towards it (with noise), so that every class is seen
+often enough. Labels are the simulator's true masks mapped to 0 (other) / 1..5 (targets).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import torch
+from torchmetrics.functional.classification import binary_average_precision
+from tqdm.auto import tqdm
+
+from vlv.labels.detector import seg_to_labels
+from vlv.sim.agent import Pose
+from vlv.sim.classes import NUM_CLASSES, TARGET_CLASSES
+from vlv.sim.house import House
+from vlv.sim.world import MIN_VISIBLE_PIXELS, World
+
+LOOK_RANGE = (0.6, 4.0)  # metres from the looked-at object's centre
+YAW_NOISE = 0.3          # radians (std) around the direction to the object
+
+
+def sample_view_pose(world: World, rng: np.random.Generator, look_at_prob: float) -> Pose:
+    """A navigable pose, biased (with probability `look_at_prob`) to face a target instance."""
+    targets = [o for o in world.house.objects if o.category in TARGET_CLASSES]
+    if targets and rng.random() < look_at_prob:
+        obj = targets[int(rng.integers(len(targets)))]
+        cx, cy = obj.footprint[0], obj.footprint[1]
+        for _ in range(60):
+            x, y = world.grid.sample_navigable(rng)
+            if LOOK_RANGE[0] <= math.hypot(cx - x, cy - y) <= LOOK_RANGE[1]:
+                yaw = math.atan2(cy - y, cx - x) + rng.normal(0.0, YAW_NOISE)
+                return Pose(x, y, yaw)
+    x, y = world.grid.sample_navigable(rng)
+    return Pose(x, y, float(rng.uniform(-math.pi, math.pi)))
+
+
+def render_views(
+    houses: Sequence[House],
+    n_images: int,
+    image_size: int,
+    seed: int = 0,
+    look_at_prob: float = 0.7,
+    renderer: str = "tiny",
+    progress: bool = True,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Render `n_images` views spread evenly over `houses`: rgb uint8 (N,H,W,3), labels uint8 (N,H,W)."""
+    if not houses:
+        raise ValueError("render_views needs at least one house")
+    if n_images < 1:
+        raise ValueError(f"n_images must be >= 1, got {n_images}")
+    rng = np.random.default_rng(seed)
+    per_house = np.full(len(houses), n_images // len(houses))
+    per_house[: n_images % len(houses)] += 1
+    rgb = np.zeros((n_images, image_size, image_size, 3), np.uint8)
+    lab = np.zeros((n_images, image_size, image_size), np.uint8)
+    bar = tqdm(total=n_images, desc="render detector views", disable=not progress, leave=False)
+    i = 0
+    for house, n in zip(houses, per_house, strict=True):
+        if n == 0:
+            continue
+        with World(house, img_size=image_size, renderer=renderer) as world:
+            for _ in range(int(n)):
+                frame = world.observe(sample_view_pose(world, rng, look_at_prob))
+                rgb[i], lab[i] = frame.rgb[..., :3], seg_to_labels(frame.seg)
+                i += 1
+                bar.update(1)
+    bar.close()
+    return rgb, lab
+
+
+def render_detector_set(
+    world_seed: int,
+    split: str,
+    n_houses: int,
+    n_images: int,
+    image_size: int,
+    seed: int = 0,
+    look_at_prob: float = 0.7,
+    renderer: str = "tiny",
+    progress: bool = True,
+) -> tuple[np.ndarray, np.ndarray]:
+    """`render_views` over the first `n_houses` houses of `split` ("train" / "test") of `world_seed`."""
+    from vlv.sim.splits import make_split
+
+    houses = make_split(world_seed, split, n_houses)
+    return render_views(houses, n_images, image_size, seed, look_at_prob, renderer, progress)
+
+
+def present_classes(labels: np.ndarray, min_pixels: float = MIN_VISIBLE_PIXELS) -> np.ndarray:
+    """bool (N, 5): class c covers at least `min_pixels` (a fraction if < 1) of each label image."""
+    n, h, w = labels.shape
+    need = max(1, round(min_pixels * h * w)) if min_pixels < 1 else int(min_pixels)
+    counts = np.stack([(labels == c + 1).reshape(n, -1).sum(1) for c in range(NUM_CLASSES)], 1)
+    return counts >= need
+
+
+def score_detector(detector: Any, rgb: np.ndarray, labels: np.ndarray,
+                   score_threshold: float = 0.5) -> dict[str, Any]:
+    """Per class image-level AP, precision/recall at `score_threshold` and pixel IoU of the instance masks."""
+    det = detector.detect(rgb)
+    present = present_classes(labels)
+    per_class: dict[str, dict[str, float | int | None]] = {}
+    for c, cls in enumerate(TARGET_CLASSES):
+        s, t = det.scores[:, c], present[:, c]
+        ap = (float(binary_average_precision(torch.from_numpy(s), torch.from_numpy(t.astype(np.int64))))
+              if t.any() else None)
+        pred = s >= score_threshold
+        tp = int((pred & t).sum())
+        pix_pred = np.zeros(labels.shape, bool)
+        for b, insts in enumerate(det.masks):
+            for k, _score, mask in insts:
+                if k == c:
+                    pix_pred[b] |= mask
+        pix_true = labels == c + 1
+        union = int((pix_pred | pix_true).sum())
+        per_class[cls] = {
+            "ap": ap,
+            "precision": tp / max(int(pred.sum()), 1),
+            "recall": tp / max(int(t.sum()), 1) if t.any() else None,
+            "iou": int((pix_pred & pix_true).sum()) / union if union else None,
+            "positives": int(t.sum()),
+        }
+    aps = [v["ap"] for v in per_class.values() if v["ap"] is not None]
+    ious = [v["iou"] for v in per_class.values() if v["iou"] is not None]
+    return {
+        "n_images": len(rgb),
+        "per_class": per_class,
+        "mAP": float(np.mean(aps)) if aps else None,
+        "mIoU": float(np.mean(ious)) if ious else None,
+        "score_threshold": score_threshold,
+    }
+
+
+def evaluate_detector(
+    detector: Any,
+    world_seed: int,
+    n_images: int,
+    n_houses: int | None = None,
+    image_size: int = 64,
+    seed: int = 12345,
+    look_at_prob: float = 0.7,
+    renderer: str = "tiny",
+) -> dict[str, Any]:
+    """Render `n_images` held-out views of E_test houses and score the detector on them."""
+    rgb, lab = render_detector_set(world_seed, "test", n_houses, n_images, image_size, seed,
+                                   look_at_prob, renderer)
+    out = score_detector(detector, rgb, lab)
+    out.update(world_seed=world_seed, split="test", image_size=image_size)
+    return out

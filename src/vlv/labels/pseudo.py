@@ -1,0 +1,157 @@
+"""Pseudo-labelling a frame store: a_hat = psi(I_t, I_t+1) on the front view, r^c(I) from a reward source.
+
+Writes `<out_dir>/<video>.npz` (`action` (T-1,) int64, `action_conf` (T-1,) float32, `reward` (T, 5)
+float32, `det_score` (T, 5) float32, all zeros where no detector was given) atomically, and
+`<out_dir>/summary.json`: the predicted action distribution, the reward rate per class and, where the
+store has the ground truth, psi's accuracy against the true actions and the agreement between the
+detector's rewards and the `true_detections` rewards. `vlv.data.datasets.QuadrupleDataset` reads these.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from vlv.labels.inverse import load_inverse, predict_actions
+from vlv.labels.rewards import compute_rewards, detector_scores, reward_settings, top_fraction, true_labels
+from vlv.sim.classes import ACTIONS, NUM_CLASSES, NUM_MOVE_ACTIONS, TARGET_CLASSES
+
+MOVES = ACTIONS[:NUM_MOVE_ACTIONS]
+
+
+def _atomic_savez(path: Path, **arrays: np.ndarray) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.savez(f, **arrays)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _atomic_json(path: Path, obj: Any) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(obj, indent=2))
+    os.replace(tmp, path)
+
+
+def _true_actions(store: Any, name: str, length: int) -> np.ndarray | None:
+    a = store.meta(name).get("action")
+    if a is None:
+        return None
+    a = np.asarray(a).astype(np.int64)
+    if a.shape != (length - 1,):
+        raise ValueError(f"video {name!r}: true actions have shape {a.shape}, expected ({length - 1},)")
+    return a
+
+
+def _agreement(pred: dict[str, np.ndarray], truth: dict[str, np.ndarray]) -> dict[str, dict[str, float]]:
+    """Per class agreement, precision and recall of `pred` rewards against `truth` rewards."""
+    p = np.concatenate([pred[n] for n in truth]) > 0.5
+    t = np.concatenate([truth[n] for n in truth]) > 0.5
+    out = {}
+    for c, cls in enumerate(TARGET_CLASSES):
+        tp = float((p[:, c] & t[:, c]).sum())
+        out[cls] = {
+            "agreement": float((p[:, c] == t[:, c]).mean()),
+            "precision": tp / max(float(p[:, c].sum()), 1.0),
+            "recall": tp / max(float(t[:, c].sum()), 1.0),
+        }
+    return out
+
+
+def pseudo_label(
+    store: Any,
+    inverse_ckpt: str | Path | None,
+    reward_cfg: str | Mapping[str, Any],
+    detector: Any,
+    out_dir: str | Path,
+    true_actions: bool = False,
+    batch_size: int = 256,
+    progress: bool = True,
+) -> Path:
+    """Label every consecutive pair and every frame of `store`; returns `out_dir`.
+
+    `true_actions=True` copies the stored true actions (confidence 1) instead of running psi and raises a
+    ValueError on a store without them; `inverse_ckpt` may then be None.
+    """
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    rcfg = reward_settings(reward_cfg)
+    videos = list(store.videos)
+    if not videos:
+        raise ValueError(f"frame store {getattr(store, 'root', store)} has no videos to label")
+    model = None
+    if not true_actions:
+        if inverse_ckpt is None:
+            raise ValueError("pseudo_label needs inverse_ckpt unless true_actions=True")
+        model = load_inverse(inverse_ckpt)
+
+    actions: dict[str, np.ndarray] = {}
+    confs: dict[str, np.ndarray] = {}
+    truth: dict[str, np.ndarray] = {}
+    for v in tqdm(videos, desc="pseudo-label actions", disable=not progress):
+        known = _true_actions(store, v.name, v.length)
+        if known is not None and (known >= 0).all() and v.length > 1:
+            truth[v.name] = known
+        if true_actions:
+            if known is None or (known < 0).any():
+                raise ValueError(f"true_actions=True but video {v.name!r} has no (or unknown) true actions")
+            actions[v.name], confs[v.name] = known, np.ones(v.length - 1, np.float32)
+            continue
+        front = store.frames(v.name)[:, 0]
+        a, c = np.zeros(0, np.int64), np.zeros(0, np.float32)
+        for i in range(0, v.length - 1, batch_size):  # chunks keep memory flat on long videos
+            j = min(i + batch_size, v.length - 1)
+            obs, nxt = np.asarray(front[i:j]), np.asarray(front[i + 1 : j + 1])
+            ai, ci = predict_actions(model, obs, nxt, batch_size)
+            a, c = np.concatenate([a, ai]), np.concatenate([c, ci])
+        actions[v.name], confs[v.name] = a, c
+
+    scores = detector_scores(store, detector, rcfg["views"], progress) if detector is not None else None
+    rewards = compute_rewards(rcfg, store, detector, scores=scores, progress=progress)
+    for v in videos:
+        det = scores[v.name] if scores is not None else np.zeros((v.length, NUM_CLASSES), np.float32)
+        _atomic_savez(out_dir / f"{v.name}.npz", action=actions[v.name].astype(np.int64),
+                      action_conf=confs[v.name].astype(np.float32),
+                      reward=rewards[v.name].astype(np.float32), det_score=det.astype(np.float32))
+
+    all_a = np.concatenate([actions[v.name] for v in videos])
+    all_r = np.concatenate([rewards[v.name] for v in videos])
+    summary: dict[str, Any] = {
+        "videos": len(videos),
+        "frames": int(sum(v.length for v in videos)),
+        "pairs": int(len(all_a)),
+        "action_source": "true" if true_actions else "psi",
+        "reward": rcfg,
+        "detector": type(detector).__name__ if detector is not None else None,
+        "action_distribution": {m: float((all_a == i).mean()) if len(all_a) else 0.0
+                                for i, m in enumerate(MOVES)},
+        "reward_rate": dict(zip(TARGET_CLASSES, all_r.mean(0).tolist(), strict=True)),
+    }
+    if truth and not true_actions:
+        p = np.concatenate([actions[n] for n in truth])
+        t = np.concatenate([truth[n] for n in truth])
+        cm = np.zeros((NUM_MOVE_ACTIONS, NUM_MOVE_ACTIONS), np.int64)
+        ok = t < NUM_MOVE_ACTIONS
+        np.add.at(cm, (t[ok], p[ok]), 1)
+        summary["psi_accuracy"] = float((p[ok] == t[ok]).mean()) if ok.any() else None
+        summary["psi_confusion"] = cm.tolist()  # rows: true action, columns: predicted
+    if scores is not None:
+        try:
+            visible = true_labels(store, "true_detections")
+        except ValueError:
+            visible = None
+        if visible is not None:
+            det_rewards = top_fraction(scores, rcfg["quantile"])
+            summary["detector_vs_true_detections"] = _agreement(det_rewards, visible)
+    _atomic_json(out_dir / "summary.json", summary)
+    return out_dir

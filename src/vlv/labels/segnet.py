@@ -1,0 +1,73 @@
+"""Semantic segmentation networks for our detector: per pixel logits over 6 classes (0 = other, 1..5 =
+target classes, the simulator's segmentation ids of `vlv.sim.classes`).
+
+- `unet`: a small U-Net of our own made of torchvision `BasicBlock`s (fast on a CPU at 48-96 px);
+- `lraspp`: torchvision's `lraspp_mobilenet_v3_large` (random init, no download).
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+from torch.nn import functional as F
+from torchvision.models.resnet import BasicBlock
+from torchvision.models.segmentation import lraspp_mobilenet_v3_large
+
+from vlv.sim.classes import NUM_CLASSES
+
+NUM_SEG_CLASSES = NUM_CLASSES + 1  # background/other + the five targets
+ARCHS = ("unet", "lraspp")
+
+
+def _stage(in_ch: int, out_ch: int, stride: int) -> nn.Sequential:
+    down = None
+    if stride != 1 or in_ch != out_ch:
+        down = nn.Sequential(nn.Conv2d(in_ch, out_ch, 1, stride=stride, bias=False), nn.BatchNorm2d(out_ch))
+    return nn.Sequential(BasicBlock(in_ch, out_ch, stride, down), BasicBlock(out_ch, out_ch))
+
+
+class SmallUNet(nn.Module):
+    """Encoder of `depth` residual stages (each halves the resolution, doubles the channels), a decoder
+    that upsamples and merges the skip connections; full-resolution logits (B, classes, H, W)."""
+
+    def __init__(self, width: int = 16, depth: int = 3, num_classes: int = NUM_SEG_CLASSES) -> None:
+        super().__init__()
+        if depth < 1:
+            raise ValueError(f"detector depth must be >= 1, got {depth}")
+        self.stem = nn.Sequential(nn.Conv2d(3, width, 3, padding=1, bias=False), nn.BatchNorm2d(width),
+                                  nn.ReLU(inplace=True))
+        chans = [width * 2**i for i in range(depth + 1)]
+        self.down = nn.ModuleList(_stage(chans[i], chans[i + 1], 2) for i in range(depth))
+        self.up = nn.ModuleList(_stage(chans[i + 1] + chans[i], chans[i], 1) for i in reversed(range(depth)))
+        self.classifier = nn.Conv2d(width, num_classes, 1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        skips = [self.stem(x)]
+        for d in self.down:
+            skips.append(d(skips[-1]))
+        y = skips.pop()
+        for u in self.up:
+            s = skips.pop()
+            y = F.interpolate(y, size=s.shape[-2:], mode="bilinear", align_corners=False)
+            y = u(torch.cat([y, s], 1))
+        return self.classifier(y)
+
+
+class LRASPP(nn.Module):
+    """torchvision's LR-ASPP MobileNetV3-Large, returning the `out` logits only."""
+
+    def __init__(self, num_classes: int = NUM_SEG_CLASSES) -> None:
+        super().__init__()
+        self.net = lraspp_mobilenet_v3_large(weights=None, weights_backbone=None, num_classes=num_classes)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.net(x)["out"]
+
+
+def build_segnet(arch: str = "unet", width: int = 16, depth: int = 3) -> nn.Module:
+    """A segmentation network by name (`unet` or `lraspp`)."""
+    if arch == "unet":
+        return SmallUNet(width, depth)
+    if arch == "lraspp":
+        return LRASPP()
+    raise ValueError(f"unknown detector arch {arch!r}; choose one of {ARCHS}")

@@ -1,0 +1,10 @@
+"""Value learners (paper: "Value Learning via Off-policy Q-Learning" and its baselines).
+
+`dqn` (Double DQN), `td0` and `mc` (policy evaluation), `strong` and `strong_vlv` (strong supervision),
+`bc` (behaviour cloning, BCO(0)), and the branching experiment. `load_value_function` gives the
+navigation policy f(I, c) = max_a Q(I, a, c).
+"""
+
+from vlv.learn.value_fn import ValueFunction, load_value_function
+
+__all__ = ["ValueFunction", "load_value_function"]

@@ -1,0 +1,139 @@
+"""What every value learner shares: the Q/V network and its target copy, Adam, target syncing,
+the value-function API (`values`, `all_values`) and a tag in the checkpoint naming the learner.
+
+Subclasses (`DQNLearner`, `TD0Learner`, `MCLearner`, `StrongLearner`, `StrongVLVLearner`) only
+write `training_step`. The network outputs (B, n_actions, 5); `n_actions=1` is a state-value net.
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+import lightning.pytorch as pl
+import torch
+from torch.nn import functional as F
+
+from vlv.learn.nets import QNet
+from vlv.sim.classes import NUM_CLASSES, NUM_MOVE_ACTIONS
+
+LOSSES = ("mse", "huber")
+
+
+def regression_loss(pred: torch.Tensor, target: torch.Tensor, kind: str) -> torch.Tensor:
+    """Mean squared error (the paper) or Huber loss over every element."""
+    if kind == "mse":
+        return F.mse_loss(pred, target)
+    if kind == "huber":
+        return F.smooth_l1_loss(pred, target)
+    raise ValueError(f"unknown loss {kind!r}; expected one of {LOSSES}")
+
+
+class ValueLearner(pl.LightningModule):
+    """Base of the value learners. `learner_name` is written into checkpoints (`load_value_function`)."""
+
+    learner_name = "base"
+    n_actions = NUM_MOVE_ACTIONS
+    uses_target = True
+
+    def __init__(
+        self,
+        arch: str = "small",
+        width: int = 16,
+        image_size: int = 64,
+        views: int = 1,
+        lr: float = 1e-4,
+        betas: tuple[float, float] = (0.9, 0.999),
+        gamma: float = 0.99,
+        target_sync: int = 1000,
+        tau: float = 0.0,
+        loss: str = "mse",
+        channels_last: bool = False,
+        pretrained_path: str | None = None,
+        **extra: Any,
+    ) -> None:
+        super().__init__()
+        if loss not in LOSSES:
+            raise ValueError(f"model.loss={loss!r} is invalid: expected one of {LOSSES}")
+        if not 0.0 <= gamma <= 1.0:
+            raise ValueError(f"model.gamma={gamma} is invalid: expected a discount in [0, 1]")
+        if not 0.0 <= tau <= 1.0:
+            raise ValueError(f"model.tau={tau} is invalid: expected 0 (hard sync) or a Polyak rate in (0, 1]")
+        if int(target_sync) < 1:
+            raise ValueError(f"model.target_sync={target_sync} is invalid: expected steps >= 1")
+        self.save_hyperparameters()
+        self.net = QNet(arch, width, image_size, views, self.n_actions, NUM_CLASSES, pretrained_path)
+        self.target_net = copy.deepcopy(self.net) if self.uses_target else None
+        if self.target_net is not None:
+            self.target_net.requires_grad_(False)
+        if channels_last:
+            self.to(memory_format=torch.channels_last)
+
+    # ---- the value-function API -------------------------------------------------------------------
+    @property
+    def views(self) -> int:
+        return int(self.hparams.views)
+
+    @property
+    def image_size(self) -> int:
+        return int(self.hparams.image_size)
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        """uint8 (B, 3V, H, W) -> (B, n_actions, 5)."""
+        return self.net(images)
+
+    @torch.no_grad()
+    def all_values(self, images: torch.Tensor) -> torch.Tensor:
+        """f(I, c) = max_a Q(I, a, c) for every class: uint8 (B, 3V, H, W) -> float (B, 5), eval mode."""
+        was_training = self.training
+        self.eval()
+        v = self.net(images).amax(dim=1)
+        self.train(was_training)
+        return v.float()
+
+    @torch.no_grad()
+    def values(self, images: torch.Tensor, classes: torch.Tensor) -> torch.Tensor:
+        """f(I, c) for one class per image: (B, 3V, H, W) uint8, (B,) long -> (B,)."""
+        classes = torch.as_tensor(classes, dtype=torch.long)
+        if classes.ndim != 1 or classes.shape[0] != images.shape[0]:
+            raise ValueError(f"classes must be (B,) with B={images.shape[0]}, got {tuple(classes.shape)}")
+        if classes.numel() and (int(classes.min()) < 0 or int(classes.max()) >= NUM_CLASSES):
+            raise ValueError(f"class indices must be in [0, {NUM_CLASSES}), got {classes.tolist()}")
+        v = self.all_values(images)
+        return v.gather(1, classes.to(v.device).view(-1, 1)).squeeze(1)
+
+    # ---- training plumbing --------------------------------------------------------------------------
+    def configure_optimizers(self) -> torch.optim.Optimizer:
+        return torch.optim.Adam(self.net.parameters(), lr=float(self.hparams.lr),
+                                betas=tuple(self.hparams.betas))
+
+    @torch.no_grad()
+    def sync_target(self) -> None:
+        """Polyak-average (tau > 0) or hard-copy (every `target_sync` steps) the online net into the target."""
+        if self.target_net is None:
+            return
+        tau = float(self.hparams.tau)
+        if tau > 0:
+            for p_t, p in zip(self.target_net.parameters(), self.net.parameters(), strict=True):
+                p_t.lerp_(p, tau)
+            for b_t, b in zip(self.target_net.buffers(), self.net.buffers(), strict=True):
+                b_t.copy_(b)
+        elif self.global_step % int(self.hparams.target_sync) == 0:
+            self.target_net.load_state_dict(self.net.state_dict())
+
+    def on_train_batch_end(self, outputs: Any, batch: Any, batch_idx: int) -> None:
+        self.sync_target()
+
+    def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        checkpoint["vlv_learner"] = self.learner_name
+
+    def log_q(self, prefix: str, q: torch.Tensor, batch_size: int) -> None:
+        """Mean and max of predicted values (a sign of divergence when they leave [0, 1])."""
+        self.log(f"{prefix}/q_mean", q.mean(), batch_size=batch_size)
+        self.log(f"{prefix}/q_max", q.max(), batch_size=batch_size)
+
+
+def taken(q: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+    """Q(I, a_t, c) for every class: q (B, A, C), action (B,) -> (B, C)."""
+    b, _, c = q.shape
+    return q.gather(1, action.long().view(b, 1, 1).expand(b, 1, c)).squeeze(1)

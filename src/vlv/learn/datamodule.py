@@ -1,0 +1,133 @@
+"""Data for the value learners: quadruple datasets held in memory, Monte Carlo returns, loaders.
+
+Every dataset here yields the same dict items as `vlv.data.datasets.QuadrupleDataset`:
+`obs` uint8 (C, H, W), `action` int64 in {FORWARD, LEFT, RIGHT}, `next_obs` uint8 (C, H, W),
+`reward` float32 (5,) = r^c(next_obs), plus `video` and `t` (int64) that locate the transition.
+`VideoQuadruples` keeps each video's frames once (obs and next_obs are views into them).
+
+Loaders sample with replacement for exactly `steps * batch_size` items, so one "epoch" is the whole
+run and `max_steps` ends it; a run resumed from `last.ckpt` keeps its global step.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import torch
+from torch.utils.data import DataLoader, Dataset, RandomSampler
+
+from vlv.learn.policy_eval import mc_returns
+from vlv.sim.classes import NUM_CLASSES, NUM_MOVE_ACTIONS
+
+
+def _chw(frames: np.ndarray | torch.Tensor) -> torch.Tensor:
+    """uint8 (T, C, H, W), (T, H, W, 3) or (T, V, H, W, 3) -> uint8 tensor (T, 3V, H, W)."""
+    x = torch.as_tensor(np.asarray(frames))
+    if x.dtype != torch.uint8:
+        raise ValueError(f"frames must be uint8, got {x.dtype}")
+    if x.ndim == 5 and x.shape[-1] == 3:                      # (T, V, H, W, 3): views on channels
+        t, v, h, w, _ = x.shape
+        return x.permute(0, 1, 4, 2, 3).reshape(t, 3 * v, h, w).contiguous()
+    if x.ndim == 4 and x.shape[-1] == 3 and x.shape[1] != 3:  # (T, H, W, 3)
+        return x.permute(0, 3, 1, 2).contiguous()
+    if x.ndim == 4 and x.shape[1] % 3 == 0:
+        return x.contiguous()
+    raise ValueError(f"frames must be (T,C,H,W), (T,H,W,3) or (T,V,H,W,3) uint8, got {tuple(x.shape)}")
+
+
+class VideoQuadruples(Dataset):
+    """All consecutive-frame quadruples of a list of videos, in memory.
+
+    frames[i]: (T_i, ...) uint8 (see `_chw`); actions[i]: (T_i - 1,) ints in [0, 3); rewards[i]: (T_i, 5)
+    reward of each frame. `gamma` set: items also carry `return` (5,), the Monte Carlo return.
+    `extra[key][i]`: per-frame arrays (T_i, ...) added to items by the transition's first frame
+    (e.g. `dist_next` (T, 3, 5) for the strong learner).
+    """
+
+    def __init__(
+        self,
+        frames: Sequence[Any],
+        actions: Sequence[Any],
+        rewards: Sequence[Any],
+        gamma: float | None = None,
+        extra: Mapping[str, Sequence[Any]] | None = None,
+    ) -> None:
+        if not (len(frames) == len(actions) == len(rewards)):
+            raise ValueError(f"frames, actions and rewards list different numbers of videos: "
+                             f"{len(frames)}, {len(actions)}, {len(rewards)}")
+        self.frames = [_chw(f) for f in frames]
+        self.actions, self.rewards, self.returns = [], [], []
+        for i, (f, a, r) in enumerate(zip(self.frames, actions, rewards, strict=True)):
+            a = torch.as_tensor(np.asarray(a), dtype=torch.long)
+            r = torch.as_tensor(np.asarray(r, dtype=np.float32))
+            if a.shape != (len(f) - 1,):
+                raise ValueError(f"video {i}: actions must be ({len(f) - 1},), got {tuple(a.shape)}")
+            if len(a) and (int(a.min()) < 0 or int(a.max()) >= NUM_MOVE_ACTIONS):
+                raise ValueError(f"video {i}: actions must be in [0, {NUM_MOVE_ACTIONS}), got {a.unique().tolist()}")
+            if r.shape != (len(f), NUM_CLASSES):
+                raise ValueError(f"video {i}: rewards must be ({len(f)}, {NUM_CLASSES}), got {tuple(r.shape)}")
+            self.actions.append(a)
+            self.rewards.append(r)
+            if gamma is not None and len(f) >= 2:
+                self.returns.append(torch.from_numpy(mc_returns(r.numpy(), gamma)))
+        self.extra = {k: [torch.as_tensor(np.asarray(x)) for x in v] for k, v in (extra or {}).items()}
+        for k, v in self.extra.items():
+            if len(v) != len(self.frames):
+                raise ValueError(f"extra[{k!r}] lists {len(v)} videos, expected {len(self.frames)}")
+        self.index = [(i, t) for i, f in enumerate(self.frames) for t in range(len(f) - 1)]
+        self.gamma = gamma
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def __getitem__(self, j: int) -> dict[str, torch.Tensor]:
+        i, t = self.index[j]
+        item = {
+            "obs": self.frames[i][t], "action": self.actions[i][t], "next_obs": self.frames[i][t + 1],
+            "reward": self.rewards[i][t + 1], "video": torch.tensor(i), "t": torch.tensor(t),
+        }
+        if self.returns:
+            item["return"] = self.returns[i][t]
+        for k, v in self.extra.items():
+            item[k] = v[i][t]
+        return item
+
+
+class WithReturns(Dataset):
+    """Adds `return` (5,) to the items of a quadruple dataset from per-video reward arrays.
+
+    `rewards_of(video) -> (T, 5)` gives a video's rewards (the key is the item's `video` value).
+    """
+
+    def __init__(self, base: Dataset, rewards_of: Any, gamma: float) -> None:
+        self.base, self.rewards_of, self.gamma = base, rewards_of, float(gamma)
+        self._cache: dict[Any, torch.Tensor] = {}
+
+    def __len__(self) -> int:
+        return len(self.base)  # type: ignore[arg-type]
+
+    def __getitem__(self, j: int) -> dict[str, torch.Tensor]:
+        item = dict(self.base[j])
+        if "video" not in item or "t" not in item:
+            raise ValueError("Monte Carlo returns need items with 'video' and 't' keys")
+        key = item["video"].item() if torch.is_tensor(item["video"]) else item["video"]
+        if key not in self._cache:
+            self._cache[key] = torch.from_numpy(mc_returns(np.asarray(self.rewards_of(key)), self.gamma))
+        item["return"] = self._cache[key][int(item["t"])]
+        return item
+
+
+def make_loader(
+    dataset: Dataset, batch_size: int, steps: int, num_workers: int = 0, seed: int = 0
+) -> DataLoader:
+    """A loader drawing `steps * batch_size` items with replacement (a seeded, reproducible stream)."""
+    if len(dataset) == 0:  # type: ignore[arg-type]
+        raise ValueError("the learner's dataset is empty: no quadruples to train on")
+    if batch_size < 1 or steps < 1:
+        raise ValueError(f"batch_size and steps must be >= 1, got {batch_size} and {steps}")
+    g = torch.Generator().manual_seed(int(seed))
+    sampler = RandomSampler(dataset, replacement=True, num_samples=int(steps) * int(batch_size), generator=g)
+    return DataLoader(dataset, batch_size=int(batch_size), sampler=sampler, num_workers=int(num_workers),
+                      persistent_workers=num_workers > 0, drop_last=True)

@@ -1,0 +1,71 @@
+"""Double DQN on pseudo-labelled quadruples (I_t, a_t, I_t+1, r_t+1) (paper: "Value Learning via
+Off-policy Q-Learning" and Implementation Details "Q-Learning").
+
+Every quadruple is a transition of the MDP of each of the 5 classes at once (the reward vector holds
+r^c(I_t+1) for every class), so one update regresses all 5 Q(I_t, a_t, c) together. The target
+(van Hasselt et al. 2016) picks the next action with the online net and values it with the target net,
+and is clipped to [0, 1] as the paper does (rewards are 0/1, so values lie in [0, 1]):
+
+    y_c = clip(r_c + gamma * Q_target(I', argmax_a' Q_online(I', a', c), c), 0, 1)
+
+There is no terminal flag: a reward frame's target is already >= 1 and clips to 1, so Q* = gamma^k
+where k is the number of steps from I' to the nearest reward frame.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import torch
+
+from vlv.learn.base import ValueLearner, regression_loss, taken
+
+
+def double_dqn_target(
+    q_next_online: torch.Tensor, q_next_target: torch.Tensor, reward: torch.Tensor, gamma: float
+) -> torch.Tensor:
+    """y = clip(r + gamma * Q_target(I', argmax_a' Q_online(I', a')), 0, 1), per class.
+
+    q_next_online, q_next_target: (B, A, C); reward: (B, C) -> y: (B, C).
+    """
+    a_star = q_next_online.argmax(dim=1, keepdim=True)          # (B, 1, C): online net chooses
+    q_next = q_next_target.gather(1, a_star).squeeze(1)          # (B, C):    target net evaluates
+    return (reward + gamma * q_next).clamp(0.0, 1.0)
+
+
+def vanilla_dqn_target(q_next_target: torch.Tensor, reward: torch.Tensor, gamma: float) -> torch.Tensor:
+    """y = clip(r + gamma * max_a' Q_target(I', a'), 0, 1), per class (DQN, Mnih et al. 2015)."""
+    return (reward + gamma * q_next_target.amax(dim=1)).clamp(0.0, 1.0)
+
+
+class DQNLearner(ValueLearner):
+    """Q(I, a, c) by (Double) DQN. `double=False` uses the vanilla max target (for comparison)."""
+
+    learner_name = "dqn"
+
+    def __init__(self, double: bool = True, **kwargs) -> None:
+        super().__init__(double=double, **kwargs)
+
+    def q_loss(self, batch: Mapping[str, torch.Tensor], prefix: str = "train") -> torch.Tensor:
+        """The TD loss of one batch of quadruples (also used by `StrongVLVLearner`)."""
+        obs, action, next_obs = batch["obs"], batch["action"], batch["next_obs"]
+        reward = batch["reward"].float().to(self.device)            # (B, C)
+        q = self.net(obs)                                           # (B, A, C)
+        q_taken = taken(q, action)                                  # (B, C)
+        with torch.no_grad():
+            q_next_target = self.target_net(next_obs)               # (B, A, C)
+            gamma = float(self.hparams.gamma)
+            if self.hparams.double:
+                q_next_online = self.net(next_obs)                  # (B, A, C)
+                y = double_dqn_target(q_next_online, q_next_target, reward, gamma)
+            else:
+                y = vanilla_dqn_target(q_next_target, reward, gamma)
+        loss = regression_loss(q_taken, y, self.hparams.loss)
+        b = obs.shape[0]
+        self.log(f"{prefix}/loss", loss, prog_bar=True, batch_size=b)
+        self.log(f"{prefix}/td_error", (q_taken - y).abs().mean(), batch_size=b)
+        self.log_q(prefix, q.detach(), b)
+        return loss
+
+    def training_step(self, batch: Mapping[str, torch.Tensor], batch_idx: int) -> torch.Tensor:
+        return self.q_loss(batch)

@@ -1,0 +1,89 @@
+"""Build a learner from its `model` config and train it with Lightning, resumable from `last.ckpt`.
+
+    learner = build_learner(cfg.model, image_size=cfg.scale.image_size)
+    ckpt = fit_learner(learner, loader, out_dir, steps=cfg.model.steps, trainer_cfg=cfg.trainer)
+    vf = load_value_function(ckpt)
+
+`fit_learner` saves `<out_dir>/checkpoints/last.ckpt` every `ckpt_every` steps (ModelCheckpoint with
+save_last); calling it again on the same `out_dir` resumes from there and continues the global step.
+The final weights go to `<out_dir>/value.ckpt` (or `bc.ckpt`), written atomically.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import lightning.pytorch as pl
+import torch
+from lightning.pytorch.callbacks import ModelCheckpoint
+
+from vlv.learn.dqn import DQNLearner
+from vlv.learn.policy_eval import MCLearner, TD0Learner
+from vlv.learn.strong import StrongLearner, StrongVLVLearner
+
+LEARNERS: dict[str, type[pl.LightningModule]] = {
+    "dqn": DQNLearner, "td0": TD0Learner, "mc": MCLearner, "strong": StrongLearner, "strong_vlv": StrongVLVLearner,
+}
+# Model-config keys handed to the learner's constructor (the rest: name, batch_size, steps, ...).
+LEARNER_KEYS = ("arch", "width", "views", "lr", "gamma", "target_sync", "tau", "loss", "channels_last",
+                "pretrained_path", "double", "vlv_weight", "bc_horizon", "hidden", "with_stop")
+
+
+def learner_class(name: str) -> type[pl.LightningModule]:
+    """The LightningModule class of a learner name (dqn, td0, mc, strong, strong_vlv, bc)."""
+    if name == "bc":
+        from vlv.learn.bc import BCLearner
+
+        return BCLearner
+    if name not in LEARNERS:
+        raise ValueError(f"unknown model.name {name!r}; expected one of {(*LEARNERS, 'bc')}")
+    return LEARNERS[name]
+
+
+def build_learner(model_cfg: Mapping[str, Any], image_size: int) -> pl.LightningModule:
+    """An untrained learner from a `conf/model/*.yaml` config."""
+    if "name" not in model_cfg:
+        raise ValueError("model config lacks key 'name'")
+    cls = learner_class(str(model_cfg["name"]))
+    kwargs = {k: model_cfg[k] for k in LEARNER_KEYS if k in model_cfg and model_cfg[k] is not None}
+    if cls.__name__ == "BCLearner":
+        kwargs = {k: v for k, v in kwargs.items() if k in ("arch", "width", "lr", "hidden", "with_stop",
+                                                             "pretrained_path", "bc_horizon")}
+    return cls(image_size=int(image_size), **kwargs)
+
+
+def fit_learner(
+    learner: pl.LightningModule,
+    train_dataloaders: Any,
+    out_dir: str | Path,
+    steps: int,
+    trainer_cfg: Mapping[str, Any] | None = None,
+    logger: Any = None,
+    ckpt_every: int = 500,
+    resume: bool = True,
+) -> Path:
+    """Train for `steps` optimizer steps in total (resuming from `last.ckpt`); return the final checkpoint."""
+    out_dir = Path(out_dir)
+    ckpt_dir = out_dir / "checkpoints"
+    ckpt_dir.mkdir(parents=True, exist_ok=True)
+    torch.set_num_threads(min(torch.get_num_threads(), int(os.environ.get("VLV_TORCH_THREADS", 2))))
+    last = ckpt_dir / "last.ckpt"
+    targs = dict(trainer_cfg or {})
+    targs.setdefault("enable_progress_bar", True)
+    targs.setdefault("log_every_n_steps", 10)
+    if logger is None:
+        logger = pl.loggers.CSVLogger(str(out_dir), name="learner_logs", version="")
+    saver = ModelCheckpoint(dirpath=str(ckpt_dir), save_last=True, save_top_k=0,
+                            every_n_train_steps=max(1, int(ckpt_every)))
+    trainer = pl.Trainer(max_steps=int(steps), max_epochs=-1, logger=logger, callbacks=[saver],
+                         enable_model_summary=False, default_root_dir=str(out_dir), **targs)
+    trainer.fit(learner, train_dataloaders=train_dataloaders,
+                ckpt_path=str(last) if resume and last.is_file() else None)
+    name = "bc.ckpt" if getattr(learner, "learner_name", "") == "bc" else "value.ckpt"
+    tmp = out_dir / f".{name}.tmp"
+    trainer.save_checkpoint(str(tmp))
+    os.replace(tmp, out_dir / name)
+    return out_dir / name

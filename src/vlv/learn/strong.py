@@ -1,0 +1,94 @@
+"""Strong supervision (paper: "Strong Supervision Value Function"): regress ground-truth Q values
+computed from the labelled maps of the V_syn houses, alone (`strong`) or jointly with Q-learning on
+pseudo-labelled video quadruples (`strong_vlv`).
+
+Ground truth: the frame store gives `dist_next` (T, 3, 5), the geodesic distance to the nearest
+instance of each class after each move action. The true Q value is gamma^steps with
+
+    steps = ceil(max(dist_next - SUCCESS_DISTANCE, 0) / FORWARD_M)
+
+Approximation: this counts only forward steps along the geodesic (turns are free), so it is the
+optimal return of an agent that could turn in place without cost; it matches the clipped Q-learning
+fixed point (Q = 1 once the agent is within success distance). Unreachable (inf) distances give 0.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import torch
+
+from vlv.learn.base import regression_loss
+from vlv.learn.dqn import DQNLearner
+from vlv.sim.classes import FORWARD_M, SUCCESS_DISTANCE
+
+
+def strong_q_targets(dist_next: torch.Tensor, gamma: float) -> torch.Tensor:
+    """gamma ** ceil(max(d - SUCCESS_DISTANCE, 0) / FORWARD_M) elementwise; inf/nan distances -> 0.
+
+    dist_next: (B, 3, 5) metres -> (B, 3, 5) in [0, 1].
+    """
+    d = dist_next.float()
+    steps = torch.ceil((d - SUCCESS_DISTANCE).clamp(min=0.0) / FORWARD_M - 1e-6)
+    q = torch.pow(torch.tensor(float(gamma), device=d.device), steps)
+    return torch.where(torch.isfinite(d), q, torch.zeros_like(q))
+
+
+def expected_strong_value(dist: float, gamma: float) -> float:
+    """Scalar form of `strong_q_targets` (documentation and tests)."""
+    if not math.isfinite(dist):
+        return 0.0
+    return gamma ** math.ceil(max(dist - SUCCESS_DISTANCE, 0.0) / FORWARD_M - 1e-6)
+
+
+class StrongLearner(DQNLearner):
+    """Q(I, a, c) regressed on `strong_q_targets(batch["dist_next"])` for all 3 actions and 5 classes."""
+
+    learner_name = "strong"
+    uses_target = False
+
+    def strong_loss(self, batch: Mapping[str, torch.Tensor], prefix: str = "train") -> torch.Tensor:
+        if "dist_next" not in batch:
+            raise ValueError("the strong learner needs batch key 'dist_next' (B, 3, 5) from the frame store meta")
+        q = self.net(batch["obs"])                                          # (B, 3, 5)
+        y = strong_q_targets(batch["dist_next"].to(self.device), float(self.hparams.gamma))  # (B, 3, 5)
+        loss = regression_loss(q, y, self.hparams.loss)
+        b = q.shape[0]
+        self.log(f"{prefix}/strong_loss", loss, prog_bar=True, batch_size=b)
+        self.log_q(prefix, q.detach(), b)
+        return loss
+
+    def training_step(self, batch: Mapping[str, torch.Tensor], batch_idx: int) -> torch.Tensor:
+        return self.strong_loss(batch)
+
+
+class StrongVLVLearner(DQNLearner):
+    """Strong supervision plus Double-DQN on a second quadruple stream, trained jointly.
+
+    The batch is a dict `{"strong": strong-batch, "vlv": quadruple-batch}` (a Lightning
+    `CombinedLoader`, see `joint_loader`); loss = strong_loss + vlv_weight * q_loss.
+    """
+
+    learner_name = "strong_vlv"
+
+    def __init__(self, vlv_weight: float = 1.0, **kwargs: Any) -> None:
+        super().__init__(vlv_weight=vlv_weight, **kwargs)
+
+    strong_loss = StrongLearner.strong_loss
+
+    def training_step(self, batch: Mapping[str, Any], batch_idx: int) -> torch.Tensor:
+        if not isinstance(batch, Mapping) or set(batch) != {"strong", "vlv"}:
+            raise ValueError("strong_vlv needs batches {'strong': ..., 'vlv': ...} (use joint_loader)")
+        loss = self.strong_loss(batch["strong"]) + float(self.hparams.vlv_weight) * self.q_loss(batch["vlv"],
+                                                                                             "train_vlv")
+        self.log("train/loss", loss, prog_bar=True, batch_size=batch["strong"]["obs"].shape[0])
+        return loss
+
+
+def joint_loader(strong_loader: Any, vlv_loader: Any) -> Any:
+    """Both streams in one loader; each step draws one batch of each (the longer one sets the length)."""
+    from lightning.pytorch.utilities import CombinedLoader
+
+    return CombinedLoader({"strong": strong_loader, "vlv": vlv_loader}, mode="max_size_cycle")

@@ -1,0 +1,83 @@
+"""SPL / success on hand-worked episodes, bootstrap intervals, and the metrics.json schema."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vlv.evaluate.bootstrap import bootstrap_ci
+from vlv.evaluate.metrics import spl, success
+from vlv.evaluate.results import summarize
+
+
+def test_spl_hand_worked_episodes() -> None:
+    assert spl(True, 4.0, 4.0) == 1.0  # optimal path
+    assert spl(True, 4.0, 5.0) == pytest.approx(0.8)  # 5 m walked for a 4 m shortest path
+    assert spl(True, 3.0, 12.0) == pytest.approx(0.25)
+    assert spl(False, 4.0, 4.0) == 0.0  # failed: no credit however short the path
+    assert spl(True, 2.0, 1.5) == 1.0  # max(p, l) in the denominator
+    assert success(True) == 1.0 and success(False) == 0.0
+    # mean over the set (Anderson et al. 2018): (1 + 0.8 + 0 + 0.25) / 4
+    eps = [(True, 4.0, 4.0), (True, 4.0, 5.0), (False, 2.0, 9.0), (True, 3.0, 12.0)]
+    assert np.mean([spl(*e) for e in eps]) == pytest.approx(2.05 / 4)
+
+
+def test_spl_rejects_bad_lengths() -> None:
+    with pytest.raises(ValueError, match="shortest"):
+        spl(True, float("inf"), 1.0)
+    with pytest.raises(ValueError, match="path_length"):
+        spl(True, 1.0, -1.0)
+
+
+def test_bootstrap_contains_mean_narrows_and_is_deterministic() -> None:
+    rng = np.random.default_rng(3)
+    small = rng.random(20)
+    large = rng.random(2000)
+    lo, hi = bootstrap_ci(small, resamples=1000, seed=0)
+    assert lo <= small.mean() <= hi
+    lo2, hi2 = bootstrap_ci(large, resamples=1000, seed=0)
+    assert lo2 <= large.mean() <= hi2
+    assert (hi2 - lo2) < (hi - lo) / 3  # ~ 1/sqrt(n): 10x the episodes, ~1/3 the width
+    assert bootstrap_ci(small, seed=0) == bootstrap_ci(small, seed=0)
+    assert bootstrap_ci([0.5]) == (0.5, 0.5)
+    with pytest.raises(ValueError, match="no values"):
+        bootstrap_ci([])
+
+
+def _record(i: int, cls: str, diff: str, ok: bool, s: float, policy: bool = True) -> dict:
+    out = {"success": float(ok), "spl": s, "path_length": 3.0, "steps": 20, "failure_mode": "success"}
+    return {
+        "episode": i,
+        "house": 0,
+        "class": cls,
+        "difficulty": diff,
+        "start_distance": 3.0,
+        "steps": 20,
+        "oracle_stop": out,
+        "policy_stop": dict(out) if policy else None,
+    }
+
+
+def test_summarize_schema_and_groups() -> None:
+    recs = [
+        _record(0, "bed", "easy", True, 1.0),
+        _record(1, "bed", "hard", False, 0.0),
+        _record(2, "toilet", "easy", True, 0.5),
+    ]
+    m = summarize(recs, resamples=200)
+    assert set(m) >= {"summary", "by_difficulty", "by_class", "per_episode"}
+    for mode in ("oracle_stop", "policy_stop"):
+        s = m["summary"][mode]
+        assert set(s) == {"spl", "spl_ci90", "success", "success_ci90"}
+        assert s["spl"] == pytest.approx(0.5) and s["success"] == pytest.approx(2 / 3)
+        assert s["spl_ci90"][0] <= s["spl"] <= s["spl_ci90"][1]
+    assert set(m["by_difficulty"]) == {"easy", "medium", "hard"}
+    assert m["by_difficulty"]["easy"]["oracle_stop"]["spl"] == pytest.approx(0.75)
+    assert m["by_difficulty"]["medium"]["oracle_stop"]["spl"] is None  # no medium episode
+    assert m["by_class"]["bed"]["policy_stop"]["success"] == pytest.approx(0.5)
+    assert set(m["by_class"]) == {"bed", "chair", "couch", "dining_table", "toilet"}
+    assert len(m["per_episode"]) == 3
+    # a stop setting that was not measured is null
+    m2 = summarize([_record(0, "bed", "easy", True, 1.0, policy=False)], resamples=50)
+    assert m2["summary"]["policy_stop"]["spl"] is None
+    assert m2["summary"]["oracle_stop"]["spl"] == 1.0
