@@ -19,8 +19,10 @@ from vlv.sim.fixtures import two_room_house
 
 SIZE = 32            # image size of the test stores
 TRAINER = {"accelerator": "cpu", "devices": 1, "enable_progress_bar": False, "log_every_n_steps": 5}
-INVERSE_CFG = {"trunk_layers": 2, "width": 16, "conv_channels": 32, "fc_hidden": 64, "pool": 2, "lr": 2e-3,
-               "steps": 120, "batch": 32, "val_fraction": 0.25, "val_every_n_epochs": 1000, "seed": 0}
+INVERSE_CFG = {"trunk_layers": 1, "width": 8, "conv_channels": 32, "fc_hidden": 64, "pool": 2, "lr": 2e-3,
+               "steps": 120, "batch": 16, "val_fraction": 0.25, "val_every_n_epochs": 1000, "seed": 0}
+DETECTOR_CFG = {"arch": "unet", "width": 8, "depth": 3, "lr": 3e-3, "steps": 60, "batch": 16, "seed": 0,
+                "score_topk": 0.01, "mask_threshold": 0.5, "min_area": 0.005}
 
 torch.set_num_threads(2)
 
@@ -54,6 +56,23 @@ def trained_inverse() -> Path:
     from vlv.labels.inverse import train_inverse
 
     return train_inverse(interaction_store(), INVERSE_CFG, TRAINER, _tmp() / "inverse")
+
+
+@functools.cache
+def detector_views(n_images: int = 96, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Views of the two-room house biased to look at its objects: rgb (N,H,W,3), labels (N,H,W)."""
+    from vlv.labels.detector_data import render_views
+
+    return render_views([two_room_house()], n_images, SIZE, seed=seed, progress=False)
+
+
+@functools.cache
+def trained_detector() -> Path:
+    """Our detector trained on `detector_views()` (cached for the whole test session)."""
+    from vlv.labels.detector import fit_detector
+
+    rgb, lab = detector_views()
+    return fit_detector(rgb, lab, DETECTOR_CFG, _tmp() / "detector", TRAINER)
 
 
 def test_interaction_store_has_ground_truth() -> None:

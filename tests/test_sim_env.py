@@ -133,3 +133,19 @@ def test_env_from_a_split() -> None:
         *_, trunc, info = env.step(LEFT)
     assert trunc
     env.close()
+
+
+@pytest.mark.slow
+def test_sim_benchmark_prints_the_json_figures(capsys) -> None:
+    import json
+
+    from vlv.bench import sim as bench
+
+    bench.main(["--frames", "0.04", "--gen-houses", "1", "--sizes", "128"])
+    last = capsys.readouterr().out.strip().splitlines()[-1]
+    figures = json.loads(last)
+    for key in ("raw_fps_128", "env_fps_128", "env_over_raw_128", "parallel_speedup_128",
+                "gen_s_per_house", "env_mem_mb"):
+        assert key in figures and figures[key] > 0, key
+    ratio = figures["env_fps_128"] / figures["raw_fps_128"]
+    assert figures["env_over_raw_128"] == pytest.approx(ratio, rel=0.02)

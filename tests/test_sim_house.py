@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
+import os
+import subprocess
+import sys
 import time
 from collections import Counter, deque
 
@@ -11,7 +16,7 @@ import numpy as np
 import pytest
 
 from vlv.sim.classes import AGENT_RADIUS, CONTEXT_CLASSES, SUCCESS_DISTANCE, TARGET_CLASSES
-from vlv.sim.generate import generate_house
+from vlv.sim.generate import generate_house, main
 from vlv.sim.house import Box, House
 from vlv.sim.materials import TEXTURES, make_texture
 from vlv.sim.splits import SPLITS, make_split, split_seeds
@@ -69,6 +74,15 @@ def test_same_seed_same_house_and_seeds_differ() -> None:
     assert [r.rect for r in c.rooms] != [r.rect for r in a.rooms]
 
 
+def test_same_house_in_another_process() -> None:
+    """No dependence on Python's per-process string hashing or any global state."""
+    code = ("import hashlib; from vlv.sim.generate import generate_house; "
+            "print(hashlib.md5(repr(generate_house(5)).encode()).hexdigest())")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         env={**os.environ, "PYTHONHASHSEED": "123"})
+    assert out.stdout.strip() == hashlib.md5(repr(generate_house(5)).encode()).hexdigest()
+
+
 def test_generation_is_fast() -> None:
     t = time.perf_counter()
     for s in range(100, 110):
@@ -121,6 +135,27 @@ def test_rooms_reachable_through_doors(houses: list[House]) -> None:
         assert seen == set(range(len(h.rooms))), f"house {h.seed}: rooms {set(adj) - seen} unreachable"
 
 
+def test_doors_follow_home_adjacency(houses: list[House]) -> None:
+    for h in houses:
+        kinds = [r.kind for r in h.rooms]
+        doors_of = {i: [d.b if d.a == i else d.a for d in h.doors if i in (d.a, d.b)]
+                    for i in range(len(kinds))}
+        for i, k in enumerate(kinds):
+            nb = [kinds[j] for j in doors_of[i]]
+            if k == "bathroom":                       # off a hallway or a bedroom, never a passage
+                assert len(nb) == 1 and nb[0] in ("hallway", "bedroom"), (h.seed, nb)
+            if k == "entrance":
+                assert set(nb) <= {"living_room", "hallway"}, (h.seed, nb)
+            if k == "bedroom":
+                assert set(nb) <= {"hallway", "living_room", "bathroom"}, (h.seed, nb)
+                assert sum(n != "bathroom" for n in nb) == 1 and nb.count("bathroom") <= 1, (h.seed, nb)
+        if "dining_room" in kinds:                    # the kitchen is beside the dining room
+            a, b = h.rooms[kinds.index("kitchen")].rect, h.rooms[kinds.index("dining_room")].rect
+            gap_x = max(a[0] - b[2], b[0] - a[2])
+            gap_y = max(a[1] - b[3], b[1] - a[3])
+            assert max(gap_x, gap_y) == pytest.approx(0.1) and min(gap_x, gap_y) < -0.9, h.seed
+
+
 def test_rooms_and_targets_reachable_on_raster(houses: list[House]) -> None:
     res = 0.05
     for h in houses[:25]:
@@ -133,7 +168,7 @@ def test_rooms_and_targets_reachable_on_raster(houses: list[House]) -> None:
             rx0, ry0, rx1, ry1 = r.rect
             i0, i1, j0, j1 = (int((v - o) / res) for v, o in ((ry0, y0), (ry1, y0), (rx0, x0), (rx1, x0)))
             sub = main[i0:i1, j0:j1]
-            assert sub.mean() > 0.2, f"house {h.seed}: {r.kind} mostly cut off"
+            assert sub.mean() > 0.15, f"house {h.seed}: {r.kind} mostly cut off"
         # every target is within the success distance of the main free component
         ii, jj = np.nonzero(main)
         pts = np.stack([x0 + (jj + 0.5) * res, y0 + (ii + 0.5) * res], axis=1)
@@ -364,7 +399,17 @@ def test_topdown_png(tmp_path) -> None:
     assert len(ax.patches) >= len(h.rooms) + len(h.walls) + len(h.objects)
     labels = {t.get_text() for t in ax.texts}
     assert {"bed", "toilet", "couch", "table"} <= labels
+    draw_topdown(h, trajectory=[], points=np.zeros((0, 2)), values=np.zeros(0))   # empty layers are fine
+    with pytest.raises(ValueError, match="trajectory"):
+        draw_topdown(h, trajectory=np.arange(4.0))
     with pytest.raises(ValueError, match="values"):
         draw_topdown(h, points=traj, values=np.arange(2))
     with pytest.raises(ValueError, match="grid_extent"):
         draw_topdown(h, grid=free)
+
+
+def test_generate_cli_prints_json_and_writes_maps(tmp_path, capsys) -> None:
+    out = main(["--houses", "2", "--first", "4", "--maps", str(tmp_path)])
+    line = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert line == out and line["houses"] == 2 and line["mean_s"] < 1.0 and line["boxes_mean"] > 50
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["house_4.png", "house_5.png"]

@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from vlv.sim.agent import Pose, step_pose, wrap_angle
-from vlv.sim.classes import FORWARD, LEFT, RIGHT, STOP, class_index, seg_id
+from vlv.sim.agent import Pose, greedy_action, step_pose, wrap_angle
+from vlv.sim.classes import FORWARD, LEFT, RIGHT, STOP, SUCCESS_DISTANCE, class_index, seg_id
 from vlv.sim.fixtures import two_room_house
 from vlv.sim.grid import NavGrid
 from vlv.sim.scene import Scene
@@ -154,6 +154,29 @@ def test_turns_and_stop(grid: NavGrid) -> None:
         step_pose(grid, pose, 9)
 
 
+def test_greedy_action_follows_shortest_paths(grid: NavGrid) -> None:
+    goal = (7.0, 0.5)
+    field = grid.distance_field(*goal)
+    pose, moved = Pose(1.0, 0.5, 0.0), 0.0
+    for _ in range(200):
+        a = greedy_action(grid, pose, field, stop_distance=0.15)
+        if a == STOP:
+            break
+        pose, collided = step_pose(grid, pose, a)
+        assert not collided
+        moved += 0.25 if a == FORWARD else 0.0
+    assert a == STOP and math.dist((pose.x, pose.y), goal) <= 0.25
+    # through the door: within 5 % of the geodesic even on 30-degree headings
+    assert grid.geodesic((1.0, 0.5), goal) <= moved + 0.1 <= 1.05 * grid.geodesic((1.0, 0.5), goal) + 0.1
+    pose, field = Pose(7.0, 0.5, math.pi / 2), grid.class_distance(BED)
+    for _ in range(100):
+        a = greedy_action(grid, pose, field, stop_distance=SUCCESS_DISTANCE)
+        if a == STOP:
+            break
+        pose, _ = step_pose(grid, pose, a)
+    assert a == STOP and grid.reached(pose.x, pose.y, BED)
+
+
 def test_render_depth_seg_and_visibility(world: World) -> None:
     f = world.observe(Pose(3.0, 2.0, 0.0))           # through the door to the east wall (x = 8.1)
     assert f.rgb.shape == (48, 48, 3) and f.rgb.dtype == np.uint8
@@ -217,3 +240,32 @@ def test_bad_arguments() -> None:
         NavGrid.from_house(h).distance_field(-30.0, -30.0)
     with Scene(h, 32) as s, pytest.raises(ValueError, match="size"):
         s.render(1.0, 1.0, 0.0, size=-1)
+
+
+def test_show_writes_map_and_views(tmp_path) -> None:
+    from vlv.sim import show
+
+    show.main(["fixture=1", f"out={tmp_path}", "size=48"])
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert names == ["house_0_0_map.png", "house_0_0_views.png"]
+    assert all((tmp_path / n).stat().st_size > 5000 for n in names)
+    with pytest.raises(ValueError, match="colour"):
+        show.parse_args(["colour=red"])
+    with pytest.raises(ValueError, match="size"):
+        show.main(["fixture=1", f"out={tmp_path}", "size=-3"])
+
+
+def test_egl_renderer_agrees_with_tiny_or_fails_clearly() -> None:
+    from vlv.sim.egl import egl_available
+
+    h = two_room_house()
+    if not egl_available():
+        with pytest.raises(RuntimeError, match="EGL"):
+            Scene(h, 48, renderer="egl")
+        return
+    with Scene(h, 48, renderer="egl") as egl, Scene(h, 48) as tiny:
+        a, b = egl.render(3.0, 2.0, 0.0), tiny.render(3.0, 2.0, 0.0)
+    assert a.rgb.shape == b.rgb.shape == (48, 48, 3)
+    assert a.depth[24, 23:25].mean() == pytest.approx(5.1, abs=0.1)
+    assert (a.seg == b.seg).mean() > 0.95
+    assert np.abs(a.depth - b.depth).mean() < 0.2

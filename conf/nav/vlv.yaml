@@ -8,6 +8,7 @@ k: 100              # short-term goals sampled per chosen direction
 spread_deg: 7.0     # ... within +- this many degrees of it
 goal_min: 1.0       # ... between goal_min and goal_max metres from its node
 goal_max: 2.0
+goal_fallback_min: 0.5  # ... else (direction blocked within goal_min) between this and goal_min
 node_min_sep: 0.5   # no new 12-view scan within this distance (m) of an existing node
 goal_tolerance: 0.3 # the low level has reached a short-term goal within this distance (m)
 too_far_ratio: 1.5  # ... and gives up when the remaining path exceeds ratio * first estimate + 0.5 m

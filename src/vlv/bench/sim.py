@@ -2,11 +2,12 @@
 
 On one generated house: (a) bare `p.getCameraImage` (RGB + depth + segmentation, shadow=0,
 TinyRenderer) replaying the poses an env run visited, and (b) `ObjectNavEnv.step` with RGB-D
-observations, at 64 / 128 / 224 px, in 1 process and in 2 processes at once (each with its own
-scene, started together behind a barrier). Also house generation + World construction time (mean
-over several houses) and the resident memory one environment adds. The last printed line is one
-JSON object (raw_fps_128, env_fps_128, env_over_raw_128, parallel_speedup_128, gen_s_per_house,
-env_mem_mb, ...).
+observations, interleaved in blocks of 20 frames, reported per wall second and per CPU second
+(the latter less sensitive to other processes' load), at 64 / 128 / 224 px, in 1 process and in
+2 processes at once (each with its own scene, started together behind a barrier). Also house
+generation + World construction time (mean over several houses) and the resident memory one
+environment adds. The last printed line is one JSON object (raw_fps_128, env_fps_128,
+env_over_raw_128, parallel_speedup_128, gen_s_per_house, env_mem_mb, ...).
 """
 
 from __future__ import annotations
@@ -52,48 +53,44 @@ def bench_house(seed: int) -> House:
     return generate_house(seed)
 
 
-def run_env(house: House, size: int, n: int, seed: int) -> tuple[float, list[Pose]]:
-    """Seconds for n env steps with random moves (resets on episode end), and the poses rendered."""
+def run_pair(house: House, size: int, n: int, seed: int, block: int = 20) -> dict[str, float]:
+    """Wall and CPU seconds of n env steps (random moves) and of n bare getCameraImage calls that
+    replay the same poses, interleaved in blocks so that load changes hit both alike."""
     env = ObjectNavEnv(houses=[house], img_size=size, max_steps=10 ** 9)
     env.reset(seed=seed)
-    rng = np.random.default_rng(seed)
-    actions = rng.choice([FORWARD, LEFT, RIGHT], size=n, p=ACTION_P)
-    poses = []
-    t0 = time.perf_counter()
-    for a in actions:
-        _, _, term, trunc, _ = env.step(int(a))
-        poses.append(env.pose)
-        if term or trunc:
-            env.reset()
-    dt = time.perf_counter() - t0
-    env.close()
-    return dt, poses
-
-
-def run_raw(house: House, size: int, poses: list[Pose]) -> float:
-    """Seconds for bare getCameraImage calls at the given poses (view matrices precomputed)."""
     scene = Scene(house, size)
-    cid = scene.client
-    proj = scene.projection(size, HFOV_DEG)
-    views = [p.computeViewMatrix(*camera_vectors(q.x, q.y, q.yaw, CAMERA_HEIGHT, 0.0, 0.0),
-                                 physicsClientId=cid) for q in poses]
-    t0 = time.perf_counter()
-    for v in views:
-        p.getCameraImage(size, size, v, proj, shadow=0, renderer=p.ER_TINY_RENDERER,
-                         physicsClientId=cid, **_LIGHT)
-    dt = time.perf_counter() - t0
+    cid, proj = scene.client, scene.projection(size, HFOV_DEG)
+    actions = np.random.default_rng(seed).choice([FORWARD, LEFT, RIGHT], size=n, p=ACTION_P)
+    tot = {"env": 0.0, "env_cpu": 0.0, "raw": 0.0, "raw_cpu": 0.0}
+    for start in range(0, n, block):
+        poses: list[Pose] = []
+        w0, c0 = time.perf_counter(), time.process_time()
+        for a in actions[start:start + block]:
+            _, _, term, trunc, _ = env.step(int(a))
+            poses.append(env.pose)
+            if term or trunc:
+                env.reset()
+        tot["env"] += time.perf_counter() - w0
+        tot["env_cpu"] += time.process_time() - c0
+        views = [p.computeViewMatrix(*camera_vectors(q.x, q.y, q.yaw, CAMERA_HEIGHT, 0.0, 0.0),
+                                     physicsClientId=cid) for q in poses]
+        w0, c0 = time.perf_counter(), time.process_time()
+        for v in views:
+            p.getCameraImage(size, size, v, proj, shadow=0, renderer=p.ER_TINY_RENDERER,
+                             physicsClientId=cid, **_LIGHT)
+        tot["raw"] += time.perf_counter() - w0
+        tot["raw_cpu"] += time.process_time() - c0
+    env.close()
     scene.close()
-    return dt
+    return tot
 
 
 def _worker(house: House, size: int, n: int, seed: int, barrier, queue) -> None:
-    """One of the parallel processes: env run, then raw replay, each started behind the barrier."""
+    """One of the parallel processes: the interleaved env / raw run, started behind the barrier."""
     ObjectNavEnv(houses=[house], img_size=size).close()       # warm imports outside the timing
     barrier.wait()
-    t_env, poses = run_env(house, size, n, seed)
-    barrier.wait()
-    t_raw = run_raw(house, size, poses)
-    queue.put((t_env, t_raw))
+    t = run_pair(house, size, n, seed)
+    queue.put((t["env"], t["raw"]))
 
 
 def run_parallel(house: House, size: int, n: int, seed: int, procs: int = 2) -> tuple[float, float]:
@@ -110,8 +107,26 @@ def run_parallel(house: House, size: int, n: int, seed: int, procs: int = 2) -> 
     return procs * n / max(r[0] for r in res), procs * n / max(r[1] for r in res)
 
 
+def _memory_worker(house: House, size: int, queue) -> None:
+    queue.put(env_memory_here(house, size))
+
+
 def env_memory(house: House, size: int = 128) -> float:
-    """MiB of resident memory one environment adds after reset and 50 steps."""
+    """MiB of resident memory one environment adds after reset and 50 steps, measured in a fresh
+    (spawned) process so that memory freed by earlier work cannot hide it."""
+    ctx = mp.get_context("spawn")
+    queue = ctx.Queue()
+    proc = ctx.Process(target=_memory_worker, args=(house, size, queue))
+    proc.start()
+    mem = queue.get(timeout=300)
+    proc.join()
+    return mem
+
+
+def env_memory_here(house: House, size: int = 128) -> float:
+    """MiB of resident memory one environment adds to this process after reset and 50 steps."""
+    import vlv.sim.world  # noqa: F401  (imports are not the environment's memory)
+
     before = rss_mb()
     env = ObjectNavEnv(houses=[house], img_size=size)
     env.reset(seed=0)
@@ -146,13 +161,14 @@ def main(argv: list[str] | None = None) -> None:
     print(f"house seed {house.seed}: {len(house.rooms)} rooms, {len(house.objects)} objects; "
           f"one env adds {mem:.1f} MiB RSS")
     out: dict[str, float] = {"env_mem_mb": round(mem, 2)}
-    run_env(house, 32, 20, 0)                                   # warm-up
+    run_pair(house, 32, 20, 0)                                  # warm-up
     for size in tqdm(args.sizes, desc="sizes"):
         n = max(int(FRAMES.get(size, 100) * args.frames), 10)
-        t_env, poses = run_env(house, size, n, args.house_seed)
-        t_raw = run_raw(house, size, poses)
+        t = run_pair(house, size, n, args.house_seed)
         env2, raw2 = run_parallel(house, size, n, args.house_seed)
-        env1, raw1 = n / t_env, n / t_raw
+        env1, raw1 = n / t["env"], n / t["raw"]
+        raw_cpu, env_cpu = n / t["raw_cpu"], n / t["env_cpu"]
+        print(f"{size:4d} px, per CPU second: raw {raw_cpu:7.1f} fps, env {env_cpu:7.1f} fps")
         print(f"{size:4d} px: raw {raw1:7.1f} fps, env {env1:7.1f} fps (env/raw {env1 / raw1:.2f}); "
               f"2 procs: raw {raw2:7.1f} fps ({raw2 / raw1:.2f}x), env {env2:7.1f} fps ({env2 / env1:.2f}x)")
         out.update({
@@ -160,6 +176,7 @@ def main(argv: list[str] | None = None) -> None:
             f"env_over_raw_{size}": round(env1 / raw1, 3), f"raw_fps_2proc_{size}": round(raw2, 1),
             f"env_fps_2proc_{size}": round(env2, 1), f"parallel_speedup_{size}": round(env2 / env1, 3),
             f"raw_parallel_speedup_{size}": round(raw2 / raw1, 3),
+            f"raw_cpu_fps_{size}": round(raw_cpu, 1), f"env_cpu_fps_{size}": round(env_cpu, 1),
         })
     gen = gen_time(args.house_seed + 1000, args.gen_houses)
     print(f"house generation + World construction: {gen:.3f} s per house (mean of {args.gen_houses})")

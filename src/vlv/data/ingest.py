@@ -183,18 +183,20 @@ def ingest_videos(video_dir: str | os.PathLike[str], out_dir: str | os.PathLike[
             else:
                 try:
                     frames, times, idx, stats = sample_video(path, image_size, sample_every_s, frame_filter)
-                    if len(frames) < min_frames:
-                        raise SkipVideo(f"only {len(frames)} frame(s) kept after filtering "
-                                        f"(dropped {stats['dropped']}); need {min_frames}")
                 except SkipVideo as e:
                     rec.update(status="skipped", reason=str(e))
                 except cv2.error as e:
                     rec.update(status="skipped", reason=f"decoder error: {e}")
                 else:
-                    info = {"file": rel, "size": rec["size"], "sha256": sha, "kept": len(frames), **stats}
-                    store.write_video(name, frames[:, None], {"time_s": times, "frame_index": idx}, info,
-                                      content_hash=key)
-                    rec.update(status="ingested", name=name, kept=len(frames), **stats)
+                    if len(frames) < min_frames:
+                        rec.update(status="skipped", kept=0, **stats,
+                                   reason=f"only {len(frames)} frame(s) kept after filtering "
+                                          f"(dropped {stats['dropped']}); need {min_frames}")
+                    else:
+                        info = {"file": rel, "size": rec["size"], "sha256": sha, "kept": len(frames), **stats}
+                        store.write_video(name, frames[:, None], {"time_s": times, "frame_index": idx}, info,
+                                          content_hash=key)
+                        rec.update(status="ingested", name=name, kept=len(frames), **stats)
             seen.add(key)
         if rec["status"] == "skipped":
             warnings.warn(f"skipping video {path}: {rec['reason']}", stacklevel=2)

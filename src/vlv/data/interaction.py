@@ -137,4 +137,5 @@ def generate_interaction(out_dir: str | os.PathLike[str], world_seed: int, n_hou
 
     run_jobs(store, _house_job, tasks, total=todo, workers=workers, desc="interaction", unit="frame",
              count=frames_of)
+    store.sort_videos()
     return store

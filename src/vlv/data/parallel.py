@@ -2,7 +2,7 @@
 
 A generator defines `job(task, emit)`, which renders the videos of one house and calls
 `emit(video_info)` after writing each video's files (`store.write_video_files`). `run_jobs` runs the
-jobs inline (`workers <= 1`) or in a spawn-context process pool, and enters every emitted video
+jobs inline (`workers <= 1`) or in a spawn-context process pool (a crashed worker raises BrokenProcessPool), and enters every emitted video
 in the store's index as it arrives (committing at most every `commit_every_s` seconds and at the
 end), so a crash loses at most the uncommitted entries and never lists a half-written video.
 """
@@ -12,6 +12,7 @@ from __future__ import annotations
 import multiprocessing as mp
 import queue as queue_mod
 import time
+from concurrent.futures import ProcessPoolExecutor
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -19,7 +20,7 @@ from tqdm.auto import tqdm
 
 from vlv.data.store import FrameStore, VideoInfo
 
-Emit = Callable[[VideoInfo], None]
+Emit = Callable[[Any], None]
 Job = Callable[[Any, Emit], None]
 
 _QUEUE: Any = None
@@ -42,10 +43,11 @@ def _run_in_worker(job: Job, task: Any) -> int:
     return n
 
 
-def run_jobs(store: FrameStore, job: Job, tasks: Sequence[Any], *, total: int, workers: int = 1,
-             desc: str = "videos", unit: str = "video", count: Callable[[VideoInfo], int] | None = None,
+def run_jobs(store: FrameStore | None, job: Job, tasks: Sequence[Any], *, total: int, workers: int = 1,
+             desc: str = "videos", unit: str = "video", count: Callable[[Any], int] | None = None,
              commit_every_s: float = 2.0) -> None:
-    """Run `job(task, emit)` for every task; each emitted video is added to `store` (see module doc).
+    """Run `job(task, emit)` for every task; each emitted video is added to `store` (see module doc;
+    with `store=None` the emitted items are only counted).
 
     `total` sizes the progress bar, which advances by `count(video)` (default 1) per video.
     """
@@ -55,8 +57,10 @@ def run_jobs(store: FrameStore, job: Job, tasks: Sequence[Any], *, total: int, w
 
     def receive(v: VideoInfo) -> None:
         nonlocal last
-        store.add(v, commit=False)
         bar.update(count(v))
+        if store is None:
+            return
+        store.add(v, commit=False)
         if time.monotonic() - last > commit_every_s:
             store.commit()
             last = time.monotonic()
@@ -69,20 +73,22 @@ def run_jobs(store: FrameStore, job: Job, tasks: Sequence[Any], *, total: int, w
         ctx = mp.get_context("spawn")
         q = ctx.Queue()
         received = 0
-        with ctx.Pool(min(workers, len(tasks)), initializer=_init_worker, initargs=(q,)) as pool:
-            results = [pool.apply_async(_run_in_worker, (job, t)) for t in tasks]
-            while not all(r.ready() for r in results):
+        with ProcessPoolExecutor(min(workers, len(tasks)), mp_context=ctx, initializer=_init_worker,
+                                 initargs=(q,)) as pool:
+            futures = [pool.submit(_run_in_worker, job, t) for t in tasks]
+            while not all(f.done() for f in futures):
                 try:
                     receive(q.get(timeout=0.2))
                     received += 1
                 except queue_mod.Empty:
                     pass
-            expected = sum(r.get() for r in results)  # re-raises a worker's exception here
+            expected = sum(f.result() for f in futures)  # re-raises a worker's exception here
             while received < expected:  # what was still in the pipe when the last job finished
                 receive(q.get(timeout=60))
                 received += 1
     finally:
-        store.commit()
+        if store is not None:
+            store.commit()
         bar.close()
 
 

@@ -88,11 +88,13 @@ def plan_action(grid: NavGrid, field: np.ndarray, pose: Pose) -> int:
 
 def run_tour(grid: NavGrid, start: Pose, goal: tuple[float, float], rng: np.random.Generator,
              noise_prob: float = 0.2, goal_radius: float = FORWARD_M, max_steps: int | None = None,
-             step: Callable[[Pose, int], tuple[Pose, bool]] | None = None) -> tuple[list[Pose], list[int], int]:
+             step: Callable[[Pose, int], tuple[Pose, bool]] | None = None,
+             ) -> tuple[list[Pose], list[int], list[bool], list[bool]]:
     """Follow greedy plans from `start` to within `goal_radius` of `goal`; with probability
     `noise_prob` per step a uniformly random move action is executed instead (then replanned).
 
-    Returns (poses (T), actions (T-1), number of random actions). `step` defaults to
+    Returns poses (T), actions (T-1), whether each action was random (T-1) and whether it
+    collided (T-1). `step` defaults to
     `vlv.sim.agent.step_pose` on `grid`. Stops at `max_steps` (default: 6 steps per forward step of
     geodesic plus 40) if the goal is not reached.
     """
@@ -105,12 +107,15 @@ def run_tour(grid: NavGrid, start: Pose, goal: tuple[float, float], rng: np.rand
         raise ValueError(f"goal {goal} is not reachable from start {tuple(start[:2])}")
     if max_steps is None:
         max_steps = int(6 * d0 / FORWARD_M) + 40
-    poses, actions, n_random = [start], [], 0
+    poses: list[Pose] = [start]
+    actions: list[int] = []
+    randoms: list[bool] = []
+    collisions: list[bool] = []
     pose = start
     while len(actions) < max_steps and planner.distance(pose) > goal_radius:
-        if rng.random() < noise_prob:
+        is_random = bool(rng.random() < noise_prob)
+        if is_random:
             a = int(rng.integers(NUM_MOVE_ACTIONS))
-            n_random += 1
         else:
             a = planner.act(pose)
         pose, collided = step(pose, a)
@@ -118,7 +123,9 @@ def run_tour(grid: NavGrid, start: Pose, goal: tuple[float, float], rng: np.rand
             planner.note_collision(pose)
         poses.append(pose)
         actions.append(a)
-    return poses, actions, n_random
+        randoms.append(is_random)
+        collisions.append(bool(collided))
+    return poses, actions, randoms, collisions
 
 
 __all__ = ["plan_action", "run_tour", "FORWARD", "LEFT", "RIGHT"]

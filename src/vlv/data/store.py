@@ -18,7 +18,8 @@ sha256 of the source file for ingested videos); `frames_sha256` is the sha256 of
 bytes, used to verify a video on resume.
 
 Meta keys (present when the source has the ground truth):
-`action` (T-1,) int8 true action between t and t+1 (-1 unknown); `collided` (T-1,) bool; `pose` (T, 3) float32 (x, y, yaw);
+`action` (T-1,) int8 true action between t and t+1 (-1 unknown); `collided` (T-1,) bool;
+`random_action` (T-1,) bool (V_syn: the action was the injected random one); `pose` (T, 3) float32 (x, y, yaw);
 `visible` (T, 5) bool (class visible in the front view's segmentation); `dist` (T, 5) float32
 geodesic metres to the nearest instance; `dist_next` (T, 3, 5) float32 the same after each move
 action; `depth` (T, H, W) float16 (interaction data only). For 4-view tours the views are front,
@@ -47,7 +48,7 @@ import numpy as np
 FORMAT_VERSION = 1
 INDEX_NAME = "index.json"
 VIDEO_DIR = "videos"
-TRANSITION_KEYS = frozenset({"action", "collided"})  # meta arrays with one entry per transition (T-1)
+TRANSITION_KEYS = frozenset({"action", "collided", "random_action"})  # meta arrays with one entry per transition (T-1)
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.\-]{0,199}$")
 
 
@@ -274,6 +275,14 @@ class FrameStore:
         self._videos[video.name] = video
         self._dirty = True
         if commit:
+            self.commit()
+
+    def sort_videos(self) -> None:
+        """Order the index by video name (generators call it so that the order is deterministic)."""
+        order = sorted(self._videos)
+        if order != list(self._videos):
+            self._videos = {n: self._videos[n] for n in order}
+            self._dirty = True
             self.commit()
 
     def commit(self) -> None:

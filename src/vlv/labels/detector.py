@@ -10,6 +10,7 @@ probability. At navigation time the masks and the median depth inside them drive
 from __future__ import annotations
 
 import os
+import pickle
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -50,7 +51,8 @@ def seg_to_labels(seg: np.ndarray) -> np.ndarray:
 
 def as_batch_tensor(rgb: np.ndarray | torch.Tensor) -> torch.Tensor:
     """uint8 (B,H,W,3) / (B,3,H,W) numpy or torch (a single image is promoted) -> (B,3,H,W) tensor."""
-    t = torch.as_tensor(np.asarray(rgb)) if not isinstance(rgb, torch.Tensor) else rgb
+    # np.array copies: memory-mapped frames are read-only
+    t = rgb if isinstance(rgb, torch.Tensor) else torch.from_numpy(np.array(rgb))
     if t.ndim == 3:
         t = t.unsqueeze(0)
     if t.dtype != torch.uint8:
@@ -232,7 +234,7 @@ def load_detector(path: str | Path, map_location: str | torch.device = "cpu", **
         raise ValueError(f"unknown detector overrides {sorted(bad)}")
     try:
         module = DetectorModule.load_from_checkpoint(str(path), map_location=map_location, **overrides)
-    except (KeyError, RuntimeError, TypeError, EOFError, OSError) as e:
+    except (KeyError, RuntimeError, TypeError, EOFError, OSError, pickle.UnpicklingError) as e:
         raise ValueError(f"{path} is not a compatible detector checkpoint: {e}") from e
     return Detector(module)
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import pickle
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -212,9 +213,13 @@ def load_inverse(path: str | Path, map_location: str | torch.device = "cpu") -> 
         raise FileNotFoundError(f"inverse model checkpoint not found: {path}")
     try:
         model = InverseModel.load_from_checkpoint(str(path), map_location=map_location, pretrained_path=None)
-    except (KeyError, RuntimeError, TypeError, EOFError, OSError) as e:  # not a checkpoint / another model
+    except (KeyError, RuntimeError, TypeError, EOFError, OSError, pickle.UnpicklingError) as e:
         raise ValueError(f"{path} is not a compatible inverse model checkpoint: {e}") from e
     return model.eval()
+
+
+def _as_tensor(x: np.ndarray | torch.Tensor) -> torch.Tensor:
+    return x if isinstance(x, torch.Tensor) else torch.from_numpy(np.array(x))  # copy: memmaps are read-only
 
 
 @torch.no_grad()
@@ -231,8 +236,8 @@ def predict_actions(
     device = next(model.parameters()).device
     actions, confs = [], []
     for i in range(0, len(obs), batch_size):
-        a = torch.as_tensor(np.asarray(obs[i : i + batch_size])).to(device)
-        b = torch.as_tensor(np.asarray(next_obs[i : i + batch_size])).to(device)
+        a = _as_tensor(obs[i : i + batch_size]).to(device)
+        b = _as_tensor(next_obs[i : i + batch_size]).to(device)
         p = model(a, b).softmax(1)
         c, act = p.max(1)
         actions.append(act.cpu().numpy())

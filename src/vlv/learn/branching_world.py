@@ -9,15 +9,21 @@ robot's 3 move actions with 90 degree turns (LEFT counter-clockwise), and 4 head
 Map (x right, y down; S start cells, B branch point, J junction, N = G_near, F = G_far)::
 
     #############
-    #...........#      T1 (sub-optimal to G_near) turns west at J and takes this loop
-    #.#########.#
-    #....J..N...#      T3 (optimal to G_near): J -> east -> N
+    #######.....#      T1 (sub-optimal to G_near): at the cell before N it turns north
+    #######.###.#      and takes this loop, entering N from the east
+    #######.###.#
+    #######.###.#
+    #######.###.#
+    #####J..N...#      T3 (optimal to G_near): J -> east -> N; T1 and T3 share J -> the cell before N
     #####.#######
     #####.#######
     #SSSSB#######      all videos start in S heading east
     #####.#######
           ...          T2 (to G_far): B -> south along a long corridor -> F
     #####F#######
+
+T1 and T3 differ by one action (FORWARD into N versus LEFT into the loop), so Q-learning needs the
+rare T3 videos only for that transition; policy evaluation averages it away.
 """
 
 from __future__ import annotations
@@ -35,8 +41,8 @@ GOAL_RGB = (230, 20, 30)
 
 
 def _layout(far: int) -> list[str]:
-    rows = ["#############", "#...........#", "#.#########.#", "#....J..N...#", "#####.#######",
-            "#####.#######", "#SSSSB#######"]
+    rows = ["#############", "#######.....#"] + ["#######.###.#"] * 4 + [
+        "#####J..N...#", "#####.#######", "#####.#######", "#SSSSB#######"]
     rows += ["#####.#######"] * (far - 1) + ["#####F#######", "#############"]
     return rows
 
@@ -45,7 +51,7 @@ def _layout(far: int) -> list[str]:
 class BranchingWorld:
     """The grid, its dynamics, and the renderer of egocentric observations."""
 
-    far: int = 14                 # corridor cells from B to G_far (optimal to G_near is 6 moves from B)
+    far: int = 14                 # corridor cells from B to G_far (G_near is 6 moves from B)
     image_size: int = 35
     goal_class: int = 0           # the class whose reward the goals give (bed)
     rows: list[str] = field(init=False)
@@ -131,10 +137,13 @@ class BranchingWorld:
         if kind == "T2":
             return [(bx, y) for y in range(by + 1, self.far_goal[1] + 1)]
         if kind == "T1":
-            west = [(x, jy) for x in range(jx - 1, 0, -1)]
-            top = [(1, 2), (1, 1)] + [(x, 1) for x in range(2, self.w - 1)] + [(self.w - 2, 2)]
-            back = [(x, jy) for x in range(self.w - 2, nx - 1, -1)]
-            return up + west + top + back
+            east = [(x, jy) for x in range(jx + 1, nx)]                   # to the cell before N
+            loop_x, top, right = nx - 1, 1, self.w - 2
+            north = [(loop_x, y) for y in range(jy - 1, top - 1, -1)]
+            across = [(x, top) for x in range(loop_x + 1, right + 1)]
+            south = [(right, y) for y in range(top + 1, jy + 1)]
+            back = [(x, jy) for x in range(right - 1, nx - 1, -1)]
+            return up + east + north + across + south + back
         raise ValueError(f"unknown trajectory kind {kind!r}; expected T1, T2 or T3")
 
     def video(self, kind: str, rng: np.random.Generator, look_prob: float = 0.0) -> list[tuple[tuple, int]]:

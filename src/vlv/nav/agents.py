@@ -38,6 +38,7 @@ NAV_DEFAULTS: dict[str, Any] = {
     "spread_deg": 7.0,
     "goal_min": 1.0,
     "goal_max": 2.0,
+    "goal_fallback_min": 0.5,
     "node_min_sep": 0.5,
     "map_size": 40.0,
     "map_resolution": 0.05,
@@ -59,7 +60,7 @@ def _cfg(nav_cfg: Mapping[str, Any] | None) -> dict[str, Any]:
     for k, v in dict(nav_cfg or {}).items():
         if k in NAV_DEFAULTS:
             cfg[k] = v
-    for k in ("l1", "l2", "l3", "spread_deg", "goal_min", "goal_max"):
+    for k in ("l1", "l2", "l3", "spread_deg", "goal_min", "goal_max", "goal_fallback_min"):
         cfg[k] = float(cfg[k])
     cfg["k"] = int(cfg["k"])
     return cfg
@@ -151,6 +152,7 @@ class HierarchicalAgent:
         self.heap = DirectionHeap(cfg["l1"], cfg["l2"], cfg["l3"], rng=self.rng)
         self.nodes: list[Node] = []
         self.chosen: list[dict[str, Any]] = []
+        self.rejected: list[dict[str, Any]] = []  # popped directions without a feasible goal
         self.trajectory: list[tuple[float, float, float]] = []
         self.probes: list[float] = []
         self._last: tuple[tuple[float, float, float], int] | None = None
@@ -229,7 +231,7 @@ class HierarchicalAgent:
 
     def _distances(self, goals: list[tuple[float, float]]) -> list[float]:
         x, y, _ = _pose(self._obs)
-        field = self.low.agent_field(x, y, goals)
+        field = self.low.agent_field(x, y, goals)  # shared with low.start's feasibility check
         return [field.at(*g) for g in goals]
 
     def _policy(self) -> Generator[int, dict, None]:
@@ -259,17 +261,25 @@ class HierarchicalAgent:
             while len(self.heap) and not started:
                 self.heap.rescore(self._distances)
                 d = self.heap.pop()
-                goals = sample_goals(
-                    self.rng,
-                    d.origin[0],
-                    d.origin[1],
-                    d.yaw,
-                    cfg["k"],
-                    cfg["spread_deg"],
-                    cfg["goal_min"],
-                    cfg["goal_max"],
-                )
+                ring = (cfg["goal_min"], cfg["goal_max"])
+                goals = sample_goals(self.rng, *d.origin, d.yaw, cfg["k"], cfg["spread_deg"], *ring)
                 started = self.low.start(goals, x, y)
+                if not started and cfg["goal_fallback_min"] < cfg["goal_min"]:
+                    # the direction is blocked within 1-2 m (often by the very object sought):
+                    # try the nearer stretch of it before giving the direction up
+                    ring = (cfg["goal_fallback_min"], cfg["goal_min"])
+                    goals = sample_goals(self.rng, *d.origin, d.yaw, cfg["k"], cfg["spread_deg"], *ring)
+                    started = self.low.start(goals, x, y)
+                if not started:
+                    self.rejected.append(
+                        {
+                            "node": d.node,
+                            "view": d.view,
+                            "score": d.score,
+                            "d": d.d,
+                            "step": len(self.trajectory),
+                        }
+                    )
                 if started:
                     self.chosen.append(
                         {

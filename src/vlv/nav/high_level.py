@@ -22,6 +22,10 @@ import numpy as np
 
 NUM_VIEWS = 12
 GOAL_OFFSET = 1.5  # metres from the node along the view ("an offset of 1.5 m", main paper)
+# Where d is measured: the first of these offsets along the view that is reachable on the map (the
+# nominal 1.5 m point may lie on an obstacle, e.g. the very object sought; the low level would then
+# take a nearer or farther goal of the direction, so d estimates the distance to that one).
+D_OFFSETS = (GOAL_OFFSET, 1.0, 2.0, 0.5)
 
 
 def f_comb(value: float, det: float, d: float, l1: float, l2: float, l3: float) -> float:
@@ -47,10 +51,11 @@ class Direction:
     @property
     def goal(self) -> tuple[float, float]:
         """The point GOAL_OFFSET metres from the node along the view."""
-        return (
-            self.origin[0] + GOAL_OFFSET * math.cos(self.yaw),
-            self.origin[1] + GOAL_OFFSET * math.sin(self.yaw),
-        )
+        return self.point(GOAL_OFFSET)
+
+    def point(self, r: float) -> tuple[float, float]:
+        """The point `r` metres from the node along the view."""
+        return (self.origin[0] + r * math.cos(self.yaw), self.origin[1] + r * math.sin(self.yaw))
 
 
 @dataclass
@@ -93,13 +98,18 @@ class DirectionHeap:
         self._count += 1
 
     def rescore(self, distance: Callable[[list[tuple[float, float]]], list[float]]) -> None:
-        """Recompute every entry's spatial term: `distance(goals) -> d` for all stored directions at once."""
+        """Recompute every entry's spatial term from one call `distance(points) -> distances`.
+
+        A direction's d is the distance to the first reachable of its D_OFFSETS points (inf if none).
+        """
         if not self._heap or self.l3 == 0:
             return
-        dirs = [e[3] for e in self._heap]
-        ds = distance([d.goal for d in dirs])
+        m = len(D_OFFSETS)
+        points = [e[3].point(r) for e in self._heap for r in D_OFFSETS]
+        flat = list(distance(points))
         entries = []
-        for (_, tie, count, direction), d in zip(self._heap, ds, strict=True):
+        for k, (_, tie, count, direction) in enumerate(self._heap):
+            d = next((v for v in flat[k * m : (k + 1) * m] if math.isfinite(v)), math.inf)
             direction.d = float(d)
             direction.score = self.score(direction)
             entries.append((-direction.score, tie, count, direction))

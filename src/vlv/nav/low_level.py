@@ -8,7 +8,7 @@ robot's discrete actions, and replans whenever new obstacles enter the map. It r
   a) it is within `tolerance` of the goal (REACHED),
   b) it has spent its step budget, estimated from the first plan as ceil(2 d0 / 0.25 m + 6)
      (one turn per forward step plus a half turn) (TIMEOUT),
-  c) the goal turned out to be an obstacle or unreachable (INFEASIBLE), or much further than first
+  c) the goal turned out to be an obstacle (INFEASIBLE), or unreachable or much further than first
      estimated: remaining > too_far_ratio * d0 + 0.5 m (TOO_FAR),
   d) it made no progress for `stuck_steps` steps (STUCK).
 """
@@ -70,22 +70,41 @@ class LowLevelPolicy:
         self._version = -1
         self._best = math.inf
         self._since_progress = 0
+        self._agent_cache: tuple[tuple, DistanceField] | None = None
 
     # ------------------------------------------------------------------ goals
-    def agent_field(self, x: float, y: float, points: Sequence[tuple[float, float]]) -> DistanceField:
-        """Geodesic distance on the current map from the agent at (x, y), over a window holding `points`."""
+    def agent_field(
+        self, x: float, y: float, points: Sequence[tuple[float, float]], narrow: float | None = None
+    ) -> DistanceField:
+        """Geodesic distance on the current map from the agent at (x, y), over a window holding `points`
+        (`inf` beyond `narrow` metres when given). The last field is reused while the agent and the
+        map's obstacles are unchanged and it covers every point."""
+        key = (x, y, self.omap.version, narrow)
+        cached = self._agent_cache
+        if cached is not None and cached[0] == key:
+            field = cached[1]
+            h, w = field.values.shape
+            if all(0 <= a < h and 0 <= b < w for a, b in (field.local(*p) for p in points)):
+                return field
         with self.timers("planning"):
-            return distance_field(self.omap, (x, y), list(points), self.radius, agent=(x, y))
+            field = distance_field(self.omap, (x, y), list(points), self.radius, agent=(x, y), narrow=narrow)
+        self._agent_cache = (key, field)
+        return field
 
     def start(self, goals: Sequence[tuple[float, float]], x: float, y: float) -> bool:
-        """Adopt the first feasible goal of `goals`; False when none is (control stays with the caller)."""
+        """Adopt the first feasible goal of `goals`; False when none is (control stays with the caller).
+
+        Feasible: traversible on the current map, reachable, and not a long detour (geodesic at most
+        too_far_ratio * straight-line distance + 1 m: "too far away", S1).
+        """
         self.goal = None
         if len(goals) == 0:
             return False
         field = self.agent_field(x, y, goals)
         for g in goals:
             d = field.at(*g)
-            if field.free_at(*g) and math.isfinite(d):
+            detour = self.too_far_ratio * math.hypot(g[0] - x, g[1] - y) + 1.0
+            if field.free_at(*g) and math.isfinite(d) and d <= detour:
                 self.goal = (float(g[0]), float(g[1]))
                 self.d0 = max(d, 1e-6)
                 self.budget = step_budget(d)
@@ -99,15 +118,15 @@ class LowLevelPolicy:
 
     def _replan(self, x: float, y: float) -> Status | None:
         assert self.goal is not None
+        # beyond the give-up distance nothing matters: a narrow band keeps the replanning local
+        limit = self.too_far_ratio * self.d0 + 1.0
         with self.timers("planning"):
-            field = distance_field(self.omap, self.goal, [(x, y)], self.radius, agent=(x, y))
+            field = distance_field(self.omap, self.goal, [(x, y)], self.radius, agent=(x, y), narrow=limit)
         self._version = self.omap.version
         if not field.free_at(*self.goal):
             return Status.INFEASIBLE
         remaining = field.at(x, y)
-        if not math.isfinite(remaining):
-            return Status.INFEASIBLE
-        if remaining > self.too_far_ratio * self.d0 + 0.5:
+        if not math.isfinite(remaining) or remaining > self.too_far_ratio * self.d0 + 0.5:
             return Status.TOO_FAR
         self._field = field
         return None

@@ -146,10 +146,15 @@ def distance_field(
     agent: tuple[float, float] | None,
     narrow: float | None = None,
 ) -> DistanceField:
-    """FMM distance from the world point `source` over a window covering the map, `source` and `extra`."""
+    """FMM distance from the world point `source` over a window covering the map, `source` and `extra`
+    (with `narrow`, only the part within `narrow` metres of the source: farther cells are `inf`)."""
     window = planning_window(omap, [source, *extra])
-    trav = traversible_with_escape(omap, window, radius, agent)
     i, j = omap.world_to_cell(*source)
+    if narrow is not None:
+        r = int(math.ceil(narrow / omap.resolution)) + 2
+        w = window
+        window = (max(w[0], i - r), max(w[1], j - r), min(w[2], i + r), min(w[3], j + r))
+    trav = traversible_with_escape(omap, window, radius, agent)
     vals = fmm_distance(trav, [(i - window[0], j - window[1])], omap.resolution, narrow)
     return DistanceField(vals, window, omap, trav)
 

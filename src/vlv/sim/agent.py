@@ -64,3 +64,32 @@ def step_pose(grid: NavGrid, pose: Pose, action: int) -> tuple[Pose, bool]:
     if action == STOP:
         return pose, False
     raise ValueError(f"unknown action {action!r}; expected one of {list(range(len(ACTIONS)))} {ACTIONS}")
+
+
+def greedy_action(grid: NavGrid, pose: Pose, field: np.ndarray, stop_distance: float = 0.0) -> int:
+    """The move that follows a geodesic distance field downhill (shortest-path expert).
+
+    `field` is a distance field of `grid` (`grid.distance_field(x, y)` for a point goal,
+    `grid.class_distance(c)` for a class, with stop_distance=SUCCESS_DISTANCE). Of the 12 headings the
+    agent can reach by turning (yaw + k * 30 deg), the one whose collision-free 0.25 m step lowers
+    the field most wins: FORWARD when it is the current heading, else the shorter turn towards it
+    (LEFT for k = 1..6). STOP when the field at the pose is <= stop_distance or no step lowers it.
+    """
+    here = grid.sample_field(field, pose.x, pose.y)
+    if here <= stop_distance:
+        return STOP
+    best_k, best = -1, here - 1e-6
+    step = math.radians(TURN_DEG)
+    for k in range(int(round(360 / TURN_DEG))):
+        yaw = pose.yaw + k * step
+        nx, ny = pose.x + FORWARD_M * math.cos(yaw), pose.y + FORWARD_M * math.sin(yaw)
+        if not path_clear(grid, pose.x, pose.y, nx, ny):
+            continue
+        v = grid.sample_field(field, nx, ny)
+        if v < best - 1e-9:
+            best_k, best = k, v
+    if best_k < 0:
+        return STOP
+    if best_k == 0:
+        return FORWARD
+    return LEFT if best_k <= 6 else RIGHT

@@ -37,12 +37,12 @@ PRIVATE = ("bedroom", "bathroom", "office")
 OPEN_PUBLIC = ("entrance", "living_room", "dining_room", "kitchen", "hallway")
 # Room pairs a door may join, with a cost (lower = more typical). Pairs not listed get no door.
 DOOR_COST: dict[tuple[str, str], float] = {
-    ("entrance", "living_room"): 1.0, ("entrance", "hallway"): 1.0, ("dining_room", "entrance"): 3.0,
-    ("entrance", "kitchen"): 3.5, ("dining_room", "living_room"): 1.0, ("dining_room", "kitchen"): 1.0,
+    ("entrance", "living_room"): 1.0, ("entrance", "hallway"): 1.0,
+    ("dining_room", "living_room"): 1.0, ("dining_room", "kitchen"): 1.0,
     ("kitchen", "living_room"): 2.0, ("hallway", "living_room"): 1.0, ("bedroom", "hallway"): 1.0,
     ("bathroom", "hallway"): 1.0, ("hallway", "office"): 1.0, ("hallway", "kitchen"): 2.0,
     ("dining_room", "hallway"): 2.0, ("bathroom", "bedroom"): 2.2, ("bedroom", "living_room"): 3.0,
-    ("living_room", "office"): 2.0, ("entrance", "office"): 3.0, ("dining_room", "office"): 3.5,
+    ("living_room", "office"): 2.0, ("dining_room", "office"): 3.5,
 }
 OPEN_PLAN = (("dining_room", "living_room"), ("dining_room", "kitchen"), ("kitchen", "living_room"))
 
@@ -55,11 +55,6 @@ class Plan:
 
     kinds: list[str]
     cells: list[Rect]
-
-    @property
-    def outline(self) -> Rect:
-        return (min(c[0] for c in self.cells), min(c[1] for c in self.cells),
-                max(c[2] for c in self.cells), max(c[3] for c in self.cells))
 
     def interior(self, i: int) -> Rect:
         x0, y0, x1, y1 = self.cells[i]
@@ -121,7 +116,7 @@ def layout(rng: np.random.Generator, kinds: list[str]) -> Plan:
         else:
             col = ["entrance"]
             spare = [c for c in row_a if len(c) == 1 and c[0] in ("bathroom", "office")]
-            if mode == "under" and spare and rng.uniform() < 0.5:
+            if spare and rng.uniform() < 0.5:
                 row_a.remove(spare[0])
                 col.append(spare[0][0])
             row_b.insert(0, col)
@@ -198,31 +193,23 @@ def _transform(rng: np.random.Generator, cells: list[Rect]) -> list[Rect]:
 
 def shared_walls(plan: Plan) -> list[tuple[int, int, str, float, float, float]]:
     """Pairs of cells sharing a wall: (i, j, axis the wall runs along, line coordinate, lo, hi)."""
-    eps = 1e-6
     out = []
-    cells = plan.cells
-    for i in range(len(cells)):
-        for j in range(i + 1, len(cells)):
-            a, b = cells[i], cells[j]
+    for i, a in enumerate(plan.cells):
+        for j in range(i + 1, len(plan.cells)):
+            b = plan.cells[j]
             for k, axis in ((0, "y"), (1, "x")):          # k: coordinate the wall line is fixed in
-                o = 1 - k
-                for line in (a[k + 2], a[k]):
-                    if abs(line - (b[k] if line == a[k + 2] else b[k + 2])) < eps:
-                        lo, hi = max(a[o], b[o]), min(a[o + 2], b[o + 2])
-                        if hi - lo > eps:
-                            out.append((i, j, axis, line, lo, hi))
+                lo, hi = max(a[1 - k], b[1 - k]), min(a[3 - k], b[3 - k])
+                for line, other in ((a[k + 2], b[k]), (a[k], b[k + 2])):
+                    if abs(line - other) < 1e-6 and hi - lo > 1e-6:
+                        out.append((i, j, axis, line, lo, hi))
     return out
-
-
-def _pair(a: str, b: str) -> tuple[str, str]:
-    return (a, b) if a <= b else (b, a)
 
 
 def place_doors(rng: np.random.Generator, plan: Plan) -> list[Door] | None:
     """Doors on a minimum spanning tree of allowed room pairs, plus a few extras; None if disconnected."""
     edges = []
     for i, j, axis, line, lo, hi in shared_walls(plan):
-        cost = DOOR_COST.get(_pair(plan.kinds[i], plan.kinds[j]))
+        cost = DOOR_COST.get(tuple(sorted((plan.kinds[i], plan.kinds[j]))))
         usable = (lo + WALL_T / 2 + DOOR_END_MARGIN, hi - WALL_T / 2 - DOOR_END_MARGIN)
         if cost is not None and usable[1] - usable[0] >= MIN_DOOR:
             edges.append((cost + float(rng.uniform(0.0, 1.5)), i, j, axis, line, usable))
@@ -235,10 +222,27 @@ def place_doors(rng: np.random.Generator, plan: Plan) -> list[Door] | None:
             u = parent[u]
         return u
 
+    # Private rooms are never passages: a bathroom has one door, a bedroom or office one door to
+    # a room other than its en-suite bathroom.
+    outer = [0] * len(plan.cells)
+    suites: set[int] = set()
+
+    def passage(i: int, j: int) -> bool:
+        ki, kj = plan.kinds[i], plan.kinds[j]
+        if "bathroom" in (ki, kj):           # and a bedroom has at most one en-suite bathroom
+            return outer[i if ki == "bathroom" else j] > 0 or i in suites or j in suites
+        return any(plan.kinds[u] in PRIVATE and outer[u] > 0 for u in (i, j))
+
     chosen, rest = [], []
     for e in edges:
         ri, rj = find(e[1]), find(e[2])
-        if ri != rj:
+        if ri != rj and not passage(e[1], e[2]):
+            pair = (plan.kinds[e[1]], plan.kinds[e[2]])
+            for u in (e[1], e[2]):
+                if plan.kinds[u] == "bathroom" or "bathroom" not in pair:
+                    outer[u] += 1
+                elif plan.kinds[u] == "bedroom":
+                    suites.add(u)
             parent[ri] = rj
             chosen.append(e)
         else:
@@ -254,16 +258,14 @@ def place_doors(rng: np.random.Generator, plan: Plan) -> list[Door] | None:
     doors = []
     for _, i, j, axis, line, (u0, u1) in chosen:
         avail = u1 - u0
-        if _pair(plan.kinds[i], plan.kinds[j]) in OPEN_PLAN and rng.uniform() < 0.4:
+        if tuple(sorted((plan.kinds[i], plan.kinds[j]))) in OPEN_PLAN and rng.uniform() < 0.4:
             w = min(float(rng.uniform(1.4, 2.2)), avail)
         else:
             w = min(float(rng.uniform(0.9, 1.1)), avail)
+        c = float(rng.uniform(u0 + w / 2, u1 - w / 2))
         if rng.uniform() < 0.6:           # near one end of the wall, as most doors are
             c = u0 + w / 2 + float(rng.uniform(0.0, min(0.3, avail - w)))
-            if rng.uniform() < 0.5:
-                c = u0 + u1 - c
-        else:
-            c = float(rng.uniform(u0 + w / 2, u1 - w / 2))
+            c = u0 + u1 - c if rng.uniform() < 0.5 else c
         x, y = (c, line) if axis == "x" else (line, c)
         doors.append(Door(i, j, round(x, 4), round(y, 4), round(w, 4), axis))
     return doors

@@ -126,7 +126,7 @@ def _toilet(rng: np.random.Generator, w: float, d: float) -> list[Part]:
     tank = rng.uniform(0.16, 0.21)
     p.span(-w / 2, w / 2, -d / 2, -d / 2 + tank, 0.36, rng.uniform(0.72, 0.82), cer)           # tank
     p.span(-0.1, 0.1, -d / 2 + tank - 0.02, by, 0.0, 0.36, cer)                                # neck
-    p.cyl(0.0, by, 0.0, 0.3, r * 0.6, cer)                                                     # pedestal
+    p.box(0.0, by - r * 0.2, 0.0, 0.3, r * 0.55, r * 0.7, cer)                                   # pedestal
     p.cyl(0.0, by, 0.28, 0.4, r, cer)                                                          # bowl
     seat = cer if rng.uniform() < 0.6 else object_colour(rng, rng.choice(["white", "wood", "dark"]))
     p.cyl(0.0, by, 0.4, 0.43, r, seat)                                                         # seat
@@ -177,7 +177,7 @@ def _nightstand(rng: np.random.Generator, w: float, d: float) -> list[Part]:
     p, body, h = _Parts(), object_colour(rng, rng.choice(["wood", "paint", "white"])), rng.uniform(0.45, 0.62)
     p.span(-w / 2, w / 2, -d / 2, d / 2 - 0.02, 0.0, h, body)
     p.span(-w / 2 + 0.03, w / 2 - 0.03, d / 2 - 0.02, d / 2, h * 0.55, h - 0.05, object_colour(rng, "paint"))
-    p.cyl(0.0, -0.03, h, h + 0.25, 0.03, object_colour(rng, "metal"))                          # lamp stem
+    p.box(0.0, -0.03, h, h + 0.25, 0.015, 0.015, object_colour(rng, "metal"))                  # lamp stem
     p.cyl(0.0, -0.03, h + 0.22, h + 0.4, min(0.12, w / 2 - 0.02), object_colour(rng, "linen"))  # shade
     return p.items
 
@@ -226,7 +226,7 @@ def _stove(rng: np.random.Generator, w: float, d: float) -> list[Part]:
     r = min(w, d) / 4 - 0.04
     for sx in (-1, 1):
         for sy in (-1, 1):
-            p.cyl(sx * w / 4, sy * d / 4, 0.9, 0.915, r, object_colour(rng, "metal"))     # burners
+            p.box(sx * w / 4, sy * d / 4, 0.9, 0.915, r, r, object_colour(rng, "metal"))  # burners
     p.span(-w / 2, w / 2, -d / 2, -d / 2 + 0.05, 0.9, 1.0, body)                              # back panel
     return p.items
 
@@ -277,10 +277,10 @@ def _plant(rng: np.random.Generator, w: float, d: float) -> list[Part]:
     leaf = object_colour(rng, "leaf")
     if rng.uniform() < 0.5:                                                                   # bush
         p.cyl(0.0, 0.0, pot_h, pot_h + rng.uniform(0.3, 0.6), r, leaf)
-        p.cyl(0.0, 0.0, p.items[-1][4], p.items[-1][4] + 0.2, r * 0.6, object_colour(rng, "leaf"))
+        p.box(0.0, 0.0, p.items[-1][4], p.items[-1][4] + 0.2, r * 0.45, r * 0.45, object_colour(rng, "leaf"))
     else:                                                                                     # small tree
         top = pot_h + rng.uniform(0.6, 1.1)
-        p.cyl(0.0, 0.0, pot_h, top, 0.025, object_colour(rng, "wood"))
+        p.box(0.0, 0.0, pot_h, top, 0.02, 0.02, object_colour(rng, "wood"))
         p.cyl(0.0, 0.0, top, top + rng.uniform(0.35, 0.6), r, leaf)
     return p.items
 

@@ -32,7 +32,7 @@ def _at(f: RoomFurnisher, side: str, s: float, category: str, w: float, d: float
     """Place one object against `side` exactly at s metres along it, if it fits."""
     if s - w / 2 < 0.0 or s + w / 2 > f.wall_length(side):
         return None
-    placed = f._world([(category, 0.0, 0.0, 0.0, w, d)], *f.wall_pose(side, s, w, d))
+    placed = f.world_poses([(category, 0.0, 0.0, 0.0, w, d)], *f.wall_pose(side, s, w, d))
     if not f.fits(placed):
         return None
     ok, mask = f.connected(placed)
@@ -96,7 +96,7 @@ def _maybe(f: RoomFurnisher, p: float, category: str, corner: bool = False) -> N
 
 def _bedroom(f: RoomFurnisher) -> None:
     rng = f.rng
-    double = min(f.x1 - f.x0, f.y1 - f.y0) >= 2.8 and rng.uniform() < 0.75
+    double = min(f.x1 - f.x0, f.y1 - f.y0) >= 3.0 and rng.uniform() < 0.75
     bw, bd = rng.uniform(1.4, 1.8) if double else rng.uniform(0.9, 1.2), rng.uniform(1.95, 2.15)
     bed: Member = ("bed", 0.0, 0.0, 0.0, bw, bd)
     stands: list[Member] = []
@@ -215,10 +215,11 @@ def _office(f: RoomFurnisher) -> None:
 
 def _entrance(f: RoomFurnisher) -> None:
     rng = f.rng
-    if rng.uniform() < 0.6:
+    if rng.uniform() < 0.7:                      # a shoe cabinet, else a coat wardrobe
         f.single("cabinet", size=(rng.uniform(0.6, 1.2), rng.uniform(0.3, 0.4)))
+    else:
+        f.single("wardrobe", size=(rng.uniform(0.8, 1.2), rng.uniform(0.5, 0.6)), score=f.corner_score)
     _maybe(f, 0.5, "plant", corner=True)
-    _maybe(f, 0.25, "wardrobe", corner=True)
     _maybe(f, 0.15, "chair")
     if rng.uniform() < 0.6:
         _rug(f, rng.uniform(0.8, 1.4), rng.uniform(0.5, 0.9))
@@ -292,3 +293,43 @@ def generate_house(seed: int, n_rooms: tuple[int, int] = (5, 12),
         if all(any(o.category == c for o in objects) for c in require):
             return House(int(seed), rooms, doors, walls, floors, objects, wall_height=height)
     raise RuntimeError(f"house {seed}: no layout with every class of {require} in {max_tries} tries")
+
+
+def main(argv: list[str] | None = None) -> dict:
+    """`python -m vlv.sim.generate [--houses N] [--first S] [--maps DIR]`: time the generator.
+
+    Prints one JSON line (seconds per house, rooms, objects, primitives) and writes top-down maps.
+    """
+    import argparse
+    import json
+    import time
+
+    from tqdm import tqdm
+
+    ap = argparse.ArgumentParser(prog="python -m vlv.sim.generate", description=main.__doc__)
+    ap.add_argument("--houses", type=int, default=20)
+    ap.add_argument("--first", type=int, default=0, help="first seed")
+    ap.add_argument("--maps", default=None, help="folder for top-down PNG maps")
+    args = ap.parse_args(argv)
+    times, rooms, objects, boxes = [], [], [], []
+    for seed in tqdm(range(args.first, args.first + args.houses), desc="houses"):
+        t = time.perf_counter()
+        h = generate_house(seed)
+        times.append(time.perf_counter() - t)
+        rooms.append(len(h.rooms))
+        objects.append(len(h.objects))
+        boxes.append(len(h.walls) + len(h.floors) + sum(len(o.parts) for o in h.objects))
+        if args.maps:
+            from vlv.sim.topdown import save_topdown
+
+            save_topdown(h, f"{args.maps}/house_{seed}.png")
+    out = {"bench": "sim.generate", "houses": args.houses, "mean_s": round(float(np.mean(times)), 4),
+           "max_s": round(float(np.max(times)), 4), "rooms_mean": round(float(np.mean(rooms)), 2),
+           "objects_mean": round(float(np.mean(objects)), 1), "boxes_mean": round(float(np.mean(boxes)), 1),
+           "boxes_max": int(np.max(boxes))}
+    print(json.dumps(out))
+    return out
+
+
+if __name__ == "__main__":
+    main()

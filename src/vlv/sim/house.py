@@ -17,7 +17,7 @@ class Box:
     """An axis-aligned (in its own frame) box primitive, rotated by `yaw` about z.
 
     `center` and `half_extents` are in metres; `texture` names a procedural texture
-    (`vlv.sim.textures`) or is None for a flat colour.
+    (`vlv.sim.materials.make_texture`) or is None for a flat colour.
     """
 
     center: Vec3

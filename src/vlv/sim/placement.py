@@ -5,7 +5,8 @@ table, a dining table with its chairs, a desk with its chair): each group is tri
 against a wall (or free in the room), scored (near a corner, facing the couch, ...), and accepted
 only if it stays inside the room, clear of other obstacles and of a 0.75 m zone in front of every
 door, and if the room's free space - obstacles grown by 0.15 m, more than the agent's 0.10 m
-radius - still joins every door of the room and reaches every target object in it.
+radius - still joins every door of the room, reaches every target object in it and keeps at
+least MIN_FREE of the room's area.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ CLEAR = 0.15        # obstacles grown by this much for the connectivity check (a
 DOOR_CLEAR = 0.75   # depth of the obstacle-free zone in front of a door
 REACH = 0.6         # a target must have connected free space within this distance
 RES = 0.05
+MIN_FREE = 0.22     # the free space joined to the doors keeps at least this share of the room
 SIDES = ("S", "N", "W", "E")
 SIDE_YAW = {"S": 0.0, "N": math.pi, "W": -math.pi / 2, "E": math.pi / 2}
 OPPOSITE = {"S": "N", "N": "S", "W": "E", "E": "W"}
@@ -100,7 +102,7 @@ class RoomFurnisher:
     def wall_length(self, side: str) -> float:
         return self.x1 - self.x0 if side in ("S", "N") else self.y1 - self.y0
 
-    def _world(self, members: list[Member], cx: float, cy: float, yaw: float
+    def world_poses(self, members: list[Member], cx: float, cy: float, yaw: float
                ) -> list[tuple[Member, float, float, float, tuple[float, float, float, float]]]:
         """Members placed with the group's bounding-box centre at (cx, cy), rotated by yaw."""
         boxes = [_local_aabb(m) for m in members]
@@ -144,7 +146,7 @@ class RoomFurnisher:
         if 0 in ids or len(ids) != 1:
             return False, mask
         comp = labels == ids.pop()
-        if comp.sum() < 0.8 * (~mask).sum():
+        if comp.sum() < max(0.8 * (~mask).sum(), MIN_FREE * mask.size):
             return False, mask
         targets = self.targets + [p[4] for p in placed if p[0][0] in TARGET_CLASSES]
         for a in targets:
@@ -196,7 +198,7 @@ class RoomFurnisher:
         attempts = 0
         for k in order:
             side, cx, cy, yaw = cands[int(k)]
-            placed = self._world(members, cx, cy, yaw)
+            placed = self.world_poses(members, cx, cy, yaw)
             if not self.fits(placed):
                 continue
             ok, mask = self.connected(placed)

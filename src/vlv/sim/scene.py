@@ -223,7 +223,8 @@ class Scene:
             self.client = -1
 
     def __del__(self) -> None:
-        self.close()
+        with contextlib.suppress(Exception):   # pybullet may already be torn down at interpreter exit
+            self.close()
 
     def __enter__(self) -> Scene:
         return self

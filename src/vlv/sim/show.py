@@ -59,7 +59,7 @@ def seg_palette() -> np.ndarray:
 
 def view_poses(world: World, probe_size: int = 48) -> list[tuple[str, Pose]]:
     """One pose per room (up to MAX_VIEWS): the navigable cell nearest the room centre, facing the
-    heading (of 12) whose frame shows the most object categories (then the most object pixels)."""
+    heading (of 12) whose frame shows the most object categories (then object pixels, then depth)."""
     g = world.grid
     out: list[tuple[str, Pose]] = []
     cells = np.argwhere(g.navigable)
@@ -78,8 +78,9 @@ def view_poses(world: World, probe_size: int = 48) -> list[tuple[str, Pose]]:
         yaws = [math.pi - i * math.pi / 6 for i in range(12)]
         score = []
         for a in yaws:
-            seg = world.scene.render(x, y, a, size=probe_size).seg
-            score.append((len(np.unique(seg[seg > 0])), int((seg > 0).sum())))
+            f = world.scene.render(x, y, a, size=probe_size)
+            seg = f.seg
+            score.append((len(np.unique(seg[seg > 0])), int((seg > 0).sum()), float(f.depth.mean())))
         best = max(range(len(yaws)), key=lambda i: score[i])
         out.append((room.kind, Pose(x, y, yaws[best])))
     return out

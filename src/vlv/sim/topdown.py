@@ -84,14 +84,14 @@ def draw_topdown(house: House, ax: Any = None, grid: Any = None, show_labels: bo
             ax.text((x0 + x1) / 2, y1 - 0.25, SHORT.get(room.kind, room.kind), ha="center", va="top",
                     fontsize=8, style="italic", color=(0.1, 0.1, 0.3), zorder=6,
                     bbox={"facecolor": "white", "alpha": 0.6, "pad": 1, "edgecolor": "none"})
-    if trajectory is not None:
+    if trajectory is not None and len(trajectory) > 0:
         t = np.asarray(trajectory, dtype=float)
         if t.ndim != 2 or t.shape[1] < 2:
             raise ValueError(f"trajectory must be (N, >=2) positions, got shape {t.shape}")
         ax.plot(t[:, 0], t[:, 1], "-", color="tab:blue", lw=1.5, zorder=7)
         ax.plot(t[:1, 0], t[:1, 1], "o", color="tab:green", ms=6, zorder=8)
         ax.plot(t[-1:, 0], t[-1:, 1], "*", color="tab:red", ms=9, zorder=8)
-    if points is not None:
+    if points is not None and len(points) > 0:
         pts = np.asarray(points, dtype=float)
         if pts.ndim != 2 or pts.shape[1] < 2:
             raise ValueError(f"points must be (N, 2) positions, got shape {pts.shape}")

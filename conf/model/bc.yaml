@@ -1,0 +1,14 @@
+# Behaviour cloning (BCO(0)) on pseudo-labelled video segments that reach a detection. vlv.learn.bc
+name: bc
+arch: small               # CNN trunk per frame (small | paper), pooled, + class one-hot -> GRU
+width: 16
+views: 1
+lr: 1.0e-3
+batch_size: ${scale.learner.batch}
+steps: ${scale.learner.steps}
+bc_horizon: 20            # frames before each detection onset used as one demonstration
+hidden: 128               # GRU width
+with_stop: true           # label the detection frame itself with STOP
+pretrained_path: null
+ckpt_every: 500
+num_workers: 2

@@ -1,0 +1,16 @@
+# TD(0) policy evaluation of V(I, c): action-agnostic, bootstraps on consecutive frames. vlv.learn.policy_eval
+name: td0
+arch: small               # small (CPU, narrow trunk) | paper (ResNet-18 minus layer4, conv 64, FC 512-256-15)
+width: 16                 # trunk channels of the small arch (paper: 64, fixed)
+views: 1                  # 4: the 360-degree ablation (4 views through a shared trunk)
+lr: 1.0e-4                # Adam, betas (0.9, 0.999) (supplementary S4)
+gamma: 0.99
+batch_size: ${scale.learner.batch}
+steps: ${scale.learner.steps}
+target_sync: 1000         # hard copy of the online net every N steps (used when tau == 0)
+tau: 0.0                  # > 0: Polyak averaging of the target net every step instead
+loss: mse                 # mse (paper) | huber
+channels_last: false      # true on a GPU (with trainer.precision=16-mixed)
+pretrained_path: null     # local ResNet-18 state dict (torch.load, weights_only); null: random init
+ckpt_every: 500           # steps between checkpoints/last.ckpt (resume continues the step count)
+num_workers: 2            # DataLoader workers over the frame store

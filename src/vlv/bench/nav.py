@@ -1,0 +1,94 @@
+"""`python -m vlv.bench nav`: ObjectGoal evaluation throughput at scale=small sizes.
+
+One generated E_test house, 64 px images, 500 steps per episode, Oracle and Policy Stop in one run
+(stop=both), the VLV agent (l = 1, 1, 1). The value function is the scale=small QNet architecture
+with random weights (timing only: its values are meaningless, the cost is the real one); the
+detector reads the true segmentation (its cost is not the learned detector's). Reports episodes per
+minute with 1 and 2 worker processes, the share of step time spent rendering, mapping, planning,
+in value inference and in detection (perf_counter accumulators), and the projected wall time of a
+1075-episode paper evaluation with 2 workers. The last printed line is one JSON object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from functools import partial
+from typing import Any
+
+import numpy as np
+import torch
+
+from vlv.evaluate.loop import run_episodes
+from vlv.evaluate.runner import HouseWorlds
+from vlv.nav.agents import HierarchicalAgent
+from vlv.nav.oracle_values import TrueDetector
+
+PAPER_EPISODES = 1075
+
+
+class QNetValues:
+    """max_a Q(I, a, c) of a randomly initialised scale=small QNet: the real inference cost."""
+
+    views = 1
+
+    def __init__(self, image_size: int = 64) -> None:
+        from vlv.learn.nets import QNet
+
+        torch.manual_seed(0)
+        self.net = QNet(arch="small", image_size=image_size).eval()
+
+    def values(self, images: torch.Tensor, classes: torch.Tensor) -> torch.Tensor:
+        with torch.no_grad():
+            q = self.net(images)                                # (B, 3, 5)
+        return q.max(dim=1).values.gather(1, classes.view(-1, 1)).squeeze(1)
+
+
+def _shares(results: list[Any]) -> dict[str, float]:
+    tot: dict[str, float] = {}
+    for r in results:
+        for k, v in r.timers.items():
+            tot[k] = tot.get(k, 0.0) + v
+    step = tot.get("rendering", 0.0) + tot.get("agent", 0.0)
+    parts = {k: tot.get(k, 0.0) for k in ("rendering", "mapping", "planning", "values", "detection")}
+    parts["other"] = max(step - sum(parts.values()), 0.0)
+    return {f"share_{k}": round(v / step, 3) if step else 0.0 for k, v in parts.items()}
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    ap = argparse.ArgumentParser(prog="python -m vlv.bench nav", description=__doc__.split("\n")[0])
+    ap.add_argument("--episodes", type=int, default=4, help="episodes per worker setting")
+    ap.add_argument("--max-steps", type=int, default=500)
+    ap.add_argument("--image-size", type=int, default=64)
+    args = ap.parse_args(argv)
+
+    from vlv.sim.episodes import sample_episodes
+    from vlv.sim.splits import make_split
+
+    house = make_split(0, "test", 1)[0]
+    episodes = sample_episodes([house], args.episodes, seed=0, split="test")
+    worlds = HouseWorlds(args.image_size, houses={house.seed: house})
+    factory = partial(HierarchicalAgent, QNetValues(args.image_size), TrueDetector(),
+                      {"l1": 1.0, "l2": 1.0, "l3": 1.0}, {"thresholds": 1.0})
+    out: dict[str, Any] = {"bench": "nav", "image_size": args.image_size, "max_steps": args.max_steps,
+                           "episodes": args.episodes}
+    for workers in (1, 2):
+        t0 = time.perf_counter()
+        res = run_episodes(factory, episodes, worlds, workers=workers, stop="both", max_steps=args.max_steps,
+                           desc=f"bench nav ({workers} worker{'s' * (workers > 1)})")
+        wall = time.perf_counter() - t0
+        steps = sum(r.steps for r in res)
+        out[f"episodes_per_min_{workers}w"] = round(60.0 * len(res) / wall, 2)
+        out[f"steps_per_s_{workers}w"] = round(steps / wall, 1)
+        if workers == 1:
+            out.update(_shares(res))
+            out["mean_steps"] = float(np.mean([r.steps for r in res]))
+            out["oracle_success"] = float(np.mean([r.oracle_stop["success"] for r in res]))
+    out["projected_paper_eval_h_2w"] = round(PAPER_EPISODES / out["episodes_per_min_2w"] / 60.0, 2)
+    print(json.dumps(out))
+    return out
+
+
+if __name__ == "__main__":
+    main()

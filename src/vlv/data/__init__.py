@@ -1,0 +1,33 @@
+"""vlv.data: every video source of the paper as frames on disk, and torch Datasets over them.
+
+- `store`: the frame store format (`FrameStore`, `VideoInfo`), shared by all sources.
+- `interaction`: random-action data in E_train (`generate_interaction`).
+- `tours`: V_syn shortest-path tours with 20% random actions, 4 views (`generate_syn`).
+- `walkthrough`: .mp4 house tours filmed like a person, the YouTube stand-in (`generate_walkthrough`).
+- `ingest`: any folder of videos -> frame store, sampled every 1.5 s and filtered (`ingest_videos`).
+- `datasets`: `PairDataset`, `TrajectoryDataset`, `QuadrupleDataset`.
+- `build`: `build_dataset(cfg_dataset, cfg_scale, cfg_sim, out_dir)`, what the pipeline calls.
+
+Names are imported lazily so that worker processes do not pay for torch.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_EXPORTS = {
+    "FrameStore": "vlv.data.store", "VideoInfo": "vlv.data.store", "config_hash": "vlv.data.store",
+    "generate_interaction": "vlv.data.interaction", "generate_syn": "vlv.data.tours",
+    "generate_walkthrough": "vlv.data.walkthrough", "ingest_videos": "vlv.data.ingest",
+    "PairDataset": "vlv.data.datasets", "TrajectoryDataset": "vlv.data.datasets",
+    "QuadrupleDataset": "vlv.data.datasets", "build_dataset": "vlv.data.build",
+    "FilterConfig": "vlv.data.filters",
+}
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(_EXPORTS[name]), name)
+    raise AttributeError(f"module 'vlv.data' has no attribute {name!r}")

@@ -1,0 +1,120 @@
+"""`build_dataset(cfg_dataset, cfg_scale, cfg_sim, out_dir)`: one call per source, by `cfg_dataset.name`.
+
+- `interaction` -> `generate_interaction` (a frame store),
+- `syn` -> `generate_syn` (a 4-view frame store),
+- `walkthrough` -> `generate_walkthrough` (a folder of .mp4 files; returns that Path),
+- `yt` -> `ingest_videos` of `video_dir` (keyword or config); when both are null the walkthrough
+  corpus of `conf/dataset/walkthrough.yaml` is built first, in `<out_dir>/../walkthrough_<hash>`.
+
+Configs are the `conf/dataset/*.yaml` files (DictConfig or plain mappings, resolved here).
+Unknown keys raise a ValueError that names them.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from vlv.data.filters import FilterConfig, load_person_detector
+from vlv.data.ingest import ingest_videos
+from vlv.data.interaction import generate_interaction
+from vlv.data.store import FrameStore, config_hash
+from vlv.data.tours import generate_syn
+from vlv.data.walkthrough import Videographer, generate_walkthrough
+
+CONF_DIR = Path(__file__).resolve().parents[3] / "conf"
+KEYS: dict[str, set[str]] = {
+    "interaction": {"name", "split", "n_houses", "n_frames", "action_probs", "episode_len", "seed", "workers"},
+    "syn": {"name", "split", "n_houses", "tours_per_house", "noise_prob", "min_geodesic", "max_geodesic",
+            "visible_fraction", "seed", "workers"},
+    "walkthrough": {"name", "split", "n_houses", "videos", "seconds", "fps", "render_fps", "width", "height",
+                    "seed", "workers", "videographer"},
+    "yt": {"name", "video_dir", "sample_every_s", "extensions", "min_frames", "filters", "person_detector",
+           "split"},
+}
+
+
+def _plain(cfg: Any) -> dict[str, Any]:
+    if cfg is None:
+        return {}
+    try:
+        from omegaconf import OmegaConf
+
+        if OmegaConf.is_config(cfg):
+            return dict(OmegaConf.to_container(cfg, resolve=True))  # type: ignore[arg-type]
+    except ImportError:  # pragma: no cover - omegaconf is a dependency
+        pass
+    if not isinstance(cfg, Mapping):
+        raise ValueError(f"expected a mapping config, got {type(cfg).__name__}")
+    return dict(cfg)
+
+
+def _check(name: str, ds: dict[str, Any]) -> None:
+    unknown = sorted(set(ds) - KEYS[name])
+    if unknown:
+        raise ValueError(f"dataset {name!r}: unknown key(s) {unknown}; expected some of {sorted(KEYS[name])}")
+
+
+def _need(ds: dict[str, Any], key: str, name: str) -> Any:
+    if ds.get(key) is None:
+        raise ValueError(f"dataset {name!r}: missing key {key!r}")
+    return ds[key]
+
+
+def walkthrough_config(cfg_scale: Any) -> dict[str, Any]:
+    """conf/dataset/walkthrough.yaml resolved against a `scale` config."""
+    from omegaconf import OmegaConf
+
+    path = CONF_DIR / "dataset" / "walkthrough.yaml"
+    if not path.is_file():
+        raise FileNotFoundError(f"walkthrough config {path} missing")
+    merged = OmegaConf.merge({"scale": _plain(cfg_scale)}, {"dataset": OmegaConf.load(path)})
+    return dict(OmegaConf.to_container(merged.dataset, resolve=True))  # type: ignore[arg-type]
+
+
+def build_dataset(cfg_dataset: Any, cfg_scale: Any, cfg_sim: Any, out_dir: str | os.PathLike[str], *,
+                  video_dir: str | os.PathLike[str] | None = None) -> FrameStore | Path:
+    """Build the source named by `cfg_dataset.name` into `out_dir` (resuming what is there)."""
+    ds, scale, sim = _plain(cfg_dataset), _plain(cfg_scale), _plain(cfg_sim)
+    name = ds.get("name")
+    if name not in KEYS:
+        raise ValueError(f"unknown dataset name {name!r}; expected one of {sorted(KEYS)}")
+    _check(name, ds)
+    image_size = int(_need(scale, "image_size", "scale"))
+    world_seed = int(sim.get("world_seed", 0))
+    renderer = str(sim.get("renderer", "tiny"))
+    grid_res = float(sim.get("grid_resolution", 0.05))
+    common = {"workers": int(ds.get("workers", 2)), "renderer": renderer, "grid_resolution": grid_res}
+    if name == "interaction":
+        return generate_interaction(
+            out_dir, world_seed, int(_need(ds, "n_houses", name)), int(_need(ds, "n_frames", name)), image_size,
+            int(ds.get("seed", 0)), action_probs=ds.get("action_probs", (0.6, 0.2, 0.2)),
+            episode_len=ds.get("episode_len", (10, 60)), split=ds.get("split", "train"), **common)
+    if name == "syn":
+        return generate_syn(
+            out_dir, world_seed, int(_need(ds, "n_houses", name)), int(_need(ds, "tours_per_house", name)),
+            image_size, int(ds.get("seed", 0)), noise_prob=float(ds.get("noise_prob", 0.2)),
+            min_geodesic=float(ds.get("min_geodesic", 2.0)), max_geodesic=float(ds.get("max_geodesic", 15.0)),
+            visible_fraction=float(ds.get("visible_fraction", 0.002)), split=ds.get("split", "video"), **common)
+    if name == "walkthrough":
+        vg = Videographer(**{k: tuple(v) if isinstance(v, list) else v
+                             for k, v in (ds.get("videographer") or {}).items()})
+        return generate_walkthrough(
+            out_dir, world_seed, int(_need(ds, "n_houses", name)), int(_need(ds, "videos", name)),
+            float(_need(ds, "seconds", name)), int(ds.get("seed", 0)), fps=float(ds.get("fps", 30)),
+            render_fps=float(ds.get("render_fps", 6)), width=int(ds.get("width", 240)),
+            height=int(ds.get("height", 180)), split=ds.get("split", "video"), videographer=vg, **common)
+    # yt
+    src = video_dir if video_dir is not None else ds.get("video_dir")
+    if src is None:
+        wt = walkthrough_config(scale)
+        key = config_hash({"walkthrough": wt, "sim": sim})[:12]
+        src = build_dataset(wt, scale, sim, Path(out_dir).resolve().parent / f"walkthrough_{key}")
+    return ingest_videos(
+        src, out_dir, image_size=image_size, sample_every_s=float(ds.get("sample_every_s", 1.5)),
+        filters=FilterConfig.from_mapping(ds.get("filters")),
+        person_detector=load_person_detector(ds.get("person_detector")),
+        extensions=tuple(ds.get("extensions") or (".mp4", ".avi", ".mov", ".mkv", ".webm")),
+        min_frames=int(ds.get("min_frames", 2)))

@@ -1,0 +1,322 @@
+"""Walkthrough videos: the YouTube stand-in, E_video houses filmed like a person with a phone.
+
+`generate_walkthrough(out_dir, world_seed, n_houses, n_videos, seconds)` writes `<name>.mp4`
+(OpenCV `mp4v`, `fps` = 30, `width` x `height`) per video; video k films house k mod n_houses.
+The videographer walks continuously at 0.5-1.2 m/s along geodesic paths, turning smoothly
+(any angle), visits rooms in showing order (depth-first over the door graph from the entrance,
+public rooms before private ones), and in each room pauses and pans slowly to show it. The
+camera is held at 1.4-1.7 m with a slight downward pitch, pitch/roll jitter and walking bob, and
+a horizontal FOV of 70-100 degrees (drawn per video; the robot has 90). A new image is rendered
+every `fps / render_fps` frames and repeated in between (rendering is the cost; ingestion samples
+one frame every 1.5 s).
+
+The true camera trajectory goes to a sidecar `<name>.traj.json` (per-frame x, y, yaw, height,
+pitch, roll) for analysis only: nothing in the yt path reads it. The sidecar is written after the
+video and holds the config hash and the mp4's sha256, so resuming skips a video only when both
+still match.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vlv.data.parallel import load_houses, run_jobs
+from vlv.data.store import _atomic_write, config_hash, file_sha256
+from vlv.data.videofile import Mp4Writer
+from vlv.sim.agent import Pose, wrap_angle
+from vlv.sim.grid import NavGrid
+from vlv.sim.house import House
+
+VERSION = 1
+# Showing order: public rooms first, then private ones.
+ROOM_PRIORITY = {"entrance": 0, "living_room": 1, "dining_room": 2, "kitchen": 3, "hallway": 4,
+                 "office": 5, "bedroom": 6, "bathroom": 7}
+
+
+@dataclass(frozen=True)
+class Videographer:
+    """How the person films: ranges are drawn per video (heights, hfov) or per segment (speeds)."""
+
+    speed: tuple[float, float] = (0.5, 1.2)          # m/s walking
+    height: tuple[float, float] = (1.4, 1.7)         # m camera height
+    hfov: tuple[float, float] = (70.0, 100.0)        # degrees
+    pitch_deg: tuple[float, float] = (-10.0, 0.0)    # base pitch (negative = down)
+    pitch_jitter_deg: float = 2.0
+    roll_jitter_deg: float = 1.5
+    bob_m: float = 0.015
+    turn_rate_deg: float = 100.0                     # deg/s max while walking
+    pan_rate_deg: tuple[float, float] = (20.0, 45.0)  # deg/s when showing a room
+    pan_deg: tuple[float, float] = (60.0, 300.0)
+    pause_s: tuple[float, float] = (0.5, 2.0)
+    pause_prob: float = 0.6
+
+
+def room_order(house: House) -> list[int]:
+    """Rooms in showing order: depth-first over the door graph from the entrance (room 0 if none)."""
+    n = len(house.rooms)
+    adj: list[set[int]] = [set() for _ in range(n)]
+    for d in house.doors:
+        adj[d.a].add(d.b)
+        adj[d.b].add(d.a)
+    kinds = [r.kind for r in house.rooms]
+    start = kinds.index("entrance") if "entrance" in kinds else 0
+    order, seen = [], set()
+
+    def visit(i: int) -> None:
+        seen.add(i)
+        order.append(i)
+        for j in sorted(adj[i], key=lambda j: (ROOM_PRIORITY.get(kinds[j], 9), j)):
+            if j not in seen:
+                visit(j)
+
+    visit(start)
+    return order
+
+
+def room_viewpoint(grid: NavGrid, rect: tuple[float, float, float, float], rng: np.random.Generator,
+                   tries: int = 60) -> tuple[float, float] | None:
+    """A navigable point of the largest component inside `rect`, near its centre (None if none)."""
+    x0, y0, x1, y1 = rect
+    cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+    comp = grid.largest_component
+    best, best_d = None, math.inf
+    for k in range(tries):
+        spread = 0.15 + 0.35 * k / tries
+        x = cx + rng.uniform(-spread, spread) * (x1 - x0)
+        y = cy + rng.uniform(-spread, spread) * (y1 - y0)
+        i, j = grid.world_to_cell(x, y)
+        if grid.in_bounds(i, j) and comp[i, j]:
+            d = math.hypot(x - cx, y - cy)
+            if d < best_d:
+                best, best_d = (x, y), d
+    return best
+
+
+def grid_path(grid: NavGrid, a: tuple[float, float], b: tuple[float, float], spacing: float = 0.1) -> np.ndarray:
+    """Geodesic path (N, 2) from a to b by steepest descent on b's distance field, smoothed and
+    resampled every `spacing` metres; smoothing is undone wherever it would leave navigable space."""
+    field = grid.distance_field(*b)
+    i, j = grid._snap(*a)
+    gi, gj = grid._snap(*b)
+    cells = [(i, j)]
+    h, w = grid.shape
+    for _ in range(h * w):
+        if (i, j) == (gi, gj):
+            break
+        best, best_v = None, field[i, j]
+        for di in (-1, 0, 1):
+            for dj in (-1, 0, 1):
+                ni, nj = i + di, j + dj
+                if (di or dj) and 0 <= ni < h and 0 <= nj < w and field[ni, nj] < best_v:
+                    best, best_v = (ni, nj), field[ni, nj]
+        if best is None:
+            break
+        i, j = best
+        cells.append(best)
+    pts = np.array([a] + [grid.cell_to_world(*c) for c in cells[1:-1]] + [b], dtype=np.float64)
+    if len(pts) >= 5:
+        k = np.ones(7) / 7
+        sm = np.stack([np.convolve(np.pad(pts[:, d], 3, mode="edge"), k, mode="valid") for d in (0, 1)], 1)
+        ok = np.array([grid.is_navigable(x, y) for x, y in sm])
+        pts = np.where(ok[:, None], sm, pts)
+        pts[0], pts[-1] = a, b
+    seg = np.hypot(*np.diff(pts, axis=0).T)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    if s[-1] < 1e-6:
+        return pts[:1]
+    q = np.linspace(0.0, s[-1], max(int(math.ceil(s[-1] / spacing)), 1) + 1)
+    return np.stack([np.interp(q, s, pts[:, 0]), np.interp(q, s, pts[:, 1])], 1)
+
+
+class _Smooth:
+    """Smooth random jitter: a sum of three sinusoids with random frequencies and phases."""
+
+    def __init__(self, rng: np.random.Generator, amplitude: float):
+        self.f = rng.uniform(0.1, 0.7, 3)
+        self.ph = rng.uniform(0, 2 * math.pi, 3)
+        self.a = amplitude / math.sqrt(3)
+
+    def __call__(self, t: float) -> float:
+        return float(self.a * np.sin(2 * math.pi * self.f * t + self.ph).sum())
+
+
+def camera_track(grid: NavGrid, house: House, seconds: float, fps: float, rng: np.random.Generator,
+                 vg: Videographer = Videographer()) -> tuple[np.ndarray, float]:
+    """Per-frame camera states (N, 6): x, y, yaw, height, pitch, roll (radians), and the hfov."""
+    n = int(round(seconds * fps))
+    dt = 1.0 / fps
+    order = [i for i in room_order(house)]
+    points = [room_viewpoint(grid, house.rooms[i].rect, rng) for i in order]
+    stops = [p for p in points if p is not None]
+    if not stops:
+        stops = [grid.sample_navigable(rng)]
+    height0 = rng.uniform(*vg.height)
+    pitch0 = math.radians(rng.uniform(*vg.pitch_deg))
+    hfov = float(rng.uniform(*vg.hfov))
+    jp, jr = _Smooth(rng, math.radians(vg.pitch_jitter_deg)), _Smooth(rng, math.radians(vg.roll_jitter_deg))
+    x, y = stops[0]
+    yaw = float(rng.uniform(-math.pi, math.pi))
+    out = np.zeros((n, 6), np.float64)
+    t = 0
+    walked = 0.0
+
+    def emit(moving: bool) -> None:
+        nonlocal t
+        if t < n:
+            ts = t * dt
+            bob = vg.bob_m * math.sin(2 * math.pi * 1.8 * walked / 0.7) if moving else 0.0
+            out[t] = (x, y, wrap_angle(yaw), height0 + bob, pitch0 + jp(ts), jr(ts))
+            t += 1
+
+    def show_room() -> None:
+        nonlocal yaw
+        if rng.random() < vg.pause_prob:
+            for _ in range(int(rng.uniform(*vg.pause_s) * fps)):
+                emit(False)
+        total = math.radians(rng.uniform(*vg.pan_deg)) * rng.choice([-1.0, 1.0])
+        rate = math.radians(rng.uniform(*vg.pan_rate_deg))
+        steps = max(int(abs(total) / rate * fps), 1)
+        for k in range(steps):
+            yaw += total / steps
+            emit(False)
+
+    stop_i = 0
+    show_room()
+    while t < n:
+        nxt = (stop_i + 1) % len(stops)
+        if len(stops) == 1:  # a single room: wander to random points of it
+            target = grid.sample_navigable(rng)
+        else:
+            target = stops[nxt]
+        path = grid_path(grid, (x, y), target)
+        s, speed = 0.0, rng.uniform(*vg.speed)
+        seg_len = 0.1 * (len(path) - 1)
+        max_turn = math.radians(vg.turn_rate_deg) * dt
+        while t < n and s < seg_len:
+            k = min(int((s + 0.6) / 0.1), len(path) - 1)
+            want = math.atan2(path[k, 1] - y, path[k, 0] - x) if (path[k] != (x, y)).any() else yaw
+            err = wrap_angle(want - yaw)
+            yaw += float(np.clip(err, -max_turn, max_turn))
+            factor = 0.2 if abs(err) > math.radians(60) else 1.0
+            speed = float(np.clip(speed + rng.normal(0, 0.02), vg.speed[0], vg.speed[1]))
+            s = min(s + speed * factor * dt, seg_len)
+            f = s / 0.1
+            i0 = min(int(f), len(path) - 2) if len(path) > 1 else 0
+            a = f - i0
+            p = path[i0] * (1 - a) + path[min(i0 + 1, len(path) - 1)] * a
+            walked += math.hypot(p[0] - x, p[1] - y)
+            x, y = float(p[0]), float(p[1])
+            emit(True)
+        stop_i = nxt
+        show_room()
+    return out, hfov
+
+
+@dataclass(frozen=True)
+class _Task:
+    out_dir: str
+    house: House
+    videos: tuple[tuple[int, str], ...]   # (video index, config hash)
+    seconds: float
+    fps: float
+    render_fps: float
+    width: int
+    height: int
+    seed: int
+    world_seed: int
+    renderer: str
+    grid_resolution: float
+    videographer: Videographer
+
+
+def video_name(k: int, house_seed: int) -> str:
+    return f"wt{k:04d}_h{house_seed}"
+
+
+def _job(task: _Task, emit) -> None:
+    from vlv.sim.world import World
+
+    w, h = task.width, task.height
+    every = max(int(round(task.fps / task.render_fps)), 1)
+    with World(task.house, w, task.renderer, task.grid_resolution) as world:
+        for k, chash in task.videos:
+            rng = np.random.default_rng([task.seed, task.house.seed, k, 3])
+            track, hfov = camera_track(world.grid, task.house, task.seconds, task.fps, rng, task.videographer)
+            name = video_name(k, task.house.seed)
+            path = Path(task.out_dir) / f"{name}.mp4"
+            y0 = (w - h) // 2
+            with Mp4Writer(path, task.fps, (w, h)) as vw:
+                img = None
+                for i, (x, y, yaw, ch, pitch, roll) in enumerate(track):
+                    if i % every == 0 or img is None:
+                        f = world.observe(Pose(x, y, yaw), height=ch, pitch=pitch, roll=roll, hfov=hfov)
+                        img = f.rgb[y0:y0 + h]
+                    vw.write(img)
+            side = {"version": VERSION, "config_hash": chash, "mp4_sha256": file_sha256(path),
+                    "house": task.house.seed, "world_seed": task.world_seed, "video": k, "fps": task.fps,
+                    "render_fps": task.fps / every, "width": w, "height": h, "hfov_deg": hfov,
+                    "columns": ["x", "y", "yaw", "height", "pitch", "roll"],
+                    "frames": np.round(track, 4).tolist()}
+            _atomic_write(Path(task.out_dir) / f"{name}.traj.json", lambda f, s=side: f.write(json.dumps(s).encode()))
+            emit({"name": name, "frames": len(track)})
+
+
+def is_finished(out_dir: str | os.PathLike[str], name: str, chash: str) -> bool:
+    """Whether `<name>.mp4` exists and its sidecar records `chash` and the mp4's current sha256."""
+    out = Path(out_dir)
+    mp4, side = out / f"{name}.mp4", out / f"{name}.traj.json"
+    if not (mp4.is_file() and side.is_file()):
+        return False
+    try:
+        meta = json.loads(side.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError, OSError):
+        return False
+    return meta.get("config_hash") == chash and meta.get("mp4_sha256") == file_sha256(mp4)
+
+
+def generate_walkthrough(out_dir: str | os.PathLike[str], world_seed: int, n_houses: int, n_videos: int,
+                         seconds: float, seed: int = 0, *, fps: float = 30.0, render_fps: float = 10.0,
+                         width: int = 320, height: int = 240, workers: int = 2, renderer: str = "tiny",
+                         grid_resolution: float = 0.05, split: str = "video",
+                         videographer: Videographer | None = None,
+                         houses: Sequence[House] | None = None) -> Path:
+    """Write the walkthrough corpus (see module doc) to `out_dir`; returns `out_dir`."""
+    if n_videos < 1 or seconds <= 0:
+        raise ValueError(f"need n_videos >= 1 and seconds > 0, got {n_videos}, {seconds}")
+    if not 0 < render_fps <= fps:
+        raise ValueError(f"render_fps must be in (0, fps={fps}], got {render_fps}")
+    if height > width or height <= 0:
+        raise ValueError(f"need 0 < height <= width, got {width}x{height}")
+    vg = videographer or Videographer()
+    houses = list(houses) if houses is not None else load_houses(world_seed, split, n_houses)
+    if len(houses) < n_houses:
+        raise ValueError(f"walkthrough needs {n_houses} houses, got {len(houses)}")
+    houses = houses[:n_houses]
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    params: dict[str, Any] = {"version": VERSION, "world_seed": world_seed, "seed": seed, "seconds": seconds,
+                              "fps": fps, "render_fps": render_fps, "width": width, "height": height,
+                              "renderer": renderer, "grid_resolution": grid_resolution, "split": split,
+                              "videographer": asdict(vg)}
+    per_house: dict[int, list[tuple[int, str]]] = {}
+    for k in range(n_videos):
+        house = houses[k % len(houses)]
+        chash = config_hash({**params, "house": house.seed, "video": k})
+        if not is_finished(out, video_name(k, house.seed), chash):
+            per_house.setdefault(k % len(houses), []).append((k, chash))
+    tasks = [_Task(str(out), houses[i], tuple(v), seconds, fps, render_fps, width, height, seed, world_seed,
+                   renderer, grid_resolution, vg) for i, v in sorted(per_house.items())]
+    run_jobs(None, _job, tasks, total=sum(len(t.videos) for t in tasks), workers=workers,
+             desc="walkthrough videos", unit="video")
+    corpus = {"params": params, "videos": [video_name(k, houses[k % len(houses)].seed) + ".mp4"
+                                           for k in range(n_videos)]}
+    _atomic_write(out / "corpus.json", lambda f: f.write(json.dumps(corpus, indent=1).encode()))
+    return out

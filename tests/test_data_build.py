@@ -1,0 +1,54 @@
+"""build_dataset and the conf/dataset/*.yaml files: every key is understood, sizes come from `scale`."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from omegaconf import OmegaConf
+
+from tests.conftest import compose_cfg
+from vlv.data.build import KEYS, build_dataset
+from vlv.data.store import FrameStore
+from vlv.data.videofile import write_pattern_video
+from vlv.sim.splits import split_seeds
+
+
+@pytest.mark.parametrize("name", sorted(KEYS))
+def test_dataset_configs_compose_and_use_known_keys(name):
+    cfg = compose_cfg([f"dataset={name}", "scale=tiny"])
+    ds = OmegaConf.to_container(cfg.dataset, resolve=True)
+    assert ds["name"] == name and set(ds) <= KEYS[name]
+    if name == "syn":
+        assert ds["n_houses"] == cfg.scale.houses.video and ds["tours_per_house"] == cfg.scale.tours_per_house
+        assert ds["noise_prob"] == 0.2
+    if name == "interaction":
+        assert ds["n_frames"] == cfg.scale.interaction_frames and ds["n_houses"] == cfg.scale.houses.train
+
+
+def test_no_video_noise_ablation_sets_noise_to_zero():
+    cfg = compose_cfg(["dataset=syn", "scale=tiny", "ablation=no_video_noise"])
+    assert cfg.dataset.noise_prob == 0.0
+
+
+def test_build_syn_on_generated_houses(tmp_path):
+    cfg = compose_cfg(["dataset=syn", "scale=tiny", "dataset.n_houses=1", "dataset.tours_per_house=2",
+                       "dataset.workers=1", "scale.image_size=24"])
+    st = build_dataset(cfg.dataset, cfg.scale, cfg.sim, tmp_path / "syn")
+    assert isinstance(st, FrameStore) and len(st.videos) == 2 and st.image_size == 24
+    assert {v.info["house"] for v in st.videos} == {split_seeds(0, "video")[0]}
+    assert all(v.length >= 2 for v in st.videos)
+
+
+def test_build_yt_from_folder_and_errors(tmp_path):
+    write_pattern_video(tmp_path / "videos" / "a.mp4", seconds=4, fps=30, size=(64, 48))
+    cfg = compose_cfg(["dataset=yt", "scale=tiny"])
+    st = build_dataset(cfg.dataset, cfg.scale, cfg.sim, tmp_path / "yt", video_dir=tmp_path / "videos")
+    assert st.source == "yt" and st.image_size == cfg.scale.image_size and st.total_frames == 3
+    bad = OmegaConf.to_container(cfg.dataset, resolve=True)
+    bad["sample_evry_s"] = 2
+    with pytest.raises(ValueError, match="sample_evry_s"):
+        build_dataset(bad, cfg.scale, cfg.sim, tmp_path / "x")
+    with pytest.raises(ValueError, match="unknown dataset name"):
+        build_dataset({"name": "youtube"}, cfg.scale, cfg.sim, tmp_path / "x")
+    frames = st.frames(st.videos[0].name)
+    assert frames.dtype == np.uint8 and frames.shape[1:] == (1, 48, 48, 3)

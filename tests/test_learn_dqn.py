@@ -1,0 +1,121 @@
+"""Double DQN: targets on hand-made tensors, convergence to Q* on a chain MDP, resume, the value API."""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+import pytest
+import torch
+
+from vlv.learn import chain, load_value_function
+from vlv.learn.datamodule import make_loader
+from vlv.learn.dqn import DQNLearner, double_dqn_target, vanilla_dqn_target
+from vlv.learn.fit import fit_learner
+
+QUIET = {"enable_progress_bar": False, "accelerator": "cpu"}
+
+
+@pytest.fixture(autouse=True)
+def _one_thread():
+    """Tiny nets on shared cores: one thread is faster than two fighting over them."""
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    logging.getLogger("lightning.pytorch").setLevel(logging.WARNING)
+    yield
+    torch.set_num_threads(n)
+
+
+def test_double_and_vanilla_targets_differ_where_online_and_target_disagree():
+    # one transition, 3 actions, 2 classes; class 0: online prefers a=0, target values a=0 at 0.2, max 0.8
+    q_online = torch.tensor([[[0.9, 0.1], [0.1, 0.1], [0.0, 0.7]]])   # (B=1, A=3, C=2)
+    q_target = torch.tensor([[[0.2, 0.3], [0.8, 0.4], [0.1, 0.5]]])
+    r = torch.tensor([[0.0, 0.0]])
+    dd = double_dqn_target(q_online, q_target, r, 0.5)
+    va = vanilla_dqn_target(q_target, r, 0.5)
+    assert torch.allclose(dd, torch.tensor([[0.1, 0.25]]))       # 0.5*Q_t(a*=0) ; 0.5*Q_t(a*=2)
+    assert torch.allclose(va, torch.tensor([[0.4, 0.25]]))       # 0.5*max Q_t
+    assert dd[0, 0] < va[0, 0] and dd[0, 1] == va[0, 1]           # same where the argmaxes agree
+
+
+def test_targets_are_clipped_to_unit_interval():
+    q = torch.tensor([[[0.9], [1.5], [-3.0]]])
+    assert double_dqn_target(q, q, torch.tensor([[1.0]]), 0.99).item() == 1.0   # 1 + 0.99*1.5 -> 1
+    assert vanilla_dqn_target(q, torch.tensor([[1.0]]), 0.99).item() == 1.0
+    neg = torch.tensor([[[-2.0], [-1.0], [-3.0]]])
+    assert double_dqn_target(neg, neg, torch.tensor([[0.0]]), 0.99).item() == 0.0
+    assert vanilla_dqn_target(neg, torch.tensor([[0.0]]), 0.99).item() == 0.0
+
+
+def test_dqn_converges_to_q_star_on_chain(tmp_path):
+    gamma = 0.9
+    torch.manual_seed(0)
+    data = chain.videos(60, seed=0)
+    learner = DQNLearner(image_size=8, width=4, gamma=gamma, lr=3e-3, tau=0.1)
+    steps = 250
+    fit_learner(learner, make_loader(data, 64, steps, seed=0), tmp_path, steps, QUIET, logger=False, ckpt_every=steps)
+    vf = load_value_function(tmp_path / "value.ckpt")
+    # videos end at the goal, so only the N-1 non-goal states have data
+    q = vf.q_values(torch.from_numpy(chain.all_images()))[: chain.N - 1, :, chain.GOAL_CLASS].numpy()
+    err = np.abs(q - chain.q_star(gamma)[: chain.N - 1])
+    assert err.max() < 0.08, f"Q far from Q*: max error {err.max():.3f}\n{q}\n{chain.q_star(gamma)}"
+    # f(I, c) = max_a Q: the optimal value, not the behaviour policy's (much lower far from the goal)
+    v = vf.values(torch.from_numpy(chain.all_images()), torch.full((chain.N,), chain.GOAL_CLASS)).numpy()
+    assert np.abs(v - chain.q_star(gamma).max(1))[: chain.N - 1].max() < 0.08
+    assert v[0] - chain.v_behaviour(gamma)[0] > 0.15
+
+
+def test_resume_from_last_ckpt_continues_the_step_count(tmp_path):
+    class Counting(DQNLearner):
+        calls = 0
+
+        def training_step(self, batch, batch_idx):
+            Counting.calls += 1
+            return super().training_step(batch, batch_idx)
+
+    data = chain.videos(10, seed=1)
+    learner = Counting(image_size=8, width=4, target_sync=5)
+    fit_learner(learner, make_loader(data, 8, 100), tmp_path, 6, QUIET, logger=False, ckpt_every=3)
+    last = tmp_path / "checkpoints" / "last.ckpt"
+    assert last.is_file() and torch.load(last, weights_only=False)["global_step"] == 6
+    first_weights = {k: v.clone() for k, v in learner.state_dict().items()}
+    resumed = Counting(image_size=8, width=4, target_sync=5)
+    fit_learner(resumed, make_loader(data, 8, 100), tmp_path, 10, QUIET, logger=False, ckpt_every=3)
+    assert resumed.global_step == 10
+    assert Counting.calls == 6 + 4                    # the second run did only the 4 missing steps
+    assert torch.load(tmp_path / "value.ckpt", weights_only=False)["global_step"] == 10
+    # it started from the saved weights, not from a fresh init
+    fresh = Counting(image_size=8, width=4)
+    key = "net.head.3.weight"
+    assert not torch.equal(first_weights[key], fresh.state_dict()[key])
+
+
+def test_value_function_api_and_errors(tmp_path):
+    learner = DQNLearner(image_size=8, width=4, views=4)
+    fit_learner(learner, make_loader(_pano_data(), 4, 2), tmp_path, 2, QUIET, logger=False)
+    vf = load_value_function(tmp_path)
+    assert (vf.views, vf.image_size, vf.name) == (4, 8, "dqn")
+    imgs = torch.randint(0, 256, (6, 12, 8, 8), dtype=torch.uint8)
+    allv = vf.all_values(imgs)
+    assert allv.shape == (6, 5)
+    v = vf.values(imgs, torch.tensor([0, 1, 2, 3, 4, 0]))
+    assert torch.allclose(v, allv[torch.arange(6), torch.tensor([0, 1, 2, 3, 4, 0])])
+    assert torch.allclose(allv, vf.q_values(imgs).amax(1))
+    with pytest.raises(ValueError, match="shape"):
+        vf.all_values(torch.zeros(2, 3, 8, 8, dtype=torch.uint8))   # one view given to a 4-view net
+    with pytest.raises(ValueError, match="class indices"):
+        vf.values(imgs, torch.full((6,), 5))
+    with pytest.raises(FileNotFoundError, match="nope"):
+        load_value_function(tmp_path / "nope.ckpt")
+    bad = tmp_path / "bad.ckpt"
+    torch.save({"state_dict": {}}, bad)
+    with pytest.raises(ValueError, match="not a value-learner checkpoint"):
+        load_value_function(bad)
+
+
+def _pano_data():
+    from vlv.learn.datamodule import VideoQuadruples
+
+    rng = np.random.default_rng(0)
+    frames = [rng.integers(0, 256, (5, 4, 8, 8, 3), dtype=np.uint8)]    # (T, V, H, W, 3) like the store
+    return VideoQuadruples(frames, [np.array([0, 1, 2, 0])], [np.zeros((5, 5), np.float32)])

@@ -1,0 +1,77 @@
+"""Strong supervision: true Q targets from geodesic distances; strong and strong+VLV learners train."""
+
+from __future__ import annotations
+
+import logging
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from vlv.learn import chain, load_value_function
+from vlv.learn.datamodule import VideoQuadruples, make_loader
+from vlv.learn.fit import build_learner, fit_learner
+from vlv.learn.strong import StrongLearner, expected_strong_value, joint_loader, strong_q_targets
+
+QUIET = {"enable_progress_bar": False, "accelerator": "cpu"}
+
+
+@pytest.fixture(autouse=True)
+def _one_thread():
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    logging.getLogger("lightning.pytorch").setLevel(logging.WARNING)
+    yield
+    torch.set_num_threads(n)
+
+
+def test_strong_targets_count_forward_steps_beyond_success_distance():
+    d = torch.tensor([[[0.3, 1.0, 1.1, 1.5, math.inf]] * 3])          # (1, 3, 5) metres
+    q = strong_q_targets(d, 0.5)
+    # within 1 m: 1; 1.1 m: 1 step (0.1 / 0.25 -> 1); 1.5 m: exactly 2 steps; unreachable: 0
+    assert torch.allclose(q[0, 0], torch.tensor([1.0, 1.0, 0.5, 0.25, 0.0]))
+    assert q.shape == (1, 3, 5)
+    assert expected_strong_value(1.5, 0.5) == 0.25 and expected_strong_value(math.inf, 0.9) == 0.0
+
+
+def _chain_with_distances(n: int = 40) -> VideoQuadruples:
+    """Chain videos whose 'map' gives dist_next: state s is 1 + 0.25 * (N-1-s) metres from the goal."""
+    base = chain.videos(n, seed=2)
+    dist_next = []
+    for f in base.frames:
+        # recover each frame's state from the chain image (row s is lit)
+        states = [int(np.nonzero(img.numpy().max(0).max(1) == 255)[0][0]) for img in f]
+        dn = np.zeros((len(f), 3, 5), np.float32) + np.inf
+        for t, s in enumerate(states):
+            for a in range(3):
+                dn[t, a, chain.GOAL_CLASS] = 1.0 + 0.25 * (chain.N - 1 - chain.step(s, a))
+        dist_next.append(dn)
+    return VideoQuadruples([f.numpy() for f in base.frames], [a.numpy() for a in base.actions],
+                           [r.numpy() for r in base.rewards], extra={"dist_next": dist_next})
+
+
+def test_strong_learner_fits_true_q(tmp_path):
+    torch.manual_seed(0)
+    data = _chain_with_distances()
+    learner = StrongLearner(image_size=8, width=4, gamma=0.9, lr=3e-3)
+    fit_learner(learner, make_loader(data, 64, 150), tmp_path, 150, QUIET, logger=False, ckpt_every=150)
+    vf = load_value_function(tmp_path)
+    q = vf.q_values(torch.from_numpy(chain.all_images()))
+    want = torch.from_numpy(chain.q_star(0.9)).float()
+    assert (q[: chain.N - 1, :, chain.GOAL_CLASS] - want[: chain.N - 1]).abs().max() < 0.1
+    assert q[:, :, 0].abs().max() < 0.1                               # unreachable class: value 0
+
+
+def test_strong_vlv_trains_on_two_streams(tmp_path):
+    strong = _chain_with_distances(10)
+    vlv = chain.videos(10, seed=5)
+    learner = build_learner({"name": "strong_vlv", "width": 4, "vlv_weight": 0.5, "tau": 0.1}, image_size=8)
+    loader = joint_loader(make_loader(strong, 8, 5), make_loader(vlv, 8, 5))
+    ckpt = fit_learner(learner, loader, tmp_path, 5, QUIET, logger=False)
+    vf = load_value_function(ckpt)
+    assert vf.name == "strong_vlv" and learner.global_step == 5
+    with pytest.raises(ValueError, match="strong_vlv needs batches"):
+        learner.training_step(next(iter(make_loader(vlv, 4, 1))), 0)
+    with pytest.raises(ValueError, match="dist_next"):
+        StrongLearner(image_size=8, width=4).training_step(next(iter(make_loader(vlv, 4, 1))), 0)
