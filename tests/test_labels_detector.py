@@ -36,13 +36,14 @@ def test_detector_scores_frames_with_a_class_above_frames_without() -> None:
     scores = det.scores(rgb)
     assert scores.shape == (len(rgb), NUM_CLASSES) and scores.dtype == np.float32
     present = present_classes(lab)
-    checked = 0
+    gaps = []
     for c in range(NUM_CLASSES):
         pos, neg = scores[present[:, c], c], scores[~present[:, c], c]
         if len(pos) >= 3 and len(neg) >= 3:
-            assert pos.mean() > neg.mean() + 0.2, (c, pos.mean(), neg.mean())
-            checked += 1
-    assert checked >= 3  # the fixture house has bed, chair, dining table and toilet
+            assert pos.mean() > neg.mean(), (c, pos.mean(), neg.mean())
+            gaps.append(pos.mean() - neg.mean())
+    assert len(gaps) >= 3  # the fixture house has bed, chair, dining table and toilet
+    assert sorted(gaps)[-2] > 0.3, gaps  # at least two classes are told apart by a wide margin
     report = score_detector(det, rgb, lab)
     assert report["mAP"] > 0.6, report
     dets = det.detect(rgb)

@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from vlv.learn import chain, load_value_function
-from vlv.learn.datamodule import VideoQuadruples, WithReturns, make_loader
+from vlv.learn.datamodule import VideoQuadruples, make_loader, with_returns
 from vlv.learn.fit import fit_learner
 from vlv.learn.policy_eval import MCLearner, TD0Learner, mc_returns
 
@@ -41,7 +41,7 @@ def test_mc_returns_use_the_clipped_backup():
 
 def test_with_returns_matches_video_quadruples():
     data = chain.videos(5, seed=3, gamma=GAMMA)
-    wrapped = WithReturns(chain.videos(5, seed=3), lambda v: data.rewards[v].numpy(), GAMMA)
+    wrapped = with_returns(chain.videos(5, seed=3), GAMMA)
     for j in range(len(data)):
         assert torch.allclose(wrapped[j]["return"], data[j]["return"])
 

@@ -64,8 +64,8 @@ def pattern_frames(seconds: float, fps: float, width: int, height: int, seed: in
     """Yield RGB frames of a textured pattern panning steadily (cheap: slices of one big texture)."""
     rng = np.random.default_rng(seed)
     n = int(round(seconds * fps))
-    small = rng.integers(0, 256, size=(height // 8 + 2, (width + n * 2) // 8 + 2, 3), dtype=np.uint8)
-    tex = cv2.resize(small, (small.shape[1] * 8, small.shape[0] * 8), interpolation=cv2.INTER_LINEAR)
+    small = rng.integers(0, 256, size=(height // 32 + 2, (width + n * 2) // 32 + 2, 3), dtype=np.uint8)
+    tex = cv2.resize(small, (small.shape[1] * 32, small.shape[0] * 32), interpolation=cv2.INTER_LINEAR)
     for t in range(n):
         x0 = 2 * t
         yield np.ascontiguousarray(tex[:height, x0:x0 + width])

@@ -11,7 +11,7 @@ run and `max_steps` ends it; a run resumed from `last.ckpt` keeps its global ste
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -82,6 +82,14 @@ class VideoQuadruples(Dataset):
     def __len__(self) -> int:
         return len(self.index)
 
+    def locate(self, j: int) -> tuple[int, int]:
+        """(video, t) of item j."""
+        return self.index[j]
+
+    def video_rewards(self, v: int) -> np.ndarray:
+        """(T, 5) rewards of video v."""
+        return self.rewards[v].numpy()
+
     def __getitem__(self, j: int) -> dict[str, torch.Tensor]:
         i, t = self.index[j]
         item = {
@@ -96,27 +104,79 @@ class VideoQuadruples(Dataset):
 
 
 class WithReturns(Dataset):
-    """Adds `return` (5,) to the items of a quadruple dataset from per-video reward arrays.
+    """Adds `return` (5,) (the Monte Carlo return, `mc_returns`) to the items of a quadruple dataset.
 
-    `rewards_of(video) -> (T, 5)` gives a video's rewards (the key is the item's `video` value).
+    `locate(j) -> (video, t)` finds item j's transition and `rewards_of(video) -> (T, 5)` that video's
+    rewards. `with_returns(dataset, gamma)` fills both in for `VideoQuadruples` and for
+    `vlv.data.datasets.QuadrupleDataset` (its `index.locate` and `reward` arrays).
     """
 
-    def __init__(self, base: Dataset, rewards_of: Any, gamma: float) -> None:
-        self.base, self.rewards_of, self.gamma = base, rewards_of, float(gamma)
-        self._cache: dict[Any, torch.Tensor] = {}
+    def __init__(self, base: Dataset, locate: Callable[[int], tuple[int, int]],
+                 rewards_of: Callable[[int], Any], gamma: float) -> None:
+        self.base, self.locate, self.rewards_of, self.gamma = base, locate, rewards_of, float(gamma)
+        self._cache: dict[int, torch.Tensor] = {}
 
     def __len__(self) -> int:
         return len(self.base)  # type: ignore[arg-type]
 
     def __getitem__(self, j: int) -> dict[str, torch.Tensor]:
         item = dict(self.base[j])
-        if "video" not in item or "t" not in item:
-            raise ValueError("Monte Carlo returns need items with 'video' and 't' keys")
-        key = item["video"].item() if torch.is_tensor(item["video"]) else item["video"]
-        if key not in self._cache:
-            self._cache[key] = torch.from_numpy(mc_returns(np.asarray(self.rewards_of(key)), self.gamma))
-        item["return"] = self._cache[key][int(item["t"])]
+        v, t = self.locate(j)
+        if v not in self._cache:
+            self._cache[v] = torch.from_numpy(mc_returns(np.asarray(self.rewards_of(v)), self.gamma))
+        item["return"] = self._cache[v][t]
         return item
+
+
+def with_returns(dataset: Dataset, gamma: float) -> Dataset:
+    """The dataset with Monte Carlo returns in its items (what the `mc` learner trains on)."""
+    if isinstance(dataset, VideoQuadruples):
+        return WithReturns(dataset, dataset.locate, dataset.video_rewards, gamma)
+    index, rewards = getattr(dataset, "index", None), getattr(dataset, "reward", None)
+    if index is None or not hasattr(index, "locate") or rewards is None:
+        raise ValueError(f"cannot compute Monte Carlo returns for {type(dataset).__name__}: it needs "
+                         "per-video rewards and an index that locates (video, t)")
+    return WithReturns(dataset, index.locate, rewards.__getitem__, gamma)
+
+
+class StoreStrongDataset(Dataset):
+    """Frames of a frame store with their ground truth `dist_next` (3, 5) (the strong learner's data).
+
+    Items: `obs` uint8 (3V, H, W) (front view, or all 4 with `views=4`), `dist_next` float32 (3, 5).
+    Opens the store lazily, so it works with DataLoader workers.
+    """
+
+    def __init__(self, root: Any, views: int = 1) -> None:
+        from vlv.data.store import FrameStore
+
+        store = FrameStore(root)
+        if views not in (1, 4) or views > store.views:
+            raise ValueError(f"views={views} is invalid for store {store.root} with {store.views} views")
+        self.root, self.views = store.root, int(views)
+        self.names = [v.name for v in store.videos]
+        self.dist_next = []
+        for name in self.names:
+            meta = store.meta(name, ["dist_next"])
+            if "dist_next" not in meta:
+                raise ValueError(f"video {name!r} of {store.root} has no 'dist_next' ground truth")
+            self.dist_next.append(np.asarray(meta["dist_next"], np.float32))
+        self.index = [(i, t) for i, d in enumerate(self.dist_next) for t in range(len(d))]
+        self._store: Any = None
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {**self.__dict__, "_store": None}
+
+    def __getitem__(self, j: int) -> dict[str, torch.Tensor]:
+        from vlv.data.store import FrameStore
+
+        if self._store is None:
+            self._store = FrameStore(self.root)
+        i, t = self.index[j]
+        f = self._store.frames(self.names[i])[t : t + 1, : self.views]          # (1, V, H, W, 3)
+        return {"obs": _chw(f)[0], "dist_next": torch.from_numpy(self.dist_next[i][t])}
 
 
 def make_loader(

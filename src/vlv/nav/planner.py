@@ -163,12 +163,37 @@ def _wrap(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
+def _step_clear(field: DistanceField, x: float, y: float, heading: float) -> bool:
+    """Whether a forward step along `heading` stays on traversible cells of the field's map."""
+    c, s = math.cos(heading), math.sin(heading)
+    return all(field.free_at(x + t * c, y + t * s) for t in np.linspace(0.05, FORWARD_M, 6))
+
+
 def choose_action(field: DistanceField, x: float, y: float, yaw: float, lookahead: float = 0.5) -> int:
     """One robot action that follows `field` (a distance-to-goal field) from pose (x, y, yaw).
 
-    Picks the cell with the lowest distance within `lookahead` metres, turns toward it, and moves
-    forward once the heading is within half a turn step of it and the forward step stays traversible.
+    Each of the 12 reachable headings (yaw + k * 30 deg) is scored by the field's value one clear
+    forward step along it; the agent moves forward when its own heading is best and turns toward
+    the best one otherwise (the shorter way; ties favour the smaller turn). Scoring absolute
+    headings from the same position keeps the choice stable while turning (no left-right dithering).
+    When no step makes progress, it turns toward the lowest-distance cell within `lookahead` metres.
     """
+    here = field.at(x, y)
+    step = math.radians(TURN_DEG)
+    n = int(round(360.0 / TURN_DEG))
+    best: tuple[float, int, int] | None = None
+    for k in range(-(n // 2) + 1, n // 2 + 1):  # -5..6: each heading once
+        heading = yaw + k * step
+        if not _step_clear(field, x, y, heading):
+            continue
+        v = field.at(x + FORWARD_M * math.cos(heading), y + FORWARD_M * math.sin(heading))
+        cand = (v, abs(k), -k)
+        if best is None or cand < best:
+            best = cand
+    if best is not None and best[0] < here - 1e-3:
+        k = -best[2]
+        return FORWARD if k == 0 else (LEFT if k > 0 else RIGHT)
+    # no heading makes progress: turn toward the best cell a short lookahead away
     a, b = field.local(x, y)
     vals = field.values
     h, w = vals.shape
@@ -176,13 +201,7 @@ def choose_action(field: DistanceField, x: float, y: float, yaw: float, lookahea
     a0, a1, b0, b1 = max(a - r, 0), min(a + r + 1, h), max(b - r, 0), min(b + r + 1, w)
     ii, jj = np.mgrid[a0:a1, b0:b1]
     sub = np.where((ii - a) ** 2 + (jj - b) ** 2 <= r * r, vals[a0:a1, b0:b1], np.inf)
-    k = int(np.argmin(sub))
-    ti, tj = ii.ravel()[k], jj.ravel()[k]
-    tx, ty = field.omap.cell_to_world(ti + field.window[0], tj + field.window[1])
+    kk = int(np.argmin(sub))
+    tx, ty = field.omap.cell_to_world(ii.ravel()[kk] + field.window[0], jj.ravel()[kk] + field.window[1])
     rel = _wrap(math.atan2(ty - y, tx - x) - yaw)
-    half = math.radians(TURN_DEG) / 2.0 + 1e-6
-    if abs(rel) <= half:
-        steps = np.linspace(0.05, FORWARD_M, 5)
-        if all(field.free_at(x + s * math.cos(yaw), y + s * math.sin(yaw)) for s in steps):
-            return FORWARD
     return LEFT if rel >= 0 else RIGHT

@@ -1,0 +1,81 @@
+"""Behaviour cloning: demonstration segments, training on a tiny set, rollouts through act()."""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+import pytest
+import torch
+
+from vlv.learn import chain
+from vlv.learn.bc import IGNORE, BCLearner, BCSequences, bc_segments, load_bc_policy
+from vlv.learn.datamodule import make_loader
+from vlv.learn.fit import build_learner, fit_learner
+from vlv.sim.classes import FORWARD, STOP
+
+QUIET = {"enable_progress_bar": False, "accelerator": "cpu"}
+
+
+@pytest.fixture(autouse=True)
+def _one_thread():
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    logging.getLogger("lightning.pytorch").setLevel(logging.WARNING)
+    yield
+    torch.set_num_threads(n)
+
+
+def test_segments_end_at_reward_onsets():
+    r = np.zeros((10, 5), np.float32)
+    r[4:6, 0] = 1       # onset at 4 (frame 5 continues it: no new segment)
+    r[9, 0] = 1         # a second onset
+    r[0, 3] = 1         # rewarded from the first frame: nothing leads to it
+    r[2, 1] = 1
+    assert sorted(bc_segments(r, horizon=3)) == [(0, 2, 1), (1, 4, 0), (6, 9, 0)]
+    with pytest.raises(ValueError, match="horizon"):
+        bc_segments(r, 0)
+
+
+def _chain_sequences(n: int, horizon: int = 6) -> BCSequences:
+    data = chain.videos(n, seed=4)
+    return BCSequences([f.numpy() for f in data.frames], [a.numpy() for a in data.actions],
+                       [r.numpy() for r in data.rewards], horizon=horizon, with_stop=True)
+
+
+def test_sequences_are_padded_and_end_with_stop():
+    seqs = _chain_sequences(8)
+    assert len(seqs) == 8                                  # every chain video ends with one onset
+    item = seqs[0]
+    assert item["frames"].shape == (7, 3, 8, 8) and item["frames"].dtype == torch.uint8
+    labels = item["actions"]
+    n = int((labels != IGNORE).sum())
+    assert labels[n - 1] == STOP and (labels[n:] == IGNORE).all()
+    assert int(item["goal"]) == chain.GOAL_CLASS
+
+
+def test_bc_trains_and_rollouts_reach_the_goal(tmp_path):
+    torch.manual_seed(0)
+    seqs = _chain_sequences(40)
+    learner = build_learner({"name": "bc", "width": 4, "hidden": 32, "lr": 3e-3, "bc_horizon": 6}, image_size=8)
+    assert isinstance(learner, BCLearner)
+    ckpt = fit_learner(learner, make_loader(seqs, 16, 120), tmp_path, 120, QUIET, logger=False, ckpt_every=120)
+    assert ckpt.name == "bc.ckpt"
+    policy = load_bc_policy(ckpt)
+    for start in range(chain.N - 1):
+        policy.reset({"goal": chain.GOAL_CLASS})
+        s, actions = start, []
+        for _ in range(12):
+            a = policy.act({"rgb": chain.image(s).transpose(1, 2, 0), "goal": chain.GOAL_CLASS})
+            assert a in (0, 1, 2, 3)
+            actions.append(a)
+            if a == STOP:
+                break
+            s = chain.step(s, a)
+        assert s == chain.N - 1, f"from {start}: actions {actions} ended in state {s}"
+        assert actions[0] == FORWARD                       # the demonstrators' most common action
+    with pytest.raises(ValueError, match="goal"):
+        policy.reset()
+        policy.act({"rgb": chain.image(0).transpose(1, 2, 0)})
+    with pytest.raises(FileNotFoundError):
+        load_bc_policy(tmp_path / "missing.ckpt")
