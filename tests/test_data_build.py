@@ -7,10 +7,11 @@ import pytest
 from omegaconf import OmegaConf
 
 from tests.conftest import compose_cfg
-from vlv.data.build import KEYS, build_dataset
+from vlv.data.build import KEYS, build_dataset, dataset_config
 from vlv.data.store import FrameStore
 from vlv.data.videofile import write_pattern_video
-from vlv.sim.splits import split_seeds
+from vlv.data.walkthrough import room_order
+from vlv.sim.splits import make_split, split_seeds
 
 
 @pytest.mark.parametrize("name", sorted(KEYS))
@@ -25,14 +26,31 @@ def test_dataset_configs_compose_and_use_known_keys(name):
         assert ds["n_frames"] == cfg.scale.interaction_frames and ds["n_houses"] == cfg.scale.houses.train
 
 
+def test_dataset_config_of_an_auxiliary_source():
+    scale = compose_cfg(["scale=tiny"]).scale
+    wt = dataset_config("walkthrough", scale)
+    assert wt["videos"] == scale.walkthrough.videos and wt["seconds"] == scale.walkthrough.seconds
+    assert set(wt) <= KEYS["walkthrough"] and wt["render_every"] == 9
+    with pytest.raises(FileNotFoundError, match="nosuch"):
+        dataset_config("nosuch", scale)
+
+
 def test_no_video_noise_ablation_sets_noise_to_zero():
     cfg = compose_cfg(["dataset=syn", "scale=tiny", "ablation=no_video_noise"])
     assert cfg.dataset.noise_prob == 0.0
 
 
 def test_build_syn_on_generated_houses(tmp_path):
-    cfg = compose_cfg(["dataset=syn", "scale=tiny", "dataset.n_houses=1", "dataset.tours_per_house=2",
-                       "dataset.workers=1", "scale.image_size=24"])
+    cfg = compose_cfg(
+        [
+            "dataset=syn",
+            "scale=tiny",
+            "dataset.n_houses=1",
+            "dataset.tours_per_house=2",
+            "dataset.workers=1",
+            "scale.image_size=24",
+        ]
+    )
     st = build_dataset(cfg.dataset, cfg.scale, cfg.sim, tmp_path / "syn")
     assert isinstance(st, FrameStore) and len(st.videos) == 2 and st.image_size == 24
     assert {v.info["house"] for v in st.videos} == {split_seeds(0, "video")[0]}
@@ -52,3 +70,11 @@ def test_build_yt_from_folder_and_errors(tmp_path):
         build_dataset({"name": "youtube"}, cfg.scale, cfg.sim, tmp_path / "x")
     frames = st.frames(st.videos[0].name)
     assert frames.dtype == np.uint8 and frames.shape[1:] == (1, 48, 48, 3)
+
+
+def test_room_order_starts_at_the_entrance_and_covers_connected_rooms():
+    for house in make_split(0, "video", 4, progress=False):
+        order = room_order(house)
+        kinds = [r.kind for r in house.rooms]
+        assert order[0] == (kinds.index("entrance") if "entrance" in kinds else 0)
+        assert sorted(order) == list(range(len(house.rooms)))  # generated houses are connected

@@ -10,7 +10,7 @@ import cv2
 import numpy as np
 import pytest
 
-from vlv.data.filters import FilterConfig, FrameFilter, brightness, grey, sharpness
+from vlv.data.filters import FilterConfig, FrameFilter, brightness, grey, load_person_detector, sharpness
 from vlv.data.ingest import find_videos, ingest_videos
 from vlv.data.store import FrameStore, file_sha256
 from vlv.data.videofile import Mp4Writer, write_pattern_video
@@ -43,7 +43,9 @@ def test_sample_count_matches_duration(tmp_path):
 
 def test_filters_known_answers():
     rng = np.random.default_rng(0)
-    sharp = cv2.resize(rng.integers(0, 256, (20, 20, 3), dtype=np.uint8), (160, 160), interpolation=cv2.INTER_NEAREST)
+    sharp = cv2.resize(
+        rng.integers(0, 256, (20, 20, 3), dtype=np.uint8), (160, 160), interpolation=cv2.INTER_NEAREST
+    )
     assert brightness(grey(sharp // 20, 160)) < 20
     assert sharpness(grey(cv2.GaussianBlur(sharp, (0, 0), 12), 160)) < 10 < sharpness(grey(sharp, 160))
     ff = FrameFilter(FilterConfig(), person_detector=lambda rgb: float(rgb[..., 0].mean() > 200))
@@ -56,13 +58,23 @@ def test_filters_known_answers():
     assert ff.check(red) == "person"
     with pytest.raises(ValueError, match="unknown filter option"):
         FilterConfig.from_mapping({"dark": 3})
+    assert load_person_detector("numpy:mean") is np.mean and load_person_detector(None) is None
+    with pytest.raises(ValueError, match="package.module:function"):
+        load_person_detector("numpy.mean")
+    with pytest.raises(ValueError, match="cannot load"):
+        load_person_detector("numpy:no_such_detector")
 
 
 def test_filters_and_person_hook_counted_in_manifest(tmp_path):
     src = tmp_path / "v"
-    with Mp4Writer(src / "static.mp4", 30, (96, 96)) as w:  # one still image: all but one sample are duplicates
-        img = cv2.resize(np.random.default_rng(1).integers(0, 256, (12, 12, 3), dtype=np.uint8), (96, 96),
-                         interpolation=cv2.INTER_NEAREST)
+    with Mp4Writer(
+        src / "static.mp4", 30, (96, 96)
+    ) as w:  # one still image: all but one sample are duplicates
+        img = cv2.resize(
+            np.random.default_rng(1).integers(0, 256, (12, 12, 3), dtype=np.uint8),
+            (96, 96),
+            interpolation=cv2.INTER_NEAREST,
+        )
         for _ in range(150):
             w.write(img)
     write_pattern_video(src / "moving.mp4", seconds=6, fps=30, size=(96, 96))
@@ -70,7 +82,7 @@ def test_filters_and_person_hook_counted_in_manifest(tmp_path):
 
     def person(rgb):
         calls.append(rgb.shape)
-        return 1.0 if len(calls) == 2 else 0.0   # the second frame checked "shows a person"
+        return 1.0 if len(calls) == 2 else 0.0  # the second frame checked "shows a person"
 
     with pytest.warns(UserWarning, match="static.mp4.*1 frame"):
         st = ingest_videos(src, tmp_path / "s", image_size=24, person_detector=person)
@@ -86,7 +98,9 @@ def _bad_inputs(src):
     write_pattern_video(src / "good.mp4", seconds=4, fps=30, size=(96, 72))
     data = (src / "good.mp4").read_bytes()
     (src / "truncated.mp4").write_bytes(data[: len(data) // 2])
-    (src / "corrupt.mp4").write_bytes(np.random.default_rng(0).integers(0, 256, 5000, dtype=np.uint8).tobytes())
+    (src / "corrupt.mp4").write_bytes(
+        np.random.default_rng(0).integers(0, 256, 5000, dtype=np.uint8).tobytes()
+    )
     (src / "empty.mp4").write_bytes(b"")
     (src / "notes.mp4").write_text("this is a text file, not a video\n" * 50)
     write_pattern_video(src / "short.mp4", seconds=1.0, fps=30, size=(96, 72))
@@ -162,7 +176,12 @@ def test_resume_skips_stored_videos_and_keeps_earlier_work(tmp_path):
     with pytest.warns(UserWarning, match="broken.mp4"):
         st2 = ingest_videos(src, tmp_path / "s", image_size=16)
     status = {r["file"]: r["status"] for r in st2.info["manifest"]["files"]}
-    assert status == {"a.mp4": "resumed", "a_copy.mp4": "skipped", "b.mp4": "ingested", "broken.mp4": "skipped"}
+    assert status == {
+        "a.mp4": "resumed",
+        "a_copy.mp4": "skipped",
+        "b.mp4": "ingested",
+        "broken.mp4": "skipped",
+    }
     assert shard.stat().st_mtime_ns == mtime  # not decoded or rewritten
     assert len(st2.videos) == 2 and all(st2.has(v.name, v.hash, verify=True) for v in st2.videos)
     assert find_videos(src)[0][0].name == "a.mp4"

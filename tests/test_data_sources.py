@@ -67,8 +67,9 @@ def test_interaction_counts_shapes_and_actions(interaction):
 
 def test_interaction_is_deterministic_and_resumes(interaction, tmp_path):
     again = generate_interaction(tmp_path / "b", 0, 2, 150, S, seed=3, workers=1, houses=HOUSES)
-    assert [(v.name, v.frames_sha256) for v in again.videos] == \
-        [(v.name, v.frames_sha256) for v in interaction.videos]
+    assert [(v.name, v.frames_sha256) for v in again.videos] == [
+        (v.name, v.frames_sha256) for v in interaction.videos
+    ]
     shard = tmp_path / "b" / again.videos[0].shard
     mtime = shard.stat().st_mtime_ns
     resumed = generate_interaction(tmp_path / "b", 0, 2, 150, S, seed=3, workers=1, houses=HOUSES)
@@ -97,10 +98,17 @@ def test_syn_tours_replay_to_stored_poses(syn):
             x, y, yaw = map(float, m["pose"][1])
             assert m["dist"][1, 4] == pytest.approx(world.grid.distance_to_class(x, y, 4), abs=1e-4)
             q, _ = world.step(Pose(x, y, yaw), FORWARD)
-            assert m["dist_next"][1, FORWARD, 4] == pytest.approx(world.grid.distance_to_class(q.x, q.y, 4), abs=1e-4)
-    # the four views differ (front, left, back, right) and the front view matches a fresh render
+            assert m["dist_next"][1, FORWARD, 4] == pytest.approx(
+                world.grid.distance_to_class(q.x, q.y, 4), abs=1e-4
+            )
+    # the four views differ (front, left, back, right)
     f = st.frames(st.videos[0].name)
     assert len({f[0, v].tobytes() for v in range(4)}) == 4
+    # resume: a second call finds every tour finished and rewrites nothing
+    shard = st.root / st.videos[0].shard
+    mtime = shard.stat().st_mtime_ns
+    again = generate_syn(st.root, 0, 2, 3, S, seed=5, workers=2, houses=HOUSES, min_geodesic=3.0)
+    assert shard.stat().st_mtime_ns == mtime and [v.name for v in again.videos] == [v.name for v in st.videos]
 
 
 def test_noise_rate_and_no_noise_planner():
@@ -125,7 +133,9 @@ def test_datasets_and_loader_with_two_workers(interaction, syn, tmp_path):
     v0 = interaction.videos[0]
     assert item["obs"].shape == (3, S, S) and item["obs"].dtype == torch.uint8
     assert int(item["action"]) == int(interaction.meta(v0.name)["action"][5])
-    np.testing.assert_array_equal(item["next_obs"].permute(1, 2, 0).numpy(), interaction.frames(v0.name)[6, 0])
+    np.testing.assert_array_equal(
+        item["next_obs"].permute(1, 2, 0).numpy(), interaction.frames(v0.name)[6, 0]
+    )
     seen = []
     for batch in DataLoader(pairs, batch_size=16, num_workers=2, shuffle=True):
         assert batch["obs"].shape[1:] == (3, S, S)
@@ -137,16 +147,21 @@ def test_datasets_and_loader_with_two_workers(interaction, syn, tmp_path):
     labels.mkdir()
     rng = np.random.default_rng(0)
     for v in syn.videos:
-        np.savez(labels / f"{v.name}.npz", action=rng.integers(0, 3, v.length - 1),
-                 action_conf=rng.random(v.length - 1).astype(np.float32),
-                 reward=rng.random((v.length, NUM_CLASSES)).astype(np.float32))
+        np.savez(
+            labels / f"{v.name}.npz",
+            action=rng.integers(0, 3, v.length - 1),
+            action_conf=rng.random(v.length - 1).astype(np.float32),
+            reward=rng.random((v.length, NUM_CLASSES)).astype(np.float32),
+        )
     quad = QuadrupleDataset(syn, labels, views="pano")
     q = quad[3]
     assert q["obs"].shape == (12, S, S) and q["reward"].shape == (NUM_CLASSES,)
     z = np.load(labels / f"{syn.videos[0].name}.npz")
     np.testing.assert_allclose(q["reward"].numpy(), z["reward"][4])
     assert int(q["action"]) == int(z["action"][3])
-    np.testing.assert_array_equal(q["obs"][3:6].permute(1, 2, 0).numpy(), syn.frames(syn.videos[0].name)[3, 1])
+    np.testing.assert_array_equal(
+        q["obs"][3:6].permute(1, 2, 0).numpy(), syn.frames(syn.videos[0].name)[3, 1]
+    )
     assert QuadrupleDataset(syn, labels)[0]["obs"].shape == (3, S, S)
     assert len(list(DataLoader(quad, batch_size=8, num_workers=2))) == math.ceil(len(quad) / 8)
     with pytest.raises(ValueError, match="4-view"):
@@ -158,22 +173,48 @@ def test_datasets_and_loader_with_two_workers(interaction, syn, tmp_path):
 
 def test_walkthrough_mp4_is_ingested_with_expected_frames(tmp_path):
     assert room_order(HOUSES[0]) == [0, 1]
-    out = generate_walkthrough(tmp_path / "wt", 0, 1, 1, seconds=5.0, fps=30, render_fps=6, width=64,
-                               height=48, workers=1, houses=HOUSES[:1])
+    out = generate_walkthrough(
+        tmp_path / "wt",
+        0,
+        1,
+        1,
+        seconds=5.0,
+        fps=30,
+        render_every=9,
+        width=64,
+        height=48,
+        workers=1,
+        houses=HOUSES[:1],
+    )
     mp4 = out / "wt0000_h0.mp4"
     side = json.loads((out / "wt0000_h0.traj.json").read_text())
     assert mp4.is_file() and len(side["frames"]) == 150 and side["fps"] == 30
     track = np.array(side["frames"])
-    assert 1.4 <= track[:, 3].min() and track[:, 3].max() <= 1.72
+    assert track[:, 3].min() >= 1.4 and track[:, 3].max() <= 1.72
     assert 70 <= side["hfov_deg"] <= 100
     speed = np.hypot(*np.diff(track[:, :2], axis=0).T) * 30
     assert speed.max() <= 1.25
     grid = NavGrid.from_house(HOUSES[0])
     assert all(grid.is_navigable(x, y) for x, y in track[:, :2])
-    st = ingest_videos(out, tmp_path / "yt", image_size=S,
-                       filters=FilterConfig(dark_threshold=0, blur_threshold=0, duplicate_threshold=0))
+    st = ingest_videos(
+        out,
+        tmp_path / "yt",
+        image_size=S,
+        filters=FilterConfig(dark_threshold=0, blur_threshold=0, duplicate_threshold=0),
+    )
     assert [v.length for v in st.videos] == [4]  # samples at 0, 1.5, 3.0, 4.5 s of a 5 s video
     mtime = mp4.stat().st_mtime_ns
-    generate_walkthrough(tmp_path / "wt", 0, 1, 1, seconds=5.0, fps=30, render_fps=6, width=64, height=48,
-                         workers=1, houses=HOUSES[:1])
+    generate_walkthrough(
+        tmp_path / "wt",
+        0,
+        1,
+        1,
+        seconds=5.0,
+        fps=30,
+        render_every=9,
+        width=64,
+        height=48,
+        workers=1,
+        houses=HOUSES[:1],
+    )
     assert mp4.stat().st_mtime_ns == mtime  # resumed, not re-rendered

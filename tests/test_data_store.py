@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from vlv.data import store as store_mod
-from vlv.data.store import FrameStore, config_hash
+from vlv.data.fileio import config_hash
+from vlv.data.store import FrameStore
 
 
 def _frames(t: int, v: int = 1, s: int = 8, seed: int = 0) -> np.ndarray:
@@ -33,7 +34,11 @@ def test_round_trip(tmp_path):
     assert again.has("h1_t0000") and again.has("h1_t0000", "abc", verify=True)
     assert not again.has("h1_t0000", "other") and not again.has("missing")
     index = json.loads((tmp_path / "s" / "index.json").read_text())
-    assert index["format"] == 1 and index["source"] == "syn" and index["videos"][0]["shard"].endswith(".frames.npy")
+    assert (
+        index["format"] == 1
+        and index["source"] == "syn"
+        and index["videos"][0]["shard"].endswith(".frames.npy")
+    )
 
 
 def test_verify_detects_changed_frames(tmp_path):

@@ -8,7 +8,15 @@ import pytest
 import torch
 
 from tests.test_labels_helpers import SIZE, detector_views, trained_detector
-from vlv.labels.detector import Detector, fit_detector, instances_from_probs, load_detector, seg_to_labels
+from vlv.labels.detector import (
+    Detections,
+    Detector,
+    detection_distances,
+    fit_detector,
+    instances_from_probs,
+    load_detector,
+    seg_to_labels,
+)
 from vlv.labels.detector_data import present_classes, score_detector
 from vlv.labels.segnet import build_segnet
 from vlv.sim.classes import NUM_CLASSES, class_index, seg_id
@@ -96,3 +104,16 @@ def test_segnets_give_full_resolution_logits(arch: str) -> None:
         assert net(torch.randn(2, 3, 48, 48)).shape == (2, NUM_CLASSES + 1, 48, 48)
     with pytest.raises(ValueError, match="unknown detector arch"):
         build_segnet("yolo")
+
+
+def test_detection_distances_use_the_median_depth_inside_confident_masks() -> None:
+    depth = np.tile(np.arange(10, dtype=np.float32), (10, 1))  # depth = column index
+    left, right = np.zeros((10, 10), bool), np.zeros((10, 10), bool)
+    left[:, 1:4], right[:, 6:9] = True, True  # medians 2 and 7
+    chair, bed = class_index("chair"), class_index("bed")
+    dets = Detections(np.zeros((1, NUM_CLASSES), np.float32),
+                      [[(chair, 0.9, right), (chair, 0.8, left), (bed, 0.5, left)]])
+    d = detection_distances(dets, depth, min_score=0.75)
+    assert d[0, chair] == 2.0 and np.isinf(d[0, bed])  # nearest confident chair; the bed is below tau
+    with pytest.raises(ValueError, match="depth has"):
+        detection_distances(dets, np.stack([depth, depth]))

@@ -6,7 +6,9 @@ Everything is real: interaction frames are rendered with the simulator in the ha
 
 from __future__ import annotations
 
+import atexit
 import functools
+import shutil
 import tempfile
 from pathlib import Path
 
@@ -19,8 +21,8 @@ from vlv.sim.fixtures import two_room_house
 
 SIZE = 32            # image size of the test stores
 TRAINER = {"accelerator": "cpu", "devices": 1, "enable_progress_bar": False, "log_every_n_steps": 5}
-INVERSE_CFG = {"trunk_layers": 1, "width": 8, "conv_channels": 32, "fc_hidden": 64, "pool": 2, "lr": 2e-3,
-               "steps": 120, "batch": 16, "val_fraction": 0.25, "val_every_n_epochs": 1000, "seed": 0}
+INVERSE_CFG = {"trunk_layers": 2, "width": 16, "conv_channels": 32, "fc_hidden": 64, "pool": 2, "lr": 2e-3,
+               "steps": 150, "batch": 16, "val_fraction": 0.25, "val_every_n_epochs": 1000, "seed": 0}
 DETECTOR_CFG = {"arch": "unet", "width": 8, "depth": 3, "lr": 5e-3, "steps": 60, "batch": 16, "seed": 0,
                 "class_weight_power": 1.0,
                 "score_topk": 0.01, "mask_threshold": 0.5, "min_area": 0.005}
@@ -31,7 +33,9 @@ torch.set_num_threads(1)
 
 @functools.cache
 def _tmp() -> Path:
-    return Path(tempfile.mkdtemp(prefix="vlv_labels_tests_"))
+    path = Path(tempfile.mkdtemp(prefix="vlv_labels_tests_"))
+    atexit.register(shutil.rmtree, path, ignore_errors=True)
+    return path
 
 
 @functools.cache

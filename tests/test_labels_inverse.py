@@ -33,7 +33,7 @@ def _held_out_pairs():
 def test_psi_learns_interaction_data_well_above_chance() -> None:
     metrics = json.loads((trained_inverse().parent / "inverse_metrics.json").read_text())
     assert metrics["steps"] == INVERSE_CFG["steps"]
-    assert metrics["val_acc"] > 0.6, metrics  # chance is 1/3 (actions drawn uniformly)
+    assert metrics["val_acc"] > 0.65, metrics  # chance is 1/3 (actions drawn uniformly)
     cm = np.array(metrics["confusion"])
     assert cm.shape == (3, 3) and cm.sum() == metrics["val_pairs"]
     obs, nxt, act, _ = _held_out_pairs()

@@ -57,9 +57,10 @@ def test_sequences_are_padded_and_end_with_stop():
 def test_bc_trains_and_rollouts_reach_the_goal(tmp_path):
     torch.manual_seed(0)
     seqs = _chain_sequences(40)
-    learner = build_learner({"name": "bc", "width": 4, "hidden": 32, "lr": 3e-3, "bc_horizon": 6}, image_size=8)
+    cfg = {"name": "bc", "width": 4, "hidden": 32, "lr": 3e-3, "bc_horizon": 6}
+    learner = build_learner(cfg, image_size=8)
     assert isinstance(learner, BCLearner)
-    ckpt = fit_learner(learner, make_loader(seqs, 16, 120), tmp_path, 120, QUIET, logger=False, ckpt_every=120)
+    ckpt = fit_learner(learner, make_loader(seqs, 16, 120), tmp_path, 120, QUIET, logger=False)
     assert ckpt.name == "bc.ckpt"
     policy = load_bc_policy(ckpt)
     for start in range(chain.N - 1):

@@ -53,7 +53,7 @@ def test_dqn_converges_to_q_star_on_chain(tmp_path):
     data = chain.videos(60, seed=0)
     learner = DQNLearner(image_size=8, width=4, gamma=gamma, lr=3e-3, tau=0.1)
     steps = 250
-    fit_learner(learner, make_loader(data, 64, steps, seed=0), tmp_path, steps, QUIET, logger=False, ckpt_every=steps)
+    fit_learner(learner, make_loader(data, 64, steps, seed=0), tmp_path, steps, QUIET, logger=False)
     vf = load_value_function(tmp_path / "value.ckpt")
     # videos end at the goal, so only the N-1 non-goal states have data
     q = vf.q_values(torch.from_numpy(chain.all_images()))[: chain.N - 1, :, chain.GOAL_CLASS].numpy()

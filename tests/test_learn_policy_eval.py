@@ -52,7 +52,7 @@ def test_policy_evaluation_recovers_behaviour_values(cls, tmp_path):
     data: VideoQuadruples = chain.videos(60, seed=0, gamma=GAMMA)
     learner = cls(image_size=8, width=4, gamma=GAMMA, lr=3e-3, tau=0.3)
     steps = 250
-    fit_learner(learner, make_loader(data, 64, steps, seed=0), tmp_path, steps, QUIET, logger=False, ckpt_every=steps)
+    fit_learner(learner, make_loader(data, 64, steps, seed=0), tmp_path, steps, QUIET, logger=False)
     vf = load_value_function(tmp_path / "value.ckpt")
     v = vf.values(torch.from_numpy(chain.all_images()), torch.full((chain.N,), chain.GOAL_CLASS)).numpy()
     v = v[: chain.N - 1]                                   # no transitions leave the goal

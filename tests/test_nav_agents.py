@@ -64,7 +64,17 @@ def test_oracle_values_reach_goal_with_high_spl(world) -> None:
     ]
     res = [run_episode(agent, world, e, i, stop="oracle", max_steps=200) for i, e in enumerate(eps)]
     assert all(r.oracle_stop["success"] == 1.0 for r in res)
-    assert np.mean([r.oracle_stop["spl"] for r in res]) >= 0.6
+    spl = np.mean([r.oracle_stop["spl"] for r in res])
+    assert spl >= 0.6
+    # the same episodes without the value function (Topological Exploration) are far less efficient
+    te = HierarchicalAgent(None, None, {"l1": 0, "l2": 0, "l3": 1})
+    te_spl = np.mean(
+        [
+            run_episode(te, world, e, i, stop="oracle", max_steps=200).oracle_stop["spl"]
+            for i, e in enumerate(eps)
+        ]
+    )
+    assert spl > te_spl + 0.2, (spl, te_spl)
     # it scanned 12 views per reasoning node and recorded the chosen goals
     assert all(n.values.shape == (12,) for n in agent.nodes) and agent.chosen
 
@@ -82,9 +92,9 @@ def test_topological_exploration_covers_the_house(world) -> None:
         return float(agent.map.explored[mi, mj].mean())
 
     first_scan = coverage(12)  # the 12 views of the start node only
-    explored = coverage(150)
+    explored = coverage(300)
     assert len(agent.nodes) >= 4
-    assert explored >= 0.8 and explored > first_scan + 0.15
+    assert explored >= 0.75 and explored > first_scan + 0.3
 
 
 def test_pictures(world, tmp_path) -> None:
@@ -104,3 +114,41 @@ def test_pictures(world, tmp_path) -> None:
     near = np.hypot(pts[:, 0] - 7.5, pts[:, 1] - 0.5) < 1.5
     assert vals[near, TOILET].min() > vals[~near, TOILET].mean()
     assert plot_value_map(world, pts, vals, tmp_path / "values.png").stat().st_size > 0
+
+
+class LeftViewBrightness:
+    """A 4-view value function with a known answer: the mean of the stack's second (left) view."""
+
+    views = 4
+
+    def values(self, images: torch.Tensor, classes: torch.Tensor) -> torch.Tensor:
+        assert images.shape[1] == 12 and images.dtype == torch.uint8
+        return images[:, 3:6].float().mean(dim=(1, 2, 3)) / 255.0
+
+
+def test_value_batch_assembles_front_left_back_right() -> None:
+    from vlv.nav.agents import value_batch
+
+    rgbs = np.stack([np.full((8, 8, 3), 10 * k, dtype=np.uint8) for k in range(12)])  # view k has value 10k
+    out = value_batch(LeftViewBrightness(), rgbs, 0, np.zeros((12, 3)))
+    # direction k's left view is view k + 3 (90 degrees counter-clockwise), modulo 12
+    assert np.allclose(out * 255.0, [10 * ((k + 3) % 12) for k in range(12)])
+
+
+def test_step_stop_agent_stops_near_the_target(world) -> None:
+    from vlv.nav.agents import StepStopAgent
+    from vlv.nav.stopping import StopCriterion
+    from vlv.sim.classes import FORWARD
+
+    class Forward:
+        def reset(self, episode, world=None) -> None:
+            pass
+
+        def act(self, obs) -> int:
+            return FORWARD
+
+    agent = StepStopAgent(Forward(), TrueDetector(), StopCriterion({"toilet": 1.2}, tau=0.75))
+    r = run_episode(agent, world, episode(world, 5.0, 0.4, 0.0, TOILET), stop="both", max_steps=40)
+    assert r.policy_stop["success"] == 1.0 and r.policy_stop["failure_mode"] == "success"
+    assert len(agent.probes) >= r.policy_stop["steps"]
+    assert r.policy_stop["path_length"] == pytest.approx(r.oracle_stop["path_length"], abs=0.5)

@@ -7,7 +7,7 @@ n_houses: ${scale.houses.video}
 tours_per_house: ${scale.tours_per_house}
 noise_prob: 0.2              # 0 for the no-noise ablation (ablation=no_video_noise)
 min_geodesic: 2.0            # metres between start and goal (paper: ~40 steps per tour)
-max_geodesic: 15.0
+max_geodesic: 8.0            # (a mean of ~40 steps per tour with 20% noise, as in the paper)
 visible_fraction: 0.002      # a class is "visible" when it covers this share of the front view
 seed: 0
 workers: 2

@@ -6,6 +6,7 @@ min_size: 800             # Mask R-CNN's resize (COCO default 800/1333); smaller
 max_size: 1333
 batch_size: 4
 score_threshold: 0.05     # detections kept by the ROI heads
+detections_per_img: 100
 mask_threshold: 0.5
 stop_score: 0.75          # tau_c of the stopping rule (supplementary S1), read by vlv.nav
 eval_images: 200

@@ -3,8 +3,9 @@
 # connected components of the confident arg-max map.
 name: ours
 arch: unet                # unet (small, ours, torchvision BasicBlocks) | lraspp (torchvision LR-ASPP MobileNetV3)
-width: 16                 # unet: channels of the first stage
+width: 12                 # unet: channels of the first stage
 depth: 3                  # unet: encoder stages
+stem_stride: 2            # unet: 2 halves the cost of every stage; logits are upsampled to full size
 lr: 2.0e-3
 weight_decay: 1.0e-4
 class_weight_power: 0.5   # cross-entropy weights ~ pixel frequency^-power (rare classes count more)

@@ -35,15 +35,28 @@ from vlv.data.videofile import write_pattern_video
 from vlv.data.walkthrough import generate_walkthrough
 from vlv.sim.splits import make_split
 
-SMALL = {"image_size": 64, "train": 15, "video": 85, "interaction_frames": 6000, "tours": 12,
-         "wt_videos": 85, "wt_seconds": 60, "render_fps": 6, "fps": 30}
+SMALL = {
+    "image_size": 64,
+    "train": 15,
+    "video": 85,
+    "interaction_frames": 6000,
+    "tours": 12,
+    "wt_videos": 85,
+    "wt_seconds": 60,
+    "render_every": 9,
+    "wt_width": 160,
+    "wt_height": 120,
+    "fps": 30,
+}
 
 
 def bench_syn(houses: list[Any], tours: int, workers: int) -> tuple[float, float]:
     """(frames rendered per second, mean steps per tour) of one generate_syn call."""
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
-        st = generate_syn(d, 0, len(houses), tours, SMALL["image_size"], seed=7, workers=workers, houses=houses)
+        st = generate_syn(
+            d, 0, len(houses), tours, SMALL["image_size"], seed=7, workers=workers, houses=houses
+        )
         dt = time.perf_counter() - t0
         frames = st.total_frames * 4
         steps = float(np.mean([v.length - 1 for v in st.videos]))
@@ -61,13 +74,25 @@ def bench_walkthrough(house: Any, seconds: float) -> float:
     """Seconds of walkthrough video produced per wall second (one process)."""
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
-        generate_walkthrough(d, 0, 1, 1, seconds, seed=7, fps=SMALL["fps"], render_fps=SMALL["render_fps"],
-                             workers=1, houses=[house])
+        generate_walkthrough(
+            d,
+            0,
+            1,
+            1,
+            seconds,
+            seed=7,
+            fps=SMALL["fps"],
+            render_every=SMALL["render_every"],
+            width=SMALL["wt_width"],
+            height=SMALL["wt_height"],
+            workers=1,
+            houses=[house],
+        )
         return seconds / (time.perf_counter() - t0)
 
 
 def bench_ingest(cache: Path, minutes: float) -> dict[str, float]:
-    path = cache / f"pattern_{minutes:g}min_854x480.mp4"
+    path = cache / f"pattern_v2_{minutes:g}min_854x480.mp4"
     out: dict[str, float] = {}
     if not path.is_file():
         t0 = time.perf_counter()
@@ -76,9 +101,14 @@ def bench_ingest(cache: Path, minutes: float) -> dict[str, float]:
     t0 = time.perf_counter()
     frames, _, _, stats = sample_video(path, SMALL["image_size"], 1.5, FrameFilter())
     dt = time.perf_counter() - t0
-    out.update({"ingest_sampled_fps": round(stats["sampled"] / dt, 1),
-                "ingest_decoded_fps": round(stats["frames_decoded"] / dt, 1),
-                "ingest_s_per_video_minute": round(dt / minutes, 2), "ingest_kept": len(frames)})
+    out.update(
+        {
+            "ingest_sampled_fps": round(stats["sampled"] / dt, 1),
+            "ingest_decoded_fps": round(stats["frames_decoded"] / dt, 1),
+            "ingest_s_per_video_minute": round(dt / minutes, 2),
+            "ingest_kept": len(frames),
+        }
+    )
     return out
 
 
@@ -89,12 +119,20 @@ def bench_loader(n_videos: int = 20, length: int = 100, batches: int = 60) -> di
         st = FrameStore.create(d, source="bench", image_size=s, views=1)
         for k in range(n_videos):
             f = rng.integers(0, 256, (length, 1, s, s, 3), dtype=np.uint8)
-            st.write_video(f"v{k:03d}", f, {"action": rng.integers(0, 3, length - 1).astype(np.int8)}, commit=False)
+            st.write_video(
+                f"v{k:03d}", f, {"action": rng.integers(0, 3, length - 1).astype(np.int8)}, commit=False
+            )
         st.commit()
 
         def rate(ds: PairDataset, workers: int) -> float:
-            dl = DataLoader(ds, batch_size=32, shuffle=True, num_workers=workers,
-                            persistent_workers=workers > 0, generator=__import__("torch").Generator().manual_seed(0))
+            dl = DataLoader(
+                ds,
+                batch_size=32,
+                shuffle=True,
+                num_workers=workers,
+                persistent_workers=workers > 0,
+                generator=__import__("torch").Generator().manual_seed(0),
+            )
             it = iter(dl)
             next(it)  # start-up
             t0 = time.perf_counter()
@@ -110,8 +148,11 @@ def bench_loader(n_videos: int = 20, length: int = 100, batches: int = 60) -> di
 
         disk = rate(PairDataset(st), 2)
         mem = rate(PairDataset(st, in_memory=True), 0)
-    return {"loader_disk_2w_samples_s": round(disk, 1), "loader_memory_samples_s": round(mem, 1),
-            "loader_over_memory": round(disk / mem, 3)}
+    return {
+        "loader_disk_2w_samples_s": round(disk, 1),
+        "loader_memory_samples_s": round(mem, 1),
+        "loader_over_memory": round(disk / mem, 3),
+    }
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -119,7 +160,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--houses", type=int, default=2, help="E_video houses for the V_syn timing")
     ap.add_argument("--tours", type=int, default=2, help="tours per house for the V_syn timing")
     ap.add_argument("--minutes", type=float, default=10.0, help="length of the ingestion test video")
-    ap.add_argument("--cache", default=os.environ.get("VLV_BENCH_CACHE", str(Path.home() / ".cache/vlv/bench")))
+    ap.add_argument(
+        "--cache", default=os.environ.get("VLV_BENCH_CACHE", str(Path.home() / ".cache/vlv/bench"))
+    )
     args = ap.parse_args(argv)
     if args.houses < 1 or args.tours < 1 or args.minutes <= 0:
         raise SystemExit("--houses, --tours and --minutes must be positive")
@@ -129,25 +172,40 @@ def main(argv: list[str] | None = None) -> None:
     out: dict[str, Any] = {}
     syn1, steps = bench_syn(houses, args.tours, 1)
     syn2, _ = bench_syn(houses, args.tours, 2)
-    out.update({"syn_frames_s_1w": round(syn1, 1), "syn_frames_s_2w": round(syn2, 1),
-                "syn_speedup_2w": round(syn2 / syn1, 3), "syn_steps_per_tour": round(steps, 1)})
+    out.update(
+        {
+            "syn_frames_s_1w": round(syn1, 1),
+            "syn_frames_s_2w": round(syn2, 1),
+            "syn_speedup_2w": round(syn2 / syn1, 3),
+            "syn_steps_per_tour": round(steps, 1),
+        }
+    )
     print(f"V_syn: {syn1:.1f} frames/s (1 worker), {syn2:.1f} frames/s (2 workers), {steps:.1f} steps/tour")
     inter = bench_interaction(make_split(0, "train", 1, progress=False), 200)
     wt = bench_walkthrough(houses[0], 10.0)
     out.update({"interaction_frames_s_1w": round(inter, 1), "walkthrough_video_s_per_s_1w": round(wt, 3)})
     print(f"interaction: {inter:.1f} frames/s; walkthrough: {wt:.2f} video-seconds per second (1 worker)")
     out.update(bench_ingest(cache, args.minutes))
-    print(f"ingestion: {out['ingest_sampled_fps']} sampled frames/s, {out['ingest_decoded_fps']} decoded frames/s")
+    print(
+        f"ingestion: {out['ingest_sampled_fps']} sampled frames/s, "
+        f"{out['ingest_decoded_fps']} decoded frames/s"
+    )
     out.update(bench_loader())
-    print(f"loader: {out['loader_disk_2w_samples_s']} samples/s (disk, 2 workers) vs "
-          f"{out['loader_memory_samples_s']} (memory): {out['loader_over_memory']}x")
+    print(
+        f"loader: {out['loader_disk_2w_samples_s']} samples/s (disk, 2 workers) vs "
+        f"{out['loader_memory_samples_s']} (memory): {out['loader_over_memory']}x"
+    )
     par = max(syn2 / syn1, 1.0)
     proj = {
         "interaction": SMALL["interaction_frames"] / (inter * par),
         "syn": SMALL["video"] * SMALL["tours"] * (steps + 1) * 4 / syn2,
         "walkthrough": SMALL["wt_videos"] * SMALL["wt_seconds"] / (wt * par),
-        "yt_ingest": SMALL["wt_videos"] * SMALL["wt_seconds"] / 60 * out["ingest_s_per_video_minute"]
-        * (240 * 180) / (854 * 480),
+        "yt_ingest": SMALL["wt_videos"]
+        * SMALL["wt_seconds"]
+        / 60
+        * out["ingest_s_per_video_minute"]
+        * (SMALL["wt_width"] * SMALL["wt_height"])
+        / (854 * 480),
     }
     out.update({f"small_{k}_s": round(v, 1) for k, v in proj.items()})
     out["small_all_sources_s"] = round(sum(proj.values()), 1)

@@ -17,11 +17,17 @@ import importlib
 from typing import Any
 
 _EXPORTS = {
-    "FrameStore": "vlv.data.store", "VideoInfo": "vlv.data.store", "config_hash": "vlv.data.store",
-    "generate_interaction": "vlv.data.interaction", "generate_syn": "vlv.data.tours",
-    "generate_walkthrough": "vlv.data.walkthrough", "ingest_videos": "vlv.data.ingest",
-    "PairDataset": "vlv.data.datasets", "TrajectoryDataset": "vlv.data.datasets",
-    "QuadrupleDataset": "vlv.data.datasets", "build_dataset": "vlv.data.build",
+    "FrameStore": "vlv.data.store",
+    "VideoInfo": "vlv.data.store",
+    "config_hash": "vlv.data.store",
+    "generate_interaction": "vlv.data.interaction",
+    "generate_syn": "vlv.data.tours",
+    "generate_walkthrough": "vlv.data.walkthrough",
+    "ingest_videos": "vlv.data.ingest",
+    "PairDataset": "vlv.data.datasets",
+    "TrajectoryDataset": "vlv.data.datasets",
+    "QuadrupleDataset": "vlv.data.datasets",
+    "build_dataset": "vlv.data.build",
     "FilterConfig": "vlv.data.filters",
 }
 __all__ = sorted(_EXPORTS)

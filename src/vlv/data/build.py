@@ -26,13 +26,52 @@ from vlv.data.walkthrough import Videographer, generate_walkthrough
 
 CONF_DIR = Path(__file__).resolve().parents[3] / "conf"
 KEYS: dict[str, set[str]] = {
-    "interaction": {"name", "split", "n_houses", "n_frames", "action_probs", "episode_len", "seed", "workers"},
-    "syn": {"name", "split", "n_houses", "tours_per_house", "noise_prob", "min_geodesic", "max_geodesic",
-            "visible_fraction", "seed", "workers"},
-    "walkthrough": {"name", "split", "n_houses", "videos", "seconds", "fps", "render_fps", "width", "height",
-                    "seed", "workers", "videographer"},
-    "yt": {"name", "video_dir", "sample_every_s", "extensions", "min_frames", "filters", "person_detector",
-           "split"},
+    "interaction": {
+        "name",
+        "split",
+        "n_houses",
+        "n_frames",
+        "action_probs",
+        "episode_len",
+        "seed",
+        "workers",
+    },
+    "syn": {
+        "name",
+        "split",
+        "n_houses",
+        "tours_per_house",
+        "noise_prob",
+        "min_geodesic",
+        "max_geodesic",
+        "visible_fraction",
+        "seed",
+        "workers",
+    },
+    "walkthrough": {
+        "name",
+        "split",
+        "n_houses",
+        "videos",
+        "seconds",
+        "fps",
+        "render_every",
+        "width",
+        "height",
+        "seed",
+        "workers",
+        "videographer",
+    },
+    "yt": {
+        "name",
+        "video_dir",
+        "sample_every_s",
+        "extensions",
+        "min_frames",
+        "filters",
+        "person_detector",
+        "split",
+    },
 }
 
 
@@ -63,19 +102,29 @@ def _need(ds: dict[str, Any], key: str, name: str) -> Any:
     return ds[key]
 
 
-def walkthrough_config(cfg_scale: Any) -> dict[str, Any]:
-    """conf/dataset/walkthrough.yaml resolved against a `scale` config."""
+def dataset_config(name: str, cfg_scale: Any) -> dict[str, Any]:
+    """`conf/dataset/<name>.yaml` resolved against a `scale` config (plain dict).
+
+    For a source a run needs besides its own `dataset` (e.g. the interaction data): it replaces
+    the dataset keys rather than merging them into another dataset's config.
+    """
     from omegaconf import OmegaConf
 
-    path = CONF_DIR / "dataset" / "walkthrough.yaml"
+    path = CONF_DIR / "dataset" / f"{name}.yaml"
     if not path.is_file():
-        raise FileNotFoundError(f"walkthrough config {path} missing")
+        raise FileNotFoundError(f"dataset config {path} missing (unknown dataset {name!r}?)")
     merged = OmegaConf.merge({"scale": _plain(cfg_scale)}, {"dataset": OmegaConf.load(path)})
     return dict(OmegaConf.to_container(merged.dataset, resolve=True))  # type: ignore[arg-type]
 
 
-def build_dataset(cfg_dataset: Any, cfg_scale: Any, cfg_sim: Any, out_dir: str | os.PathLike[str], *,
-                  video_dir: str | os.PathLike[str] | None = None) -> FrameStore | Path:
+def build_dataset(
+    cfg_dataset: Any,
+    cfg_scale: Any,
+    cfg_sim: Any,
+    out_dir: str | os.PathLike[str],
+    *,
+    video_dir: str | os.PathLike[str] | None = None,
+) -> FrameStore | Path:
     """Build the source named by `cfg_dataset.name` into `out_dir` (resuming what is there)."""
     ds, scale, sim = _plain(cfg_dataset), _plain(cfg_scale), _plain(cfg_sim)
     name = ds.get("name")
@@ -89,32 +138,64 @@ def build_dataset(cfg_dataset: Any, cfg_scale: Any, cfg_sim: Any, out_dir: str |
     common = {"workers": int(ds.get("workers", 2)), "renderer": renderer, "grid_resolution": grid_res}
     if name == "interaction":
         return generate_interaction(
-            out_dir, world_seed, int(_need(ds, "n_houses", name)), int(_need(ds, "n_frames", name)), image_size,
-            int(ds.get("seed", 0)), action_probs=ds.get("action_probs", (0.6, 0.2, 0.2)),
-            episode_len=ds.get("episode_len", (10, 60)), split=ds.get("split", "train"), **common)
+            out_dir,
+            world_seed,
+            int(_need(ds, "n_houses", name)),
+            int(_need(ds, "n_frames", name)),
+            image_size,
+            int(ds.get("seed", 0)),
+            action_probs=ds.get("action_probs", (0.6, 0.2, 0.2)),
+            episode_len=ds.get("episode_len", (10, 60)),
+            split=ds.get("split", "train"),
+            **common,
+        )
     if name == "syn":
         return generate_syn(
-            out_dir, world_seed, int(_need(ds, "n_houses", name)), int(_need(ds, "tours_per_house", name)),
-            image_size, int(ds.get("seed", 0)), noise_prob=float(ds.get("noise_prob", 0.2)),
-            min_geodesic=float(ds.get("min_geodesic", 2.0)), max_geodesic=float(ds.get("max_geodesic", 15.0)),
-            visible_fraction=float(ds.get("visible_fraction", 0.002)), split=ds.get("split", "video"), **common)
+            out_dir,
+            world_seed,
+            int(_need(ds, "n_houses", name)),
+            int(_need(ds, "tours_per_house", name)),
+            image_size,
+            int(ds.get("seed", 0)),
+            noise_prob=float(ds.get("noise_prob", 0.2)),
+            min_geodesic=float(ds.get("min_geodesic", 2.0)),
+            max_geodesic=float(ds.get("max_geodesic", 8.0)),
+            visible_fraction=float(ds.get("visible_fraction", 0.002)),
+            split=ds.get("split", "video"),
+            **common,
+        )
     if name == "walkthrough":
-        vg = Videographer(**{k: tuple(v) if isinstance(v, list) else v
-                             for k, v in (ds.get("videographer") or {}).items()})
+        vg = Videographer(
+            **{k: tuple(v) if isinstance(v, list) else v for k, v in (ds.get("videographer") or {}).items()}
+        )
         return generate_walkthrough(
-            out_dir, world_seed, int(_need(ds, "n_houses", name)), int(_need(ds, "videos", name)),
-            float(_need(ds, "seconds", name)), int(ds.get("seed", 0)), fps=float(ds.get("fps", 30)),
-            render_fps=float(ds.get("render_fps", 6)), width=int(ds.get("width", 240)),
-            height=int(ds.get("height", 180)), split=ds.get("split", "video"), videographer=vg, **common)
+            out_dir,
+            world_seed,
+            int(_need(ds, "n_houses", name)),
+            int(_need(ds, "videos", name)),
+            float(_need(ds, "seconds", name)),
+            int(ds.get("seed", 0)),
+            fps=float(ds.get("fps", 30)),
+            render_every=int(ds.get("render_every", 9)),
+            width=int(ds.get("width", 160)),
+            height=int(ds.get("height", 120)),
+            split=ds.get("split", "video"),
+            videographer=vg,
+            **common,
+        )
     # yt
     src = video_dir if video_dir is not None else ds.get("video_dir")
     if src is None:
-        wt = walkthrough_config(scale)
+        wt = dataset_config("walkthrough", scale)
         key = config_hash({"walkthrough": wt, "sim": sim})[:12]
         src = build_dataset(wt, scale, sim, Path(out_dir).resolve().parent / f"walkthrough_{key}")
     return ingest_videos(
-        src, out_dir, image_size=image_size, sample_every_s=float(ds.get("sample_every_s", 1.5)),
+        src,
+        out_dir,
+        image_size=image_size,
+        sample_every_s=float(ds.get("sample_every_s", 1.5)),
         filters=FilterConfig.from_mapping(ds.get("filters")),
         person_detector=load_person_detector(ds.get("person_detector")),
         extensions=tuple(ds.get("extensions") or (".mp4", ".avi", ".mov", ".mkv", ".webm")),
-        min_frames=int(ds.get("min_frames", 2)))
+        min_frames=int(ds.get("min_frames", 2)),
+    )

@@ -109,7 +109,9 @@ class PairDataset(Dataset):
         self.actions = []
         for i, t in enumerate(self.reader.lengths):
             a = self.reader.meta(i, ("action",)).get("action")
-            self.actions.append(np.full(max(int(t) - 1, 0), -1, np.int64) if a is None else a.astype(np.int64))
+            self.actions.append(
+                np.full(max(int(t) - 1, 0), -1, np.int64) if a is None else a.astype(np.int64)
+            )
 
     def __len__(self) -> int:
         return self.index.total
@@ -117,9 +119,12 @@ class PairDataset(Dataset):
     def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
         v, t = self.index.locate(index)
         f = self.reader.frames(v)
-        return {"obs": _chw(f[t, self.view]), "next_obs": _chw(f[t + 1, self.view]),
-                "action": torch.tensor(int(self.actions[v][t]), dtype=torch.int64),
-                "index": torch.tensor(index, dtype=torch.int64)}
+        return {
+            "obs": _chw(f[t, self.view]),
+            "next_obs": _chw(f[t + 1, self.view]),
+            "action": torch.tensor(int(self.actions[v][t]), dtype=torch.int64),
+            "index": torch.tensor(index, dtype=torch.int64),
+        }
 
 
 class TrajectoryDataset(Dataset):
@@ -146,7 +151,9 @@ class TrajectoryDataset(Dataset):
         t = int(self.reader.lengths[index])
         a = meta.get("action")
         out: dict[str, Any] = {
-            "frames": frames, "length": t, "name": self.reader.names[index],
+            "frames": frames,
+            "length": t,
+            "name": self.reader.names[index],
             "action": torch.from_numpy(np.full(t - 1, -1, np.int64) if a is None else a.astype(np.int64)),
         }
         for k in self.GT_KEYS:
@@ -158,8 +165,12 @@ class TrajectoryDataset(Dataset):
 class QuadrupleDataset(Dataset):
     """(I_t, a_hat_t, I_t+1, r_t+1) quadruples from pseudo-labels written by the labels stage."""
 
-    def __init__(self, store: FrameStore | str | os.PathLike[str], labels_dir: str | os.PathLike[str],
-                 views: str = "front"):
+    def __init__(
+        self,
+        store: FrameStore | str | os.PathLike[str],
+        labels_dir: str | os.PathLike[str],
+        views: str = "front",
+    ):
         if views not in ("front", "pano"):
             raise ValueError(f"views must be 'front' or 'pano', got {views!r}")
         self.reader = _StoreReader(store)
@@ -180,8 +191,10 @@ class QuadrupleDataset(Dataset):
                         raise ValueError(f"labels file {path} lacks array {key!r}")
                 a, c, r = z["action"], z["action_conf"], z["reward"]
             if a.shape != (t - 1,) or c.shape != (t - 1,) or r.shape != (t, NUM_CLASSES):
-                raise ValueError(f"labels file {path}: shapes action {a.shape}, action_conf {c.shape}, "
-                                 f"reward {r.shape}; expected ({t - 1},), ({t - 1},), ({t}, {NUM_CLASSES})")
+                raise ValueError(
+                    f"labels file {path}: shapes action {a.shape}, action_conf {c.shape}, "
+                    f"reward {r.shape}; expected ({t - 1},), ({t - 1},), ({t}, {NUM_CLASSES})"
+                )
             self.action.append(a.astype(np.int64))
             self.action_conf.append(c.astype(np.float32))
             self.reward.append(r.astype(np.float32))
@@ -196,8 +209,11 @@ class QuadrupleDataset(Dataset):
     def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
         v, t = self.index.locate(index)
         f = self.reader.frames(v)
-        return {"obs": self._img(f, t), "next_obs": self._img(f, t + 1),
-                "action": torch.tensor(int(self.action[v][t]), dtype=torch.int64),
-                "action_conf": torch.tensor(float(self.action_conf[v][t]), dtype=torch.float32),
-                "reward": torch.from_numpy(self.reward[v][t + 1].copy()),
-                "index": torch.tensor(index, dtype=torch.int64)}
+        return {
+            "obs": self._img(f, t),
+            "next_obs": self._img(f, t + 1),
+            "action": torch.tensor(int(self.action[v][t]), dtype=torch.int64),
+            "action_conf": torch.tensor(float(self.action_conf[v][t]), dtype=torch.float32),
+            "reward": torch.from_numpy(self.reward[v][t + 1].copy()),
+            "index": torch.tensor(index, dtype=torch.int64),
+        }

@@ -109,8 +109,11 @@ class FrameFilter:
         if c.blur_threshold > 0 and sharpness(g) < c.blur_threshold:
             return "blur"
         th = thumbnail(g)
-        if (c.duplicate_threshold > 0 and self._last is not None
-                and float(np.abs(th - self._last).mean()) < c.duplicate_threshold):
+        if (
+            c.duplicate_threshold > 0
+            and self._last is not None
+            and float(np.abs(th - self._last).mean()) < c.duplicate_threshold
+        ):
             return "duplicate"
         if self.person_detector is not None and float(self.person_detector(rgb)) >= c.person_threshold:
             return "person"

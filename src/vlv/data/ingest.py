@@ -31,8 +31,9 @@ import cv2
 import numpy as np
 from tqdm.auto import tqdm
 
+from vlv.data.fileio import atomic_write, config_hash, file_sha256
 from vlv.data.filters import DROP_REASONS, FilterConfig, FrameFilter, PersonDetector
-from vlv.data.store import FrameStore, _atomic_write, config_hash, file_sha256
+from vlv.data.store import FrameStore
 
 log = logging.getLogger(__name__)
 VIDEO_EXTENSIONS: tuple[str, ...] = (".mp4", ".avi", ".mov", ".mkv", ".webm")
@@ -47,13 +48,14 @@ def square_resize(bgr_or_rgb: np.ndarray, size: int) -> np.ndarray:
     h, w = bgr_or_rgb.shape[:2]
     s = min(h, w)
     y0, x0 = (h - s) // 2, (w - s) // 2
-    crop = bgr_or_rgb[y0:y0 + s, x0:x0 + s]
+    crop = bgr_or_rgb[y0 : y0 + s, x0 : x0 + s]
     interp = cv2.INTER_AREA if s > size else cv2.INTER_LINEAR
     return cv2.resize(crop, (size, size), interpolation=interp)
 
 
-def find_videos(video_dir: str | os.PathLike[str],
-                extensions: Iterable[str] = VIDEO_EXTENSIONS) -> tuple[list[Path], list[dict[str, str]]]:
+def find_videos(
+    video_dir: str | os.PathLike[str], extensions: Iterable[str] = VIDEO_EXTENSIONS
+) -> tuple[list[Path], list[dict[str, str]]]:
     """Video files under `video_dir` (recursive, sorted; hidden files such as unfinished writes are
     ignored) and the folders that could not be read."""
     root = Path(video_dir)
@@ -71,8 +73,11 @@ def find_videos(video_dir: str | os.PathLike[str],
     found: list[Path] = []
     for dirpath, dirnames, filenames in os.walk(root, onerror=onerror):
         dirnames.sort()
-        found.extend(Path(dirpath) / f for f in sorted(filenames) 
-                     if Path(f).suffix.lower() in exts and not f.startswith("."))
+        found.extend(
+            Path(dirpath) / f
+            for f in sorted(filenames)
+            if Path(f).suffix.lower() in exts and not f.startswith(".")
+        )
     return found, unreadable
 
 
@@ -82,8 +87,9 @@ def video_name(rel: str, sha: str) -> str:
     return f"{stem[:150]}-{sha[:10]}"
 
 
-def sample_video(path: Path, image_size: int, sample_every_s: float,
-                 frame_filter: FrameFilter) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+def sample_video(
+    path: Path, image_size: int, sample_every_s: float, frame_filter: FrameFilter
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
     """Decode `path` sequentially and return kept frames (T, S, S, 3) RGB, their times and indices,
     and stats (fps, duration_s, frames_decoded, sampled, dropped per reason, truncated)."""
     cap = cv2.VideoCapture(str(path))
@@ -108,7 +114,7 @@ def sample_video(path: Path, image_size: int, sample_every_s: float,
                     rgb = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
                     h, w = rgb.shape[:2]
                     s = min(h, w)
-                    crop = rgb[(h - s) // 2:(h - s) // 2 + s, (w - s) // 2:(w - s) // 2 + s]
+                    crop = rgb[(h - s) // 2 : (h - s) // 2 + s, (w - s) // 2 : (w - s) // 2 + s]
                     reason = frame_filter.check(crop)
                     if reason is None:
                         kept.append(square_resize(crop, image_size))
@@ -126,18 +132,31 @@ def sample_video(path: Path, image_size: int, sample_every_s: float,
     duration = n / fps
     if duration < sample_every_s:
         raise SkipVideo(f"duration {duration:.2f} s is shorter than one sample interval ({sample_every_s} s)")
-    stats = {"fps": fps, "duration_s": duration, "frames_decoded": n, "sampled": sampled,
-             "dropped": dropped, "truncated": bool(declared > 0 and n < 0.95 * declared)}
+    stats = {
+        "fps": fps,
+        "duration_s": duration,
+        "frames_decoded": n,
+        "sampled": sampled,
+        "dropped": dropped,
+        "truncated": bool(declared > 0 and n < 0.95 * declared),
+    }
     if stats["truncated"]:
         warnings.warn(f"{path}: decoded {n} of {declared} declared frames (truncated?)", stacklevel=2)
     frames = np.stack(kept) if kept else np.zeros((0, image_size, image_size, 3), np.uint8)
     return frames, np.asarray(times, np.float32), np.asarray(idx, np.int32), stats
 
 
-def ingest_videos(video_dir: str | os.PathLike[str], out_dir: str | os.PathLike[str], *, image_size: int,
-                  sample_every_s: float = 1.5, filters: FilterConfig | None = None,
-                  person_detector: PersonDetector | None = None,
-                  extensions: Iterable[str] = VIDEO_EXTENSIONS, min_frames: int = 2) -> FrameStore:
+def ingest_videos(
+    video_dir: str | os.PathLike[str],
+    out_dir: str | os.PathLike[str],
+    *,
+    image_size: int,
+    sample_every_s: float = 1.5,
+    filters: FilterConfig | None = None,
+    person_detector: PersonDetector | None = None,
+    extensions: Iterable[str] = VIDEO_EXTENSIONS,
+    min_frames: int = 2,
+) -> FrameStore:
     """Ingest every video under `video_dir` into the frame store at `out_dir` (see module doc).
 
     Raises FileNotFoundError for a missing `video_dir` and ValueError when no video is found or
@@ -150,8 +169,12 @@ def ingest_videos(video_dir: str | os.PathLike[str], out_dir: str | os.PathLike[
     filters = filters or FilterConfig()
     files, unreadable = find_videos(video_dir, extensions)
     root = Path(video_dir)
-    params = {"image_size": image_size, "sample_every_s": sample_every_s, "filters": asdict(filters),
-              "person_detector": getattr(person_detector, "__qualname__", None) if person_detector else None}
+    params = {
+        "image_size": image_size,
+        "sample_every_s": sample_every_s,
+        "filters": asdict(filters),
+        "person_detector": getattr(person_detector, "__qualname__", None) if person_detector else None,
+    }
     store = FrameStore.create(out_dir, source="yt", image_size=image_size, views=1)
     by_hash = {v.hash: v for v in store.videos}
     frame_filter = FrameFilter(filters, person_detector)
@@ -178,8 +201,11 @@ def ingest_videos(video_dir: str | os.PathLike[str], out_dir: str | os.PathLike[
             if key in seen:
                 rec.update(status="skipped", reason="duplicate of another file in this folder")
             elif old is not None and store.has(old.name, key):
-                rec.update(status="resumed", name=old.name, **{k: old.info.get(k) for k in
-                           ("fps", "duration_s", "sampled", "kept", "dropped")})
+                rec.update(
+                    status="resumed",
+                    name=old.name,
+                    **{k: old.info.get(k) for k in ("fps", "duration_s", "sampled", "kept", "dropped")},
+                )
             else:
                 try:
                     frames, times, idx, stats = sample_video(path, image_size, sample_every_s, frame_filter)
@@ -189,13 +215,22 @@ def ingest_videos(video_dir: str | os.PathLike[str], out_dir: str | os.PathLike[
                     rec.update(status="skipped", reason=f"decoder error: {e}")
                 else:
                     if len(frames) < min_frames:
-                        rec.update(status="skipped", kept=0, **stats,
-                                   reason=f"only {len(frames)} frame(s) kept after filtering "
-                                          f"(dropped {stats['dropped']}); need {min_frames}")
+                        rec.update(
+                            status="skipped",
+                            kept=0,
+                            **stats,
+                            reason=f"only {len(frames)} frame(s) kept after filtering "
+                            f"(dropped {stats['dropped']}); need {min_frames}",
+                        )
                     else:
                         info = {"file": rel, "size": rec["size"], "sha256": sha, "kept": len(frames), **stats}
-                        store.write_video(name, frames[:, None], {"time_s": times, "frame_index": idx}, info,
-                                          content_hash=key)
+                        store.write_video(
+                            name,
+                            frames[:, None],
+                            {"time_s": times, "frame_index": idx},
+                            info,
+                            content_hash=key,
+                        )
                         rec.update(status="ingested", name=name, kept=len(frames), **stats)
             seen.add(key)
         if rec["status"] == "skipped":
@@ -205,17 +240,20 @@ def ingest_videos(video_dir: str | os.PathLike[str], out_dir: str | os.PathLike[
     bar.close()
     manifest = _manifest(root, params, records, unreadable)
     store.set_info(manifest=manifest)
-    _atomic_write(Path(out_dir) / "manifest.json", lambda f: f.write(json.dumps(manifest, indent=1).encode()))
+    atomic_write(Path(out_dir) / "manifest.json", lambda f: f.write(json.dumps(manifest, indent=1).encode()))
     if not files:
         raise ValueError(f"no video files ({', '.join(VIDEO_EXTENSIONS)}) found under {root}")
     if store.total_frames == 0:
-        raise ValueError(f"no frames kept from the {len(files)} video file(s) under {root}; "
-                         f"see {Path(out_dir) / 'manifest.json'}")
+        raise ValueError(
+            f"no frames kept from the {len(files)} video file(s) under {root}; "
+            f"see {Path(out_dir) / 'manifest.json'}"
+        )
     return store
 
 
-def _manifest(root: Path, params: dict[str, Any], records: list[dict[str, Any]],
-              unreadable: list[dict[str, str]]) -> dict[str, Any]:
+def _manifest(
+    root: Path, params: dict[str, Any], records: list[dict[str, Any]], unreadable: list[dict[str, str]]
+) -> dict[str, Any]:
     counts: dict[str, int] = {}
     for r in records:
         counts[r["status"]] = counts.get(r["status"], 0) + 1
@@ -223,6 +261,13 @@ def _manifest(root: Path, params: dict[str, Any], records: list[dict[str, Any]],
     for r in records:
         for k, v in (r.get("dropped") or {}).items():
             dropped[k] = dropped.get(k, 0) + int(v)
-    return {"video_dir": str(root), "params": params, "files": records, "unreadable_folders": unreadable,
-            "counts": counts, "skipped": counts.get("skipped", 0) + len(unreadable),
-            "frames_kept": sum(int(r.get("kept") or 0) for r in records), "dropped": dropped}
+    return {
+        "video_dir": str(root),
+        "params": params,
+        "files": records,
+        "unreadable_folders": unreadable,
+        "counts": counts,
+        "skipped": counts.get("skipped", 0) + len(unreadable),
+        "frames_kept": sum(int(r.get("kept") or 0) for r in records),
+        "dropped": dropped,
+    }

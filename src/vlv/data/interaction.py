@@ -34,7 +34,7 @@ VERSION = 1
 class _HouseTask:
     root: str
     house: House
-    episodes: tuple[tuple[int, int, str], ...]   # (episode index, length in frames, content hash)
+    episodes: tuple[tuple[int, int, str], ...]  # (episode index, length in frames, content hash)
     seed: int
     image_size: int
     renderer: str
@@ -87,26 +87,55 @@ def _house_job(task: _HouseTask, emit) -> None:
                 dist[t] = [grid.distance_to_class(pose.x, pose.y, c) for c in range(NUM_CLASSES)]
                 if t < length - 1:
                     pose, collided[t] = world.step(pose, int(actions[t]))
-            meta = {"action": actions, "collided": collided, "pose": poses, "depth": depth,
-                    "visible": visible, "dist": dist}
+            meta = {
+                "action": actions,
+                "collided": collided,
+                "pose": poses,
+                "depth": depth,
+                "visible": visible,
+                "dist": dist,
+            }
             info = {"house": task.house.seed, "episode": k, "collisions": int(collided.sum())}
-            emit(write_video_files(task.root, f"h{task.house.seed}_e{k:04d}", frames, meta, info,
-                                   views=1, image_size=s, content_hash=chash))
+            emit(
+                write_video_files(
+                    task.root,
+                    f"h{task.house.seed}_e{k:04d}",
+                    frames,
+                    meta,
+                    info,
+                    views=1,
+                    image_size=s,
+                    content_hash=chash,
+                )
+            )
 
 
-def generate_interaction(out_dir: str | os.PathLike[str], world_seed: int, n_houses: int, n_frames: int,
-                         image_size: int, seed: int = 0, *, action_probs: Sequence[float] = (0.6, 0.2, 0.2),
-                         episode_len: Sequence[int] = (10, 60), workers: int = 2, renderer: str = "tiny",
-                         grid_resolution: float = 0.05, split: str = "train",
-                         houses: Sequence[House] | None = None) -> FrameStore:
+def generate_interaction(
+    out_dir: str | os.PathLike[str],
+    world_seed: int,
+    n_houses: int,
+    n_frames: int,
+    image_size: int,
+    seed: int = 0,
+    *,
+    action_probs: Sequence[float] = (0.6, 0.2, 0.2),
+    episode_len: Sequence[int] = (10, 60),
+    workers: int = 2,
+    renderer: str = "tiny",
+    grid_resolution: float = 0.05,
+    split: str = "train",
+    houses: Sequence[House] | None = None,
+) -> FrameStore:
     """Random-action interaction frames in the `split` houses (see module doc); returns the store.
 
     `houses` overrides the split (e.g. hand-made test houses).
     """
     probs = tuple(float(p) for p in action_probs)
     if len(probs) != NUM_MOVE_ACTIONS or min(probs) < 0 or not math.isclose(sum(probs), 1.0, abs_tol=1e-6):
-        raise ValueError(f"action_probs must be {NUM_MOVE_ACTIONS} non-negative numbers summing to 1, "
-                         f"got {list(action_probs)}")
+        raise ValueError(
+            f"action_probs must be {NUM_MOVE_ACTIONS} non-negative numbers summing to 1, "
+            f"got {list(action_probs)}"
+        )
     if n_frames < 2:
         raise ValueError(f"n_frames must be at least 2, got {n_frames}")
     lo, hi = (int(v) for v in episode_len)
@@ -114,11 +143,24 @@ def generate_interaction(out_dir: str | os.PathLike[str], world_seed: int, n_hou
     if len(houses) < n_houses:
         raise ValueError(f"interaction needs {n_houses} houses, got {len(houses)}")
     houses = houses[:n_houses]
-    params: dict[str, Any] = {"source": SOURCE, "version": VERSION, "world_seed": world_seed, "seed": seed,
-                              "image_size": image_size, "action_probs": probs, "renderer": renderer,
-                              "grid_resolution": grid_resolution, "split": split}
-    store = FrameStore.create(out_dir, source=SOURCE, image_size=image_size, views=1,
-                              info={"params": params, "n_frames": n_frames, "houses": [h.seed for h in houses]})
+    params: dict[str, Any] = {
+        "source": SOURCE,
+        "version": VERSION,
+        "world_seed": world_seed,
+        "seed": seed,
+        "image_size": image_size,
+        "action_probs": probs,
+        "renderer": renderer,
+        "grid_resolution": grid_resolution,
+        "split": split,
+    }
+    store = FrameStore.create(
+        out_dir,
+        source=SOURCE,
+        image_size=image_size,
+        views=1,
+        info={"params": params, "n_frames": n_frames, "houses": [h.seed for h in houses]},
+    )
     tasks, todo = [], 0
     for house, nf in zip(houses, _split_frames(n_frames, len(houses)), strict=True):
         lengths = episode_lengths(nf, lo, hi, np.random.default_rng([seed, house.seed, 0])) if nf >= 2 else []
@@ -129,13 +171,24 @@ def generate_interaction(out_dir: str | os.PathLike[str], world_seed: int, n_hou
                 eps.append((k, n, chash))
                 todo += n
         if eps:
-            tasks.append(_HouseTask(str(Path(out_dir)), house, tuple(eps), seed, image_size, renderer,
-                                    grid_resolution, probs))
+            tasks.append(
+                _HouseTask(
+                    str(Path(out_dir)), house, tuple(eps), seed, image_size, renderer, grid_resolution, probs
+                )
+            )
 
     def frames_of(v: VideoInfo) -> int:
         return v.length
 
-    run_jobs(store, _house_job, tasks, total=todo, workers=workers, desc="interaction", unit="frame",
-             count=frames_of)
+    run_jobs(
+        store,
+        _house_job,
+        tasks,
+        total=todo,
+        workers=workers,
+        desc="interaction",
+        unit="frame",
+        count=frames_of,
+    )
     store.sort_videos()
     return store

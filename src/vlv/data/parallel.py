@@ -1,10 +1,11 @@
 """Per-house generation in worker processes, with one progress bar and index updates in the parent.
 
 A generator defines `job(task, emit)`, which renders the videos of one house and calls
-`emit(video_info)` after writing each video's files (`store.write_video_files`). `run_jobs` runs the
-jobs inline (`workers <= 1`) or in a spawn-context process pool (a crashed worker raises BrokenProcessPool), and enters every emitted video
-in the store's index as it arrives (committing at most every `commit_every_s` seconds and at the
-end), so a crash loses at most the uncommitted entries and never lists a half-written video.
+`emit(video_info)` after writing each video's files (`store.write_video_files`). `run_jobs` runs
+the jobs inline (`workers <= 1`) or in a spawn-context process pool (a crashed worker raises
+BrokenProcessPool), and enters every emitted video in the store's index as it arrives
+(committing at most every `commit_every_s` seconds and at the end), so a crash loses at most the
+uncommitted entries and never lists a half-written video.
 """
 
 from __future__ import annotations
@@ -12,8 +13,8 @@ from __future__ import annotations
 import multiprocessing as mp
 import queue as queue_mod
 import time
-from concurrent.futures import ProcessPoolExecutor
 from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
 from tqdm.auto import tqdm
@@ -43,9 +44,18 @@ def _run_in_worker(job: Job, task: Any) -> int:
     return n
 
 
-def run_jobs(store: FrameStore | None, job: Job, tasks: Sequence[Any], *, total: int, workers: int = 1,
-             desc: str = "videos", unit: str = "video", count: Callable[[Any], int] | None = None,
-             commit_every_s: float = 2.0) -> None:
+def run_jobs(
+    store: FrameStore | None,
+    job: Job,
+    tasks: Sequence[Any],
+    *,
+    total: int,
+    workers: int = 1,
+    desc: str = "videos",
+    unit: str = "video",
+    count: Callable[[Any], int] | None = None,
+    commit_every_s: float = 2.0,
+) -> None:
     """Run `job(task, emit)` for every task; each emitted video is added to `store` (see module doc;
     with `store=None` the emitted items are only counted).
 
@@ -73,8 +83,9 @@ def run_jobs(store: FrameStore | None, job: Job, tasks: Sequence[Any], *, total:
         ctx = mp.get_context("spawn")
         q = ctx.Queue()
         received = 0
-        with ProcessPoolExecutor(min(workers, len(tasks)), mp_context=ctx, initializer=_init_worker,
-                                 initargs=(q,)) as pool:
+        with ProcessPoolExecutor(
+            min(workers, len(tasks)), mp_context=ctx, initializer=_init_worker, initargs=(q,)
+        ) as pool:
             futures = [pool.submit(_run_in_worker, job, t) for t in tasks]
             while not all(f.done() for f in futures):
                 try:

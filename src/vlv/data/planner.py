@@ -86,10 +86,16 @@ def plan_action(grid: NavGrid, field: np.ndarray, pose: Pose) -> int:
     return LEFT if best_k <= _N_HEADINGS // 2 else RIGHT
 
 
-def run_tour(grid: NavGrid, start: Pose, goal: tuple[float, float], rng: np.random.Generator,
-             noise_prob: float = 0.2, goal_radius: float = FORWARD_M, max_steps: int | None = None,
-             step: Callable[[Pose, int], tuple[Pose, bool]] | None = None,
-             ) -> tuple[list[Pose], list[int], list[bool], list[bool]]:
+def run_tour(
+    grid: NavGrid,
+    start: Pose,
+    goal: tuple[float, float],
+    rng: np.random.Generator,
+    noise_prob: float = 0.2,
+    goal_radius: float = FORWARD_M,
+    max_steps: int | None = None,
+    step: Callable[[Pose, int], tuple[Pose, bool]] | None = None,
+) -> tuple[list[Pose], list[int], list[bool], list[bool]]:
     """Follow greedy plans from `start` to within `goal_radius` of `goal`; with probability
     `noise_prob` per step a uniformly random move action is executed instead (then replanned).
 
@@ -114,10 +120,7 @@ def run_tour(grid: NavGrid, start: Pose, goal: tuple[float, float], rng: np.rand
     pose = start
     while len(actions) < max_steps and planner.distance(pose) > goal_radius:
         is_random = bool(rng.random() < noise_prob)
-        if is_random:
-            a = int(rng.integers(NUM_MOVE_ACTIONS))
-        else:
-            a = planner.act(pose)
+        a = int(rng.integers(NUM_MOVE_ACTIONS)) if is_random else planner.act(pose)
         pose, collided = step(pose, a)
         if collided:
             planner.note_collision(pose)

@@ -31,10 +31,10 @@ def contact_sheet(store: FrameStore, out_png: str | Path, pairs: int = 12, seed:
         raise ValueError(f"frame store {store.root} has no consecutive frame pairs to show")
     rng = np.random.default_rng(seed)
     pick = [cands[i] for i in sorted(rng.choice(len(cands), size=min(pairs, len(cands)), replace=False))]
-    cols = 2
+    cols = 2 if store.views == 1 else 1
     rows = int(np.ceil(len(pick) / cols))
-    w = 2.2 * store.views
-    fig, axes = plt.subplots(rows, cols, figsize=(cols * w * 1.05, rows * 1.35), squeeze=False)
+    cell_w = 1.5 * (2 * store.views) + 0.4
+    fig, axes = plt.subplots(rows, cols, figsize=(cols * cell_w, rows * 1.75), squeeze=False)
     for ax in axes.ravel():
         ax.axis("off")
     for ax, (name, t) in zip(axes.ravel(), pick, strict=False):
@@ -44,9 +44,12 @@ def contact_sheet(store: FrameStore, out_png: str | Path, pairs: int = 12, seed:
         gap = np.full((store.image_size, max(store.image_size // 8, 2), 3), 255, np.uint8)
         row = np.concatenate([*f[t], gap, gap, *f[t + 1]], axis=1)
         ax.imshow(row, interpolation="nearest")
-        ax.set_title(f"{name} t={t}->{t + 1}: {act}", fontsize=7)
+        short = name if len(name) <= 26 else name[:12] + ".." + name[-12:]
+        ax.set_title(f"{short} t={t}->{t + 1}: {act}", fontsize=7)
     views = "front | left | back | right" if store.views == 4 else "I_t | I_t+1"
-    fig.suptitle(f"{store.source}: {len(store.videos)} videos, {store.total_frames} frames ({views})", fontsize=9)
+    fig.suptitle(
+        f"{store.source}: {len(store.videos)} videos, {store.total_frames} frames ({views})", fontsize=9
+    )
     fig.tight_layout()
     out_png = Path(out_png)
     out_png.parent.mkdir(parents=True, exist_ok=True)
@@ -85,7 +88,9 @@ def main(argv: list[str] | None = None) -> Path:
         if not isinstance(built, FrameStore):
             raise SystemExit(f"dataset {name!r} is a video folder ({built}); show dataset=yt ingests it")
         store = built
-    png = contact_sheet(store, out / f"{name}_pairs.png", int(opts.get("pairs", 12)), int(opts.get("seed", 0)))
+    png = contact_sheet(
+        store, out / f"{name}_pairs.png", int(opts.get("pairs", 12)), int(opts.get("seed", 0))
+    )
     print(png)
     return png
 

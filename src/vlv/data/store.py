@@ -19,7 +19,8 @@ bytes, used to verify a video on resume.
 
 Meta keys (present when the source has the ground truth):
 `action` (T-1,) int8 true action between t and t+1 (-1 unknown); `collided` (T-1,) bool;
-`random_action` (T-1,) bool (V_syn: the action was the injected random one); `pose` (T, 3) float32 (x, y, yaw);
+`random_action` (T-1,) bool (V_syn: the action was the injected random one);
+`pose` (T, 3) float32 (x, y, yaw);
 `visible` (T, 5) bool (class visible in the front view's segmentation); `dist` (T, 5) float32
 geodesic metres to the nearest instance; `dist_next` (T, 3, 5) float32 the same after each move
 action; `depth` (T, H, W) float16 (interaction data only). For 4-view tours the views are front,
@@ -33,11 +34,9 @@ re-hashes the frames on resume.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import re
-import tempfile
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -45,10 +44,24 @@ from typing import Any
 
 import numpy as np
 
+from vlv.data.fileio import array_sha256, atomic_write, config_hash, file_sha256, fsync_dir
+
+__all__ = [
+    "FORMAT_VERSION",
+    "FrameStore",
+    "TRANSITION_KEYS",
+    "VideoInfo",
+    "config_hash",
+    "file_sha256",
+    "write_video_files",
+]
+
 FORMAT_VERSION = 1
 INDEX_NAME = "index.json"
 VIDEO_DIR = "videos"
-TRANSITION_KEYS = frozenset({"action", "collided", "random_action"})  # meta arrays with one entry per transition (T-1)
+TRANSITION_KEYS = frozenset(
+    {"action", "collided", "random_action"}
+)  # meta arrays with one entry per transition (T-1)
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.\-]{0,199}$")
 
 
@@ -67,65 +80,31 @@ class VideoInfo:
 
     def to_json(self) -> dict[str, Any]:
         return {
-            "name": self.name, "length": self.length, "views": self.views, "shard": self.shard,
-            "meta": self.meta_file, "content_hash": self.hash, "frames_sha256": self.frames_sha256,
+            "name": self.name,
+            "length": self.length,
+            "views": self.views,
+            "shard": self.shard,
+            "meta": self.meta_file,
+            "content_hash": self.hash,
+            "frames_sha256": self.frames_sha256,
             "info": self.info,
         }
 
     @classmethod
     def from_json(cls, d: Mapping[str, Any]) -> VideoInfo:
         try:
-            return cls(name=str(d["name"]), length=int(d["length"]), views=int(d["views"]),
-                       hash=str(d["content_hash"]), shard=str(d["shard"]), meta_file=str(d["meta"]),
-                       frames_sha256=str(d["frames_sha256"]), info=dict(d.get("info", {})))
+            return cls(
+                name=str(d["name"]),
+                length=int(d["length"]),
+                views=int(d["views"]),
+                hash=str(d["content_hash"]),
+                shard=str(d["shard"]),
+                meta_file=str(d["meta"]),
+                frames_sha256=str(d["frames_sha256"]),
+                info=dict(d.get("info", {})),
+            )
         except KeyError as e:
             raise ValueError(f"index entry {d.get('name', '?')!r} lacks key {e.args[0]!r}") from None
-
-
-def config_hash(obj: Any) -> str:
-    """sha256 hex of a JSON-serialisable object in canonical form (sorted keys)."""
-    blob = json.dumps(obj, sort_keys=True, separators=(",", ":"), default=str).encode()
-    return hashlib.sha256(blob).hexdigest()
-
-
-def file_sha256(path: str | os.PathLike[str], chunk: int = 1 << 20) -> str:
-    """sha256 hex of a file's bytes, read in chunks."""
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        while block := f.read(chunk):
-            h.update(block)
-    return h.hexdigest()
-
-
-def _array_sha256(a: np.ndarray) -> str:
-    return hashlib.sha256(np.ascontiguousarray(a).data).hexdigest()
-
-
-def _fsync_dir(path: Path) -> None:
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
-
-
-def _atomic_write(path: Path, write) -> None:
-    """Write via `write(fileobj)` to a temporary file beside `path`, fsync, then rename over `path`."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 class FrameStore:
@@ -159,8 +138,15 @@ class FrameStore:
 
     # ------------------------------------------------------------------ creation
     @classmethod
-    def create(cls, root: str | os.PathLike[str], *, source: str, image_size: int, views: int,
-               info: Mapping[str, Any] | None = None) -> FrameStore:
+    def create(
+        cls,
+        root: str | os.PathLike[str],
+        *,
+        source: str,
+        image_size: int,
+        views: int,
+        info: Mapping[str, Any] | None = None,
+    ) -> FrameStore:
         """Create an empty store, or open the existing one at `root` for resuming.
 
         An existing store must agree on `source`, `image_size` and `views` (ValueError otherwise).
@@ -170,8 +156,11 @@ class FrameStore:
         root = Path(root)
         if (root / INDEX_NAME).is_file():
             store = cls(root)
-            for key, want, have in (("source", source, store.source), ("image_size", image_size,
-                                    store.image_size), ("views", views, store.views)):
+            for key, want, have in (
+                ("source", source, store.source),
+                ("image_size", image_size, store.image_size),
+                ("views", views, store.views),
+            ):
                 if want != have:
                     raise ValueError(f"frame store {root} has {key}={have!r}, requested {want!r}")
             if info:
@@ -180,10 +169,16 @@ class FrameStore:
                 store.commit()
             return store
         (root / VIDEO_DIR).mkdir(parents=True, exist_ok=True)
-        index = {"format": FORMAT_VERSION, "source": source, "image_size": int(image_size),
-                 "views": int(views), "info": dict(info or {}), "videos": []}
-        _atomic_write(root / INDEX_NAME, lambda f: f.write(json.dumps(index, indent=1).encode()))
-        _fsync_dir(root)
+        index = {
+            "format": FORMAT_VERSION,
+            "source": source,
+            "image_size": int(image_size),
+            "views": int(views),
+            "info": dict(info or {}),
+            "videos": [],
+        }
+        atomic_write(root / INDEX_NAME, lambda f: f.write(json.dumps(index, indent=1).encode()))
+        fsync_dir(root)
         return cls(root)
 
     # ------------------------------------------------------------------ reading
@@ -243,25 +238,40 @@ class FrameStore:
             return False
         if arr.shape[:2] != (v.length, v.views):
             return False
-        return not verify or _array_sha256(np.asarray(arr)) == v.frames_sha256
+        return not verify or array_sha256(np.asarray(arr)) == v.frames_sha256
 
     # ------------------------------------------------------------------ writing
-    def write_video(self, name: str, frames: np.ndarray, meta: Mapping[str, np.ndarray] | None = None,
-                    info: Mapping[str, Any] | None = None, *, content_hash: str | None = None,
-                    commit: bool = True) -> VideoInfo:
+    def write_video(
+        self,
+        name: str,
+        frames: np.ndarray,
+        meta: Mapping[str, np.ndarray] | None = None,
+        info: Mapping[str, Any] | None = None,
+        *,
+        content_hash: str | None = None,
+        commit: bool = True,
+    ) -> VideoInfo:
         """Write one video atomically and enter it in the index.
 
         `frames` uint8 (T, V, H, W, 3) with V = store.views and H = W = store.image_size; `meta`
-        arrays whose first axis is T (or T-1 for `action` and `collided`). `content_hash` defaults to the frames'
-        sha256. With `commit=False` the index is written at the next `commit()` (for batches; a
+        arrays whose first axis is T (or T-1 for the TRANSITION_KEYS). `content_hash` defaults to the
+        frames' sha256. With `commit=False` the index is written at the next `commit()` (for batches; a
         crash before it only loses the uncommitted entries, whose files are rewritten on resume).
         """
         if name in self._videos:  # overwriting: un-list it first so a crash cannot mix old and new
             del self._videos[name]
             self._dirty = True
             self.commit()
-        v = write_video_files(self.root, name, frames, meta, info, views=self.views,
-                              image_size=self.image_size, content_hash=content_hash)
+        v = write_video_files(
+            self.root,
+            name,
+            frames,
+            meta,
+            info,
+            views=self.views,
+            image_size=self.image_size,
+            content_hash=content_hash,
+        )
         self.add(v, commit=commit)
         return v
 
@@ -289,11 +299,16 @@ class FrameStore:
         """Write the index atomically (no-op when nothing changed)."""
         if not self._dirty:
             return
-        index = {"format": FORMAT_VERSION, "source": self.source, "image_size": self.image_size,
-                 "views": self.views, "info": self.info,
-                 "videos": [v.to_json() for v in self._videos.values()]}
-        _atomic_write(self.root / INDEX_NAME, lambda f: f.write(json.dumps(index, indent=1).encode()))
-        _fsync_dir(self.root)
+        index = {
+            "format": FORMAT_VERSION,
+            "source": self.source,
+            "image_size": self.image_size,
+            "views": self.views,
+            "info": self.info,
+            "videos": [v.to_json() for v in self._videos.values()],
+        }
+        atomic_write(self.root / INDEX_NAME, lambda f: f.write(json.dumps(index, indent=1).encode()))
+        fsync_dir(self.root)
         self._dirty = False
 
     def set_info(self, **info: Any) -> None:
@@ -303,13 +318,23 @@ class FrameStore:
         self.commit()
 
     def __repr__(self) -> str:
-        return (f"FrameStore({str(self.root)!r}, source={self.source!r}, videos={len(self)}, "
-                f"frames={self.total_frames}, views={self.views}, image_size={self.image_size})")
+        return (
+            f"FrameStore({str(self.root)!r}, source={self.source!r}, videos={len(self)}, "
+            f"frames={self.total_frames}, views={self.views}, image_size={self.image_size})"
+        )
 
 
-def write_video_files(root: str | os.PathLike[str], name: str, frames: np.ndarray,
-                      meta: Mapping[str, np.ndarray] | None, info: Mapping[str, Any] | None, *,
-                      views: int, image_size: int, content_hash: str | None = None) -> VideoInfo:
+def write_video_files(
+    root: str | os.PathLike[str],
+    name: str,
+    frames: np.ndarray,
+    meta: Mapping[str, np.ndarray] | None,
+    info: Mapping[str, Any] | None,
+    *,
+    views: int,
+    image_size: int,
+    content_hash: str | None = None,
+) -> VideoInfo:
     """Validate and atomically write one video's frames and meta files under `root`; returns the
     index entry (not yet listed: pass it to `FrameStore.add`). Safe to call from worker processes."""
     if not isinstance(name, str) or not _NAME_RE.match(name):
@@ -335,9 +360,17 @@ def write_video_files(root: str | os.PathLike[str], name: str, frames: np.ndarra
     vdir.mkdir(parents=True, exist_ok=True)
     shard = f"{VIDEO_DIR}/{name}.frames.npy"
     meta_file = f"{VIDEO_DIR}/{name}.meta.npz"
-    sha = _array_sha256(frames)
-    _atomic_write(root / meta_file, lambda f: np.savez(f, **meta))
-    _atomic_write(root / shard, lambda f: np.save(f, np.ascontiguousarray(frames)))
-    _fsync_dir(vdir)
-    return VideoInfo(name=name, length=t, views=views, hash=content_hash or sha, shard=shard,
-                     meta_file=meta_file, frames_sha256=sha, info=dict(info or {}))
+    sha = array_sha256(frames)
+    atomic_write(root / meta_file, lambda f: np.savez(f, **meta))
+    atomic_write(root / shard, lambda f: np.save(f, np.ascontiguousarray(frames)))
+    fsync_dir(vdir)
+    return VideoInfo(
+        name=name,
+        length=t,
+        views=views,
+        hash=content_hash or sha,
+        shard=shard,
+        meta_file=meta_file,
+        frames_sha256=sha,
+        info=dict(info or {}),
+    )

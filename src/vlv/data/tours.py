@@ -31,7 +31,7 @@ from vlv.sim.house import House
 
 SOURCE = "syn"
 VERSION = 1
-VIEW_OFFSETS = (0.0, math.pi / 2, math.pi, -math.pi / 2)   # front, left, back, right (CCW positive)
+VIEW_OFFSETS = (0.0, math.pi / 2, math.pi, -math.pi / 2)  # front, left, back, right (CCW positive)
 VIEW_NAMES = ("front", "left", "back", "right")
 
 
@@ -39,7 +39,7 @@ VIEW_NAMES = ("front", "left", "back", "right")
 class _HouseTask:
     root: str
     house: House
-    tours: tuple[tuple[int, str], ...]   # (tour index, content hash)
+    tours: tuple[tuple[int, str], ...]  # (tour index, content hash)
     seed: int
     image_size: int
     renderer: str
@@ -50,8 +50,9 @@ class _HouseTask:
     visible_fraction: float
 
 
-def sample_endpoints(grid: NavGrid, rng: np.random.Generator, min_geodesic: float, max_geodesic: float,
-                     tries: int = 100) -> tuple[tuple[float, float], tuple[float, float], float]:
+def sample_endpoints(
+    grid: NavGrid, rng: np.random.Generator, min_geodesic: float, max_geodesic: float, tries: int = 100
+) -> tuple[tuple[float, float], tuple[float, float], float]:
     """A random (start, goal) pair in the largest navigable component with geodesic in range
     (the longest tried pair short of `min_geodesic` when no pair qualifies)."""
     best: tuple[tuple[float, float], tuple[float, float], float] | None = None
@@ -79,8 +80,9 @@ def _house_job(task: _HouseTask, emit) -> None:
             rng = np.random.default_rng([task.seed, task.house.seed, k, 2])
             start, goal, d0 = sample_endpoints(grid, rng, task.min_geodesic, task.max_geodesic)
             pose0 = Pose(start[0], start[1], float(rng.uniform(-math.pi, math.pi)))
-            poses, actions, randoms, collided = run_tour(grid, pose0, goal, rng, task.noise_prob,
-                                                         step=world.step)
+            poses, actions, randoms, collided = run_tour(
+                grid, pose0, goal, rng, task.noise_prob, step=world.step
+            )
             t_len = len(poses)
             frames = np.empty((t_len, 4, s, s, 3), np.uint8)
             visible = np.empty((t_len, NUM_CLASSES), bool)
@@ -96,22 +98,58 @@ def _house_job(task: _HouseTask, emit) -> None:
                 for a in range(NUM_MOVE_ACTIONS):
                     q, _ = world.step(p, a)
                     dist_next[t, a] = [grid.distance_to_class(q.x, q.y, c) for c in range(NUM_CLASSES)]
-            meta = {"action": np.asarray(actions, np.int8), "random_action": np.asarray(randoms, bool),
-                    "collided": np.asarray(collided, bool), "pose": np.asarray(poses, np.float32),
-                    "visible": visible, "dist": dist, "dist_next": dist_next}
+            meta = {
+                "action": np.asarray(actions, np.int8),
+                "random_action": np.asarray(randoms, bool),
+                "collided": np.asarray(collided, bool),
+                "pose": np.asarray(poses, np.float32),
+                "visible": visible,
+                "dist": dist,
+                "dist_next": dist_next,
+            }
             end_d = grid.geodesic(poses[-1][:2], goal)
-            info = {"house": task.house.seed, "tour": k, "start": list(start), "goal": list(goal),
-                    "geodesic": d0, "steps": len(actions), "random_actions": int(sum(randoms)),
-                    "reached": bool(end_d <= 0.5)}
-            emit(write_video_files(task.root, f"h{task.house.seed}_t{k:04d}", frames, meta, info,
-                                   views=4, image_size=s, content_hash=chash))
+            info = {
+                "house": task.house.seed,
+                "tour": k,
+                "start": list(start),
+                "goal": list(goal),
+                "geodesic": d0,
+                "steps": len(actions),
+                "random_actions": int(sum(randoms)),
+                "reached": bool(end_d <= 0.5),
+            }
+            emit(
+                write_video_files(
+                    task.root,
+                    f"h{task.house.seed}_t{k:04d}",
+                    frames,
+                    meta,
+                    info,
+                    views=4,
+                    image_size=s,
+                    content_hash=chash,
+                )
+            )
 
 
-def generate_syn(out_dir: str | os.PathLike[str], world_seed: int, n_houses: int, tours_per_house: int,
-                 image_size: int, seed: int = 0, *, noise_prob: float = 0.2, min_geodesic: float = 2.0,
-                 max_geodesic: float = 15.0, visible_fraction: float = 0.002, workers: int = 2,
-                 renderer: str = "tiny", grid_resolution: float = 0.05, split: str = "video",
-                 houses: Sequence[House] | None = None) -> FrameStore:
+def generate_syn(
+    out_dir: str | os.PathLike[str],
+    world_seed: int,
+    n_houses: int,
+    tours_per_house: int,
+    image_size: int,
+    seed: int = 0,
+    *,
+    noise_prob: float = 0.2,
+    min_geodesic: float = 2.0,
+    max_geodesic: float = 8.0,
+    visible_fraction: float = 0.002,
+    workers: int = 2,
+    renderer: str = "tiny",
+    grid_resolution: float = 0.05,
+    split: str = "video",
+    houses: Sequence[House] | None = None,
+) -> FrameStore:
     """Render V_syn (see module doc) into a 4-view frame store at `out_dir` and return it.
 
     `houses` overrides the split (e.g. hand-made test houses).
@@ -126,14 +164,27 @@ def generate_syn(out_dir: str | os.PathLike[str], world_seed: int, n_houses: int
     if len(houses) < n_houses:
         raise ValueError(f"syn needs {n_houses} houses, got {len(houses)}")
     houses = houses[:n_houses]
-    params: dict[str, Any] = {"source": SOURCE, "version": VERSION, "world_seed": world_seed, "seed": seed,
-                              "image_size": image_size, "noise_prob": noise_prob, "renderer": renderer,
-                              "min_geodesic": min_geodesic, "max_geodesic": max_geodesic,
-                              "visible_fraction": visible_fraction, "grid_resolution": grid_resolution,
-                              "split": split}
-    store = FrameStore.create(out_dir, source=SOURCE, image_size=image_size, views=4,
-                              info={"params": params, "views": list(VIEW_NAMES),
-                                    "houses": [h.seed for h in houses]})
+    params: dict[str, Any] = {
+        "source": SOURCE,
+        "version": VERSION,
+        "world_seed": world_seed,
+        "seed": seed,
+        "image_size": image_size,
+        "noise_prob": noise_prob,
+        "renderer": renderer,
+        "min_geodesic": min_geodesic,
+        "max_geodesic": max_geodesic,
+        "visible_fraction": visible_fraction,
+        "grid_resolution": grid_resolution,
+        "split": split,
+    }
+    store = FrameStore.create(
+        out_dir,
+        source=SOURCE,
+        image_size=image_size,
+        views=4,
+        info={"params": params, "views": list(VIEW_NAMES), "houses": [h.seed for h in houses]},
+    )
     tasks = []
     for house in houses:
         todo = []
@@ -142,9 +193,29 @@ def generate_syn(out_dir: str | os.PathLike[str], world_seed: int, n_houses: int
             if not store.has(f"h{house.seed}_t{k:04d}", chash, verify=True):
                 todo.append((k, chash))
         if todo:
-            tasks.append(_HouseTask(str(Path(out_dir)), house, tuple(todo), seed, image_size, renderer,
-                                    grid_resolution, noise_prob, min_geodesic, max_geodesic, visible_fraction))
-    run_jobs(store, _house_job, tasks, total=sum(len(t.tours) for t in tasks), workers=workers,
-             desc="V_syn tours", unit="tour")
+            tasks.append(
+                _HouseTask(
+                    str(Path(out_dir)),
+                    house,
+                    tuple(todo),
+                    seed,
+                    image_size,
+                    renderer,
+                    grid_resolution,
+                    noise_prob,
+                    min_geodesic,
+                    max_geodesic,
+                    visible_fraction,
+                )
+            )
+    run_jobs(
+        store,
+        _house_job,
+        tasks,
+        total=sum(len(t.tours) for t in tasks),
+        workers=workers,
+        desc="V_syn tours",
+        unit="tour",
+    )
     store.sort_videos()
     return store

@@ -18,8 +18,7 @@ import numpy as np
 class Mp4Writer:
     """Context manager writing RGB uint8 frames (H, W, 3) of a fixed size to a video file."""
 
-    def __init__(self, path: str | os.PathLike[str], fps: float, size: tuple[int, int],
-                 fourcc: str = "mp4v"):
+    def __init__(self, path: str | os.PathLike[str], fps: float, size: tuple[int, int], fourcc: str = "mp4v"):
         self.path = Path(path)
         if fps <= 0:
             raise ValueError(f"fps must be positive, got {fps}")
@@ -33,7 +32,9 @@ class Mp4Writer:
 
     def write(self, rgb: np.ndarray) -> None:
         if rgb.shape != (self.size[1], self.size[0], 3) or rgb.dtype != np.uint8:
-            raise ValueError(f"frame {rgb.shape} {rgb.dtype}, expected ({self.size[1]}, {self.size[0]}, 3) uint8")
+            raise ValueError(
+                f"frame {rgb.shape} {rgb.dtype}, expected ({self.size[1]}, {self.size[0]}, 3) uint8"
+            )
         self._vw.write(cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
         self.frames += 1
 
@@ -52,8 +53,9 @@ class Mp4Writer:
     def __enter__(self) -> Mp4Writer:
         return self
 
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
         if exc_type is None:
             self.close()
         else:
@@ -64,15 +66,22 @@ def pattern_frames(seconds: float, fps: float, width: int, height: int, seed: in
     """Yield RGB frames of a textured pattern panning steadily (cheap: slices of one big texture)."""
     rng = np.random.default_rng(seed)
     n = int(round(seconds * fps))
-    small = rng.integers(0, 256, size=(height // 32 + 2, (width + n * 2) // 32 + 2, 3), dtype=np.uint8)
-    tex = cv2.resize(small, (small.shape[1] * 32, small.shape[0] * 32), interpolation=cv2.INTER_LINEAR)
+    b = max(height // 15, 4)  # texture block size in pixels (about 15 blocks per frame height)
+    small = rng.integers(0, 256, size=(height // b + 2, (width + n * 2) // b + 2, 3), dtype=np.uint8)
+    tex = cv2.resize(small, (small.shape[1] * b, small.shape[0] * b), interpolation=cv2.INTER_LINEAR)
     for t in range(n):
         x0 = 2 * t
-        yield np.ascontiguousarray(tex[:height, x0:x0 + width])
+        yield np.ascontiguousarray(tex[:height, x0 : x0 + width])
 
 
-def write_pattern_video(path: str | os.PathLike[str], seconds: float, fps: float = 30.0,
-                        size: tuple[int, int] = (854, 480), seed: int = 0, fourcc: str = "mp4v") -> Path:
+def write_pattern_video(
+    path: str | os.PathLike[str],
+    seconds: float,
+    fps: float = 30.0,
+    size: tuple[int, int] = (854, 480),
+    seed: int = 0,
+    fourcc: str = "mp4v",
+) -> Path:
     """Write a synthetic panning-texture video of `seconds` at `fps` and `size` (width, height)."""
     with Mp4Writer(path, fps, size, fourcc) as w:
         for f in pattern_frames(seconds, fps, size[0], size[1], seed):

@@ -7,13 +7,13 @@ The videographer walks continuously at 0.5-1.2 m/s along geodesic paths, turning
 public rooms before private ones), and in each room pauses and pans slowly to show it. The
 camera is held at 1.4-1.7 m with a slight downward pitch, pitch/roll jitter and walking bob, and
 a horizontal FOV of 70-100 degrees (drawn per video; the robot has 90). A new image is rendered
-every `fps / render_fps` frames and repeated in between (rendering is the cost; ingestion samples
-one frame every 1.5 s).
+every `render_every` frames and repeated in between (rendering is the cost; the default 9 divides
+45, so the frames that ingestion samples every 1.5 s at 30 fps are all fresh renders).
 
 The true camera trajectory goes to a sidecar `<name>.traj.json` (per-frame x, y, yaw, height,
-pitch, roll) for analysis only: nothing in the yt path reads it. The sidecar is written after the
-video and holds the config hash and the mp4's sha256, so resuming skips a video only when both
-still match.
+pitch, roll; the image of frame i is rendered at frame i - i % render_every) for analysis only:
+nothing in the yt path reads it. The sidecar is written after the video and holds the config hash
+and the mp4's sha256, so resuming skips a video only when both still match.
 """
 
 from __future__ import annotations
@@ -28,8 +28,8 @@ from typing import Any
 
 import numpy as np
 
+from vlv.data.fileio import atomic_write, config_hash, file_sha256
 from vlv.data.parallel import load_houses, run_jobs
-from vlv.data.store import _atomic_write, config_hash, file_sha256
 from vlv.data.videofile import Mp4Writer
 from vlv.sim.agent import Pose, wrap_angle
 from vlv.sim.grid import NavGrid
@@ -37,22 +37,30 @@ from vlv.sim.house import House
 
 VERSION = 1
 # Showing order: public rooms first, then private ones.
-ROOM_PRIORITY = {"entrance": 0, "living_room": 1, "dining_room": 2, "kitchen": 3, "hallway": 4,
-                 "office": 5, "bedroom": 6, "bathroom": 7}
+ROOM_PRIORITY = {
+    "entrance": 0,
+    "living_room": 1,
+    "dining_room": 2,
+    "kitchen": 3,
+    "hallway": 4,
+    "office": 5,
+    "bedroom": 6,
+    "bathroom": 7,
+}
 
 
 @dataclass(frozen=True)
 class Videographer:
     """How the person films: ranges are drawn per video (heights, hfov) or per segment (speeds)."""
 
-    speed: tuple[float, float] = (0.5, 1.2)          # m/s walking
-    height: tuple[float, float] = (1.4, 1.7)         # m camera height
-    hfov: tuple[float, float] = (70.0, 100.0)        # degrees
-    pitch_deg: tuple[float, float] = (-10.0, 0.0)    # base pitch (negative = down)
+    speed: tuple[float, float] = (0.5, 1.2)  # m/s walking
+    height: tuple[float, float] = (1.4, 1.7)  # m camera height
+    hfov: tuple[float, float] = (70.0, 100.0)  # degrees
+    pitch_deg: tuple[float, float] = (-10.0, 0.0)  # base pitch (negative = down)
     pitch_jitter_deg: float = 2.0
     roll_jitter_deg: float = 1.5
     bob_m: float = 0.015
-    turn_rate_deg: float = 100.0                     # deg/s max while walking
+    turn_rate_deg: float = 100.0  # deg/s max while walking
     pan_rate_deg: tuple[float, float] = (20.0, 45.0)  # deg/s when showing a room
     pan_deg: tuple[float, float] = (60.0, 300.0)
     pause_s: tuple[float, float] = (0.5, 2.0)
@@ -81,8 +89,9 @@ def room_order(house: House) -> list[int]:
     return order
 
 
-def room_viewpoint(grid: NavGrid, rect: tuple[float, float, float, float], rng: np.random.Generator,
-                   tries: int = 60) -> tuple[float, float] | None:
+def room_viewpoint(
+    grid: NavGrid, rect: tuple[float, float, float, float], rng: np.random.Generator, tries: int = 60
+) -> tuple[float, float] | None:
     """A navigable point of the largest component inside `rect`, near its centre (None if none)."""
     x0, y0, x1, y1 = rect
     cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
@@ -100,12 +109,44 @@ def room_viewpoint(grid: NavGrid, rect: tuple[float, float, float, float], rng: 
     return best
 
 
-def grid_path(grid: NavGrid, a: tuple[float, float], b: tuple[float, float], spacing: float = 0.1) -> np.ndarray:
-    """Geodesic path (N, 2) from a to b by steepest descent on b's distance field, smoothed and
+def _cell(grid: NavGrid, x: float, y: float) -> tuple[int, int]:
+    """The navigable cell of (x, y), or the nearest navigable cell."""
+    i, j = grid.world_to_cell(x, y)
+    if grid.in_bounds(i, j) and grid.navigable[i, j]:
+        return i, j
+    ii, jj = np.nonzero(grid.navigable)
+    k = int(np.argmin((ii - i) ** 2 + (jj - j) ** 2))
+    return int(ii[k]), int(jj[k])
+
+
+def comfort_field(grid: NavGrid, goal: tuple[int, int], clearance_m: float = 0.6) -> np.ndarray:
+    """Travel time (s at 1 m/s) to the goal cell where walking is slower close to obstacles
+    (speed = clearance / clearance_m, clipped to [0.15, 1]), so paths keep to the middle of
+    corridors and rooms as people do; inf off the navigable set."""
+    import cv2
+    import skfmm
+
+    nav = grid.navigable.astype(np.uint8)
+    clearance = cv2.distanceTransform(np.pad(nav, 1), cv2.DIST_L2, 5)[1:-1, 1:-1] * grid.resolution
+    speed = np.clip(clearance / clearance_m, 0.15, 1.0)
+    phi = np.ones(grid.shape)
+    phi[goal] = -1.0
+    mask = ~grid.navigable
+    t = skfmm.travel_time(np.ma.MaskedArray(phi, mask), np.ma.MaskedArray(speed, mask), dx=grid.resolution)
+    out = np.ma.filled(t.astype(np.float64), np.inf)
+    out[np.ma.getmaskarray(t)] = np.inf
+    out[goal] = 0.0
+    return out
+
+
+def grid_path(
+    grid: NavGrid, a: tuple[float, float], b: tuple[float, float], spacing: float = 0.1
+) -> np.ndarray:
+    """Comfortable path (N, 2) from a to b by steepest descent on b's `comfort_field`, smoothed and
     resampled every `spacing` metres; smoothing is undone wherever it would leave navigable space."""
-    field = grid.distance_field(*b)
-    i, j = grid._snap(*a)
-    gi, gj = grid._snap(*b)
+    gi, gj = _cell(grid, *b)
+    field = comfort_field(grid, (gi, gj))
+    i, j = _cell(grid, *a)
     cells = [(i, j)]
     h, w = grid.shape
     for _ in range(h * w):
@@ -148,8 +189,14 @@ class _Smooth:
         return float(self.a * np.sin(2 * math.pi * self.f * t + self.ph).sum())
 
 
-def camera_track(grid: NavGrid, house: House, seconds: float, fps: float, rng: np.random.Generator,
-                 vg: Videographer = Videographer()) -> tuple[np.ndarray, float]:
+def camera_track(
+    grid: NavGrid,
+    house: House,
+    seconds: float,
+    fps: float,
+    rng: np.random.Generator,
+    vg: Videographer = Videographer(),
+) -> tuple[np.ndarray, float]:
     """Per-frame camera states (N, 6): x, y, yaw, height, pitch, roll (radians), and the hfov."""
     n = int(round(seconds * fps))
     dt = 1.0 / fps
@@ -184,7 +231,7 @@ def camera_track(grid: NavGrid, house: House, seconds: float, fps: float, rng: n
         total = math.radians(rng.uniform(*vg.pan_deg)) * rng.choice([-1.0, 1.0])
         rate = math.radians(rng.uniform(*vg.pan_rate_deg))
         steps = max(int(abs(total) / rate * fps), 1)
-        for k in range(steps):
+        for _ in range(steps):
             yaw += total / steps
             emit(False)
 
@@ -192,10 +239,8 @@ def camera_track(grid: NavGrid, house: House, seconds: float, fps: float, rng: n
     show_room()
     while t < n:
         nxt = (stop_i + 1) % len(stops)
-        if len(stops) == 1:  # a single room: wander to random points of it
-            target = grid.sample_navigable(rng)
-        else:
-            target = stops[nxt]
+        # a single room: wander to random points of it
+        target = grid.sample_navigable(rng) if len(stops) == 1 else stops[nxt]
         path = grid_path(grid, (x, y), target)
         s, speed = 0.0, rng.uniform(*vg.speed)
         seg_len = 0.1 * (len(path) - 1)
@@ -224,10 +269,10 @@ def camera_track(grid: NavGrid, house: House, seconds: float, fps: float, rng: n
 class _Task:
     out_dir: str
     house: House
-    videos: tuple[tuple[int, str], ...]   # (video index, config hash)
+    videos: tuple[tuple[int, str], ...]  # (video index, config hash)
     seconds: float
     fps: float
-    render_fps: float
+    render_every: int
     width: int
     height: int
     seed: int
@@ -245,7 +290,7 @@ def _job(task: _Task, emit) -> None:
     from vlv.sim.world import World
 
     w, h = task.width, task.height
-    every = max(int(round(task.fps / task.render_fps)), 1)
+    every = task.render_every
     with World(task.house, w, task.renderer, task.grid_resolution) as world:
         for k, chash in task.videos:
             rng = np.random.default_rng([task.seed, task.house.seed, k, 3])
@@ -258,14 +303,26 @@ def _job(task: _Task, emit) -> None:
                 for i, (x, y, yaw, ch, pitch, roll) in enumerate(track):
                     if i % every == 0 or img is None:
                         f = world.observe(Pose(x, y, yaw), height=ch, pitch=pitch, roll=roll, hfov=hfov)
-                        img = f.rgb[y0:y0 + h]
+                        img = f.rgb[y0 : y0 + h]
                     vw.write(img)
-            side = {"version": VERSION, "config_hash": chash, "mp4_sha256": file_sha256(path),
-                    "house": task.house.seed, "world_seed": task.world_seed, "video": k, "fps": task.fps,
-                    "render_fps": task.fps / every, "width": w, "height": h, "hfov_deg": hfov,
-                    "columns": ["x", "y", "yaw", "height", "pitch", "roll"],
-                    "frames": np.round(track, 4).tolist()}
-            _atomic_write(Path(task.out_dir) / f"{name}.traj.json", lambda f, s=side: f.write(json.dumps(s).encode()))
+            side = {
+                "version": VERSION,
+                "config_hash": chash,
+                "mp4_sha256": file_sha256(path),
+                "house": task.house.seed,
+                "world_seed": task.world_seed,
+                "video": k,
+                "fps": task.fps,
+                "render_every": every,
+                "width": w,
+                "height": h,
+                "hfov_deg": hfov,
+                "columns": ["x", "y", "yaw", "height", "pitch", "roll"],
+                "frames": np.round(track, 4).tolist(),
+            }
+            atomic_write(
+                Path(task.out_dir) / f"{name}.traj.json", lambda f, s=side: f.write(json.dumps(s).encode())
+            )
             emit({"name": name, "frames": len(track)})
 
 
@@ -282,17 +339,30 @@ def is_finished(out_dir: str | os.PathLike[str], name: str, chash: str) -> bool:
     return meta.get("config_hash") == chash and meta.get("mp4_sha256") == file_sha256(mp4)
 
 
-def generate_walkthrough(out_dir: str | os.PathLike[str], world_seed: int, n_houses: int, n_videos: int,
-                         seconds: float, seed: int = 0, *, fps: float = 30.0, render_fps: float = 10.0,
-                         width: int = 320, height: int = 240, workers: int = 2, renderer: str = "tiny",
-                         grid_resolution: float = 0.05, split: str = "video",
-                         videographer: Videographer | None = None,
-                         houses: Sequence[House] | None = None) -> Path:
+def generate_walkthrough(
+    out_dir: str | os.PathLike[str],
+    world_seed: int,
+    n_houses: int,
+    n_videos: int,
+    seconds: float,
+    seed: int = 0,
+    *,
+    fps: float = 30.0,
+    render_every: int = 9,
+    width: int = 160,
+    height: int = 120,
+    workers: int = 2,
+    renderer: str = "tiny",
+    grid_resolution: float = 0.05,
+    split: str = "video",
+    videographer: Videographer | None = None,
+    houses: Sequence[House] | None = None,
+) -> Path:
     """Write the walkthrough corpus (see module doc) to `out_dir`; returns `out_dir`."""
     if n_videos < 1 or seconds <= 0:
         raise ValueError(f"need n_videos >= 1 and seconds > 0, got {n_videos}, {seconds}")
-    if not 0 < render_fps <= fps:
-        raise ValueError(f"render_fps must be in (0, fps={fps}], got {render_fps}")
+    if render_every < 1:
+        raise ValueError(f"render_every must be a positive number of frames, got {render_every}")
     if height > width or height <= 0:
         raise ValueError(f"need 0 < height <= width, got {width}x{height}")
     vg = videographer or Videographer()
@@ -302,21 +372,56 @@ def generate_walkthrough(out_dir: str | os.PathLike[str], world_seed: int, n_hou
     houses = houses[:n_houses]
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    params: dict[str, Any] = {"version": VERSION, "world_seed": world_seed, "seed": seed, "seconds": seconds,
-                              "fps": fps, "render_fps": render_fps, "width": width, "height": height,
-                              "renderer": renderer, "grid_resolution": grid_resolution, "split": split,
-                              "videographer": asdict(vg)}
+    params: dict[str, Any] = {
+        "version": VERSION,
+        "world_seed": world_seed,
+        "seed": seed,
+        "seconds": seconds,
+        "fps": fps,
+        "render_every": render_every,
+        "width": width,
+        "height": height,
+        "renderer": renderer,
+        "grid_resolution": grid_resolution,
+        "split": split,
+        "videographer": asdict(vg),
+    }
     per_house: dict[int, list[tuple[int, str]]] = {}
     for k in range(n_videos):
         house = houses[k % len(houses)]
         chash = config_hash({**params, "house": house.seed, "video": k})
         if not is_finished(out, video_name(k, house.seed), chash):
             per_house.setdefault(k % len(houses), []).append((k, chash))
-    tasks = [_Task(str(out), houses[i], tuple(v), seconds, fps, render_fps, width, height, seed, world_seed,
-                   renderer, grid_resolution, vg) for i, v in sorted(per_house.items())]
-    run_jobs(None, _job, tasks, total=sum(len(t.videos) for t in tasks), workers=workers,
-             desc="walkthrough videos", unit="video")
-    corpus = {"params": params, "videos": [video_name(k, houses[k % len(houses)].seed) + ".mp4"
-                                           for k in range(n_videos)]}
-    _atomic_write(out / "corpus.json", lambda f: f.write(json.dumps(corpus, indent=1).encode()))
+    tasks = [
+        _Task(
+            str(out),
+            houses[i],
+            tuple(v),
+            seconds,
+            fps,
+            render_every,
+            width,
+            height,
+            seed,
+            world_seed,
+            renderer,
+            grid_resolution,
+            vg,
+        )
+        for i, v in sorted(per_house.items())
+    ]
+    run_jobs(
+        None,
+        _job,
+        tasks,
+        total=sum(len(t.videos) for t in tasks),
+        workers=workers,
+        desc="walkthrough videos",
+        unit="video",
+    )
+    corpus = {
+        "params": params,
+        "videos": [video_name(k, houses[k % len(houses)].seed) + ".mp4" for k in range(n_videos)],
+    }
+    atomic_write(out / "corpus.json", lambda f: f.write(json.dumps(corpus, indent=1).encode()))
     return out

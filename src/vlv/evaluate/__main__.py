@@ -4,7 +4,8 @@
     python -m vlv.evaluate run_dir=RUN value_fn=oracle detector=true   # the perfect value function
     python -m vlv.evaluate value_fn=PATH detector=PATH episodes=EPISODES.json houses=test [out=DIR]
 
-Arguments are key=value: run_dir (reads RUN/.hydra/config.yaml and RUN/artifacts.json), nav
+Arguments are key=value: run_dir (reads RUN/resolved_config.yaml, else RUN/.hydra/config.yaml,
+and RUN/artifacts.json), nav
 (a conf/nav/ name), stop (oracle | policy | both), value_fn (checkpoint, "oracle" or "none"),
 detector (checkpoint or "true"), thresholds (stop.json), episodes (an episodes JSON file),
 out (default: RUN/reeval/<nav>_<stop>/), and any dotted config key (eval.workers=1).
@@ -43,9 +44,11 @@ def load_config(args: dict[str, str], dotted: list[str]) -> tuple[DictConfig, di
     artifacts: dict[str, str] = {}
     if "run_dir" in args:
         run = Path(args["run_dir"])
-        path = run / ".hydra" / "config.yaml"
+        path = run / "resolved_config.yaml"
         if not path.is_file():
-            raise FileNotFoundError(f"run config not found: {path}")
+            path = run / ".hydra" / "config.yaml"
+        if not path.is_file():
+            raise FileNotFoundError(f"run config not found: {path} (nor resolved_config.yaml beside it)")
         cfg = OmegaConf.load(path)
         if (run / "artifacts.json").is_file():
             artifacts = json.loads((run / "artifacts.json").read_text())

@@ -58,13 +58,15 @@ def agent_factory(
     thresholds: dict[str, float] | float | None,
 ) -> AgentFactory:
     """The run's hierarchical agent: nav weights from `nav`, value function from the learner stage."""
-    det = _plain(cfg, "eval.detector", "learned")
+    # `eval.detector=true` on a Hydra command line arrives as the boolean True
+    det = str(_plain(cfg, "eval.detector", "learned")).lower()
+    if det not in ("learned", "true"):
+        raise ValueError(f"eval.detector must be 'learned' or 'true', got {det!r}")
+    val = str(_plain(cfg, "eval.value_fn", "learned")).lower()
+    if val not in ("learned", "oracle"):
+        raise ValueError(f"eval.value_fn must be 'learned' or 'oracle', got {val!r}")
     detector = "true" if det == "true" else (str(detector_dir) if detector_dir is not None else None)
-    value = (
-        "oracle"
-        if _plain(cfg, "eval.value_fn", "learned") == "oracle"
-        else (str(learner_dir) if learner_dir is not None else None)
-    )
+    value = "oracle" if val == "oracle" else (str(learner_dir) if learner_dir is not None else None)
     return AgentFactory(
         dict(_plain(cfg, "nav")),
         value,

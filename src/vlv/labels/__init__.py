@@ -7,7 +7,14 @@
 """
 
 from vlv.labels.coco import CocoDetector, build_detector
-from vlv.labels.detector import Detections, Detector, fit_detector, load_detector, train_detector
+from vlv.labels.detector import (
+    Detections,
+    Detector,
+    detection_distances,
+    fit_detector,
+    load_detector,
+    train_detector,
+)
 from vlv.labels.detector_data import evaluate_detector, render_views
 from vlv.labels.inverse import InverseModel, load_inverse, predict_actions, train_inverse
 from vlv.labels.pseudo import pseudo_label
@@ -15,6 +22,7 @@ from vlv.labels.rewards import SOURCES, compute_rewards
 
 __all__ = [
     "SOURCES", "CocoDetector", "Detections", "Detector", "InverseModel", "build_detector", "compute_rewards",
+    "detection_distances",
     "evaluate_detector", "fit_detector", "load_detector", "load_inverse", "pseudo_label", "predict_actions",
     "render_views", "train_detector", "train_inverse",
 ]

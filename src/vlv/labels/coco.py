@@ -86,10 +86,12 @@ class CocoDetector(nn.Module):
     """`detect(rgb) -> Detections` / `scores(rgb) -> (B, 5)` with COCO Mask R-CNN."""
 
     def __init__(self, weights_path: str | Path, min_size: int = 800, max_size: int = 1333,
-                 batch_size: int = 4, mask_threshold: float = 0.5, score_threshold: float = 0.05) -> None:
+                 batch_size: int = 4, mask_threshold: float = 0.5, score_threshold: float = 0.05,
+                 detections_per_img: int = 100) -> None:
         super().__init__()
         self.model = load_maskrcnn(weights_path, min_size, max_size)
         self.model.roi_heads.score_thresh = float(score_threshold)
+        self.model.roi_heads.detections_per_img = int(detections_per_img)
         self.batch_size, self.mask_threshold = int(batch_size), float(mask_threshold)
 
     @property
@@ -130,6 +132,6 @@ def build_detector(cfg: Mapping[str, Any], checkpoint: str | Path | None = None)
         return CocoDetector(
             cfg["weights_path"], int(cfg.get("min_size", 800)), int(cfg.get("max_size", 1333)),
             int(cfg.get("batch_size", 4)), float(cfg.get("mask_threshold", 0.5)),
-            float(cfg.get("score_threshold", 0.05)),
+            float(cfg.get("score_threshold", 0.05)), int(cfg.get("detections_per_img", 100)),
         )
     raise ValueError(f"unknown detector {name!r}; choose 'ours' or 'coco_maskrcnn'")

@@ -42,6 +42,24 @@ class Detections:
     person: np.ndarray | None = None
 
 
+def detection_distances(dets: Detections, depth: np.ndarray, min_score: float = 0.75) -> np.ndarray:
+    """Supplementary S1's distance proxy: per image and class, the smallest median depth (metres) inside
+    the masks of instances scoring >= `min_score` (tau_c); inf where there is none. depth: (B, H, W)."""
+    depth = np.asarray(depth, np.float32)
+    if depth.ndim == 2:
+        depth = depth[None]
+    if len(depth) != len(dets.masks):
+        raise ValueError(f"depth has {len(depth)} images, detections {len(dets.masks)}")
+    out = np.full((len(depth), NUM_CLASSES), np.inf, np.float32)
+    for b, insts in enumerate(dets.masks):
+        for c, score, mask in insts:
+            if score >= min_score and mask.any():
+                if mask.shape != depth[b].shape:
+                    raise ValueError(f"mask shape {mask.shape} does not match depth {depth[b].shape}")
+                out[b, c] = min(out[b, c], float(np.median(depth[b][mask])))
+    return out
+
+
 def seg_to_labels(seg: np.ndarray) -> np.ndarray:
     """Simulator segmentation ids -> detector labels uint8: 1..5 for the targets, 0 for everything else."""
     seg = np.asarray(seg)
@@ -86,6 +104,7 @@ class DetectorModule(pl.LightningModule):
         arch: str = "unet",
         width: int = 16,
         depth: int = 3,
+        stem_stride: int = 2,
         lr: float = 2e-3,
         weight_decay: float = 1e-4,
         class_weights: list[float] | None = None,
@@ -96,7 +115,7 @@ class DetectorModule(pl.LightningModule):
         super().__init__()
         self.save_hyperparameters()
         self.normalize = Normalize()
-        self.net = build_segnet(arch, width, depth)
+        self.net = build_segnet(arch, width, depth, stem_stride)
         w = torch.ones(NUM_SEG_CLASSES) if class_weights is None else torch.tensor(class_weights).float()
         if w.numel() != NUM_SEG_CLASSES:
             raise ValueError(f"class_weights needs {NUM_SEG_CLASSES} values, got {w.numel()}")
@@ -179,7 +198,8 @@ def pixel_class_weights(labels: np.ndarray, power: float = 0.5, cap: float = 20.
     return [float(v) for v in np.clip(w, 1.0, cap)]
 
 
-MODEL_KEYS = ("arch", "width", "depth", "lr", "weight_decay", "score_topk", "mask_threshold", "min_area")
+MODEL_KEYS = ("arch", "width", "depth", "stem_stride", "lr", "weight_decay", "score_topk", "mask_threshold",
+              "min_area")
 
 
 def fit_detector(

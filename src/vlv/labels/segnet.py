@@ -27,21 +27,26 @@ def _stage(in_ch: int, out_ch: int, stride: int) -> nn.Sequential:
 
 
 class SmallUNet(nn.Module):
-    """Encoder of `depth` residual stages (each halves the resolution, doubles the channels), a decoder
-    that upsamples and merges the skip connections; full-resolution logits (B, classes, H, W)."""
+    """A stem (stride `stem_stride`), an encoder of `depth` residual stages (each halves the resolution,
+    doubles the channels), a decoder that upsamples and merges the skip connections; logits are
+    upsampled (bilinear) to full resolution (B, classes, H, W)."""
 
-    def __init__(self, width: int = 16, depth: int = 3, num_classes: int = NUM_SEG_CLASSES) -> None:
+    def __init__(self, width: int = 16, depth: int = 3, num_classes: int = NUM_SEG_CLASSES,
+                 stem_stride: int = 2) -> None:
         super().__init__()
         if depth < 1:
             raise ValueError(f"detector depth must be >= 1, got {depth}")
-        self.stem = nn.Sequential(nn.Conv2d(3, width, 3, padding=1, bias=False), nn.BatchNorm2d(width),
-                                  nn.ReLU(inplace=True))
+        if stem_stride not in (1, 2):
+            raise ValueError(f"detector stem_stride must be 1 or 2, got {stem_stride}")
+        self.stem = nn.Sequential(nn.Conv2d(3, width, 3, stride=stem_stride, padding=1, bias=False),
+                                  nn.BatchNorm2d(width), nn.ReLU(inplace=True))
         chans = [width * 2**i for i in range(depth + 1)]
         self.down = nn.ModuleList(_stage(chans[i], chans[i + 1], 2) for i in range(depth))
         self.up = nn.ModuleList(_stage(chans[i + 1] + chans[i], chans[i], 1) for i in reversed(range(depth)))
         self.classifier = nn.Conv2d(width, num_classes, 1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        size = x.shape[-2:]
         skips = [self.stem(x)]
         for d in self.down:
             skips.append(d(skips[-1]))
@@ -50,7 +55,10 @@ class SmallUNet(nn.Module):
             s = skips.pop()
             y = F.interpolate(y, size=s.shape[-2:], mode="bilinear", align_corners=False)
             y = u(torch.cat([y, s], 1))
-        return self.classifier(y)
+        y = self.classifier(y)
+        if y.shape[-2:] != size:
+            y = F.interpolate(y, size=size, mode="bilinear", align_corners=False)
+        return y
 
 
 class LRASPP(nn.Module):
@@ -64,10 +72,10 @@ class LRASPP(nn.Module):
         return self.net(x)["out"]
 
 
-def build_segnet(arch: str = "unet", width: int = 16, depth: int = 3) -> nn.Module:
+def build_segnet(arch: str = "unet", width: int = 16, depth: int = 3, stem_stride: int = 2) -> nn.Module:
     """A segmentation network by name (`unet` or `lraspp`)."""
     if arch == "unet":
-        return SmallUNet(width, depth)
+        return SmallUNet(width, depth, stem_stride=stem_stride)
     if arch == "lraspp":
         return LRASPP()
     raise ValueError(f"unknown detector arch {arch!r}; choose one of {ARCHS}")

@@ -109,7 +109,8 @@ class ValueLearner(pl.LightningModule):
 
     @torch.no_grad()
     def sync_target(self) -> None:
-        """Polyak-average (tau > 0) or hard-copy (every `target_sync` steps) the online net into the target."""
+        """Polyak-average (tau > 0) or hard-copy (every `target_sync` steps) the online net into the target
+        (its BatchNorm statistics are always copied)."""
         if self.target_net is None:
             return
         tau = float(self.hparams.tau)

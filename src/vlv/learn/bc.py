@@ -94,7 +94,8 @@ class BCNet(nn.Module):
         super().__init__()
         self.trunk = make_trunk(arch, width, pretrained_path)
         self.pool = nn.AdaptiveAvgPool2d(1)
-        self.embed = nn.Sequential(nn.Linear(self.trunk.out_channels + NUM_CLASSES, hidden), nn.ReLU(inplace=True))
+        feat = self.trunk.out_channels + NUM_CLASSES
+        self.embed = nn.Sequential(nn.Linear(feat, hidden), nn.ReLU(inplace=True))
         self.gru = nn.GRU(hidden, hidden, batch_first=True)
         self.out = nn.Linear(hidden, n_out)
 
@@ -154,7 +155,7 @@ class BCPolicy:
         self.goal: int | None = None
 
     def reset(self, episode: Any = None) -> None:
-        """Start a new episode: clear the GRU state (and take the goal class from the episode if it has one)."""
+        """Start an episode: clear the GRU state; take the goal class from the episode if it has one."""
         self.h = None
         goal = getattr(episode, "goal", None) if episode is not None else None
         if goal is None and isinstance(episode, Mapping):

@@ -7,9 +7,9 @@ Carlo policy evaluation learn the value of the filming policy and follow the vid
 
 Videos are a 50 / 49.5 / 0.5 % mix of T1 (sub-optimal to G_near), T2 (to G_far) and T3 (optimal to
 G_near), labelled with their true actions; at least one T3 video is always included. After training,
-agents start at random cells of S and follow the learned value greedily: each step takes the action
-whose next state (known dynamics) has the highest f(I', c), never re-entering a state of the same
-rollout while an unvisited one is available.
+agents start at random cells of S and follow the learned value greedily: each move goes to the
+neighbouring cell whose arrival view has the highest f(I', c) (the known dynamics of the world turn
+the agent towards it), preferring cells it has visited least (never back while a new one is open).
 """
 
 from __future__ import annotations
@@ -24,10 +24,10 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from vlv.learn.branching_world import BranchingWorld
+from vlv.learn.branching_world import HEADINGS, BranchingWorld
 from vlv.learn.datamodule import VideoQuadruples, make_loader
 from vlv.learn.fit import build_learner, fit_learner
-from vlv.sim.classes import NUM_MOVE_ACTIONS
+from vlv.sim.classes import FORWARD
 
 KINDS = ("T1", "T2", "T3")
 DEFAULTS: dict[str, Any] = {
@@ -74,21 +74,30 @@ def make_videos(world: BranchingWorld, opts: Mapping[str, Any]) -> tuple[VideoQu
 
 
 def rollout(world: BranchingWorld, value: Any, start: tuple[int, int, int], max_steps: int) -> dict[str, Any]:
-    """Follow the value greedily from `start`; returns the path and which goal (if any) was reached."""
-    state, path, seen = start, [start], {start}
-    c = world.goal_class
-    for _ in range(max_steps):
-        if world.goal_at(state):
+    """Follow the value greedily from `start`; returns the path (states) and the goal reached, if any.
+
+    Each move goes to the neighbouring free cell whose arrival state (the cell, facing the direction of
+    the move, as the videos arrive) has the highest f(I', c); the known dynamics turn the agent to face
+    it first. The least-visited neighbours come first (unvisited before visited), so a dead end is
+    backed out of rather than oscillated in. `max_steps` counts primitive actions (turns and forwards).
+    """
+    state, path, visits = start, [start], {start[:2]: 1}
+    c, used = world.goal_class, 0
+    while used < max_steps and not world.goal_at(state):
+        x, y, h = state
+        moves = [(x + dx, y + dy, d) for d, (dx, dy) in enumerate(HEADINGS) if world.is_free(x + dx, y + dy)]
+        if not moves:
             break
-        nexts = [world.step(state, a) for a in range(NUM_MOVE_ACTIONS)]
-        imgs = torch.from_numpy(np.stack([world.render(s) for s in nexts]))
-        v = value.values(imgs, torch.full((len(nexts),), c)).numpy()
-        fresh = [i for i, s in enumerate(nexts) if s not in seen]
-        best = max(fresh or range(len(nexts)), key=lambda i: v[i])
-        state = nexts[best]
-        path.append(state)
-        seen.add(state)
-    return {"path": path, "goal": world.goal_at(state)}
+        imgs = torch.from_numpy(np.stack([world.render(m) for m in moves]))
+        v = value.values(imgs, torch.full((len(moves),), c)).numpy()
+        # fewest visits first (unvisited cells before any backtracking), then the highest value
+        target = moves[max(range(len(moves)), key=lambda i: (-visits.get(moves[i][:2], 0), v[i]))]
+        for a in world.turns_to(h, target[2]) + [FORWARD]:
+            state = world.step(state, a)
+            path.append(state)
+            used += 1
+        visits[state[:2]] = visits.get(state[:2], 0) + 1
+    return {"path": path, "goal": world.goal_at(state), "actions": used}
 
 
 def value_map(world: BranchingWorld, value: Any) -> np.ndarray:
@@ -151,7 +160,8 @@ def train_and_probe(cfg: Mapping[str, Any], out_dir: str | Path) -> dict[str, An
     value = load_value_function(ckpt)
     rng = np.random.default_rng(int(opts["seed"]) + 1)
     rollouts = []
-    for _ in tqdm(range(int(opts["rollouts"])), desc=f"branching rollouts ({model_cfg['name']})", leave=False):
+    desc = f"branching rollouts ({model_cfg['name']})"
+    for _ in tqdm(range(int(opts["rollouts"])), desc=desc, leave=False):
         start = (*world.starts[int(rng.integers(len(world.starts)))], 1)
         rollouts.append(rollout(world, value, start, int(opts["max_steps"])))
     n = max(len(rollouts), 1)

@@ -89,6 +89,12 @@ class BranchingWorld:
             return (x, y, (h + 1) % 4)
         raise ValueError(f"unknown action {action}; expected FORWARD, LEFT or RIGHT")
 
+    @staticmethod
+    def turns_to(heading: int, want: int) -> list[int]:
+        """The shortest list of LEFT / RIGHT actions that turns `heading` into `want`."""
+        d = (want - heading) % 4
+        return [RIGHT] if d == 1 else [LEFT] if d == 3 else [LEFT, LEFT] if d == 2 else []
+
     def goal_at(self, state: tuple[int, int, int]) -> str | None:
         xy = state[:2]
         return "near" if xy == self.near else "far" if xy == self.far_goal else None
@@ -168,8 +174,8 @@ class BranchingWorld:
                 do(first)
                 do(RIGHT if first == LEFT else LEFT)
             want = HEADINGS.index((nxt[0] - state[0], nxt[1] - state[1]))
-            while state[2] != want:
-                do(RIGHT if (want - state[2]) % 4 == 1 else LEFT)
+            for a in self.turns_to(state[2], want):
+                do(a)
             do(FORWARD)
             assert state[:2] == nxt, (state, nxt)
         out.append((state, -1))

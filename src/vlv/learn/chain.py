@@ -45,7 +45,8 @@ def v_behaviour(gamma: float) -> np.ndarray:
     for _ in range(2000):
         new = np.zeros(N)
         for s in range(N - 1):
-            new[s] = sum(p * (1.0 if step(s, a) == N - 1 else gamma * v[step(s, a)]) for a, p in BEHAVIOUR.items())
+            nxt = {a: step(s, a) for a in BEHAVIOUR}
+            new[s] = sum(p * (1.0 if nxt[a] == N - 1 else gamma * v[nxt[a]]) for a, p in BEHAVIOUR.items())
         v = new
     return v[: N - 1]
 

@@ -65,9 +65,11 @@ class VideoQuadruples(Dataset):
             if a.shape != (len(f) - 1,):
                 raise ValueError(f"video {i}: actions must be ({len(f) - 1},), got {tuple(a.shape)}")
             if len(a) and (int(a.min()) < 0 or int(a.max()) >= NUM_MOVE_ACTIONS):
-                raise ValueError(f"video {i}: actions must be in [0, {NUM_MOVE_ACTIONS}), got {a.unique().tolist()}")
+                raise ValueError(f"video {i}: actions must be in [0, {NUM_MOVE_ACTIONS}), "
+                                 f"got {a.unique().tolist()}")
             if r.shape != (len(f), NUM_CLASSES):
-                raise ValueError(f"video {i}: rewards must be ({len(f)}, {NUM_CLASSES}), got {tuple(r.shape)}")
+                raise ValueError(f"video {i}: rewards must be ({len(f)}, {NUM_CLASSES}), "
+                                 f"got {tuple(r.shape)}")
             self.actions.append(a)
             self.rewards.append(r)
             if gamma is not None and len(f) >= 2:

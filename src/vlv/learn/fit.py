@@ -25,7 +25,8 @@ from vlv.learn.policy_eval import MCLearner, TD0Learner
 from vlv.learn.strong import StrongLearner, StrongVLVLearner
 
 LEARNERS: dict[str, type[pl.LightningModule]] = {
-    "dqn": DQNLearner, "td0": TD0Learner, "mc": MCLearner, "strong": StrongLearner, "strong_vlv": StrongVLVLearner,
+    "dqn": DQNLearner, "td0": TD0Learner, "mc": MCLearner,
+    "strong": StrongLearner, "strong_vlv": StrongVLVLearner,
 }
 # Model-config keys handed to the learner's constructor (the rest: name, batch_size, steps, ...).
 LEARNER_KEYS = ("arch", "width", "views", "lr", "gamma", "target_sync", "tau", "loss", "channels_last",

@@ -51,7 +51,8 @@ class StrongLearner(DQNLearner):
 
     def strong_loss(self, batch: Mapping[str, torch.Tensor], prefix: str = "train") -> torch.Tensor:
         if "dist_next" not in batch:
-            raise ValueError("the strong learner needs batch key 'dist_next' (B, 3, 5) from the frame store meta")
+            raise ValueError("the strong learner needs batch key 'dist_next' (B, 3, 5) "
+                             "(the frame store meta; see StoreStrongDataset)")
         q = self.net(batch["obs"])                                          # (B, 3, 5)
         y = strong_q_targets(batch["dist_next"].to(self.device), float(self.hparams.gamma))  # (B, 3, 5)
         loss = regression_loss(q, y, self.hparams.loss)

@@ -58,7 +58,8 @@ class ValueFunction:
     def all_values(self, images: Any) -> torch.Tensor:
         """f(I, c) for the 5 classes: (B, 3V, H, W) uint8 -> float32 (B, 5) on the CPU."""
         x = self._images(images)
-        out = [self.learner.all_values(x[i : i + self.batch_size]).cpu() for i in range(0, len(x), self.batch_size)]
+        bs = self.batch_size
+        out = [self.learner.all_values(x[i : i + bs]).cpu() for i in range(0, len(x), bs)]
         return torch.cat(out) if out else torch.zeros(0, 5)
 
     @torch.no_grad()

@@ -7,8 +7,10 @@ along the view (the point whose estimated geodesic distance d from the agent ent
     f_comb = l1 f(I, c) + l2 1[D(I, c) >= 0.5] (1 + D(I, c)) + 0.05 l3 max(10 - d, 0)      (S1)
 
 `d` depends on where the agent is now, so `DirectionHeap.rescore` recomputes the spatial term of
-every stored direction from one distance field before each pop (the heap then holds 11N + 1
-entries, as the paper's footnote says: each pop removes one of the 12N).
+every stored direction from one distance field before each pop. With one pop per node the heap
+holds 11N + 1 entries at pop time, as the paper's footnote says; a popped direction without a
+feasible goal, or a goal reached within `node_min_sep` of an existing node (no new scan), costs
+an extra pop.
 """
 
 from __future__ import annotations
@@ -22,10 +24,11 @@ import numpy as np
 
 NUM_VIEWS = 12
 GOAL_OFFSET = 1.5  # metres from the node along the view ("an offset of 1.5 m", main paper)
-# Where d is measured: the first of these offsets along the view that is reachable on the map (the
-# nominal 1.5 m point may lie on an obstacle, e.g. the very object sought; the low level would then
-# take a nearer or farther goal of the direction, so d estimates the distance to that one).
-D_OFFSETS = (GOAL_OFFSET, 1.0, 2.0, 0.5)
+# Where d is measured: the first of these offsets along the view that is reachable on the map. The
+# nominal 1.5 m point may lie on an obstacle (e.g. the very object sought) while the low level can
+# still use a goal of the 1-2 m ring; a nearer point pays its shortfall (GOAL_OFFSET - r), so a
+# blocked direction never looks closer than an open one.
+D_OFFSETS = (GOAL_OFFSET, 2.0, 1.0)
 
 
 def f_comb(value: float, det: float, d: float, l1: float, l2: float, l3: float) -> float:
@@ -109,7 +112,15 @@ class DirectionHeap:
         flat = list(distance(points))
         entries = []
         for k, (_, tie, count, direction) in enumerate(self._heap):
-            d = next((v for v in flat[k * m : (k + 1) * m] if math.isfinite(v)), math.inf)
+            ds = flat[k * m : (k + 1) * m]
+            d = next(
+                (
+                    v + max(GOAL_OFFSET - r, 0.0)
+                    for v, r in zip(ds, D_OFFSETS, strict=True)
+                    if math.isfinite(v)
+                ),
+                math.inf,
+            )
             direction.d = float(d)
             direction.score = self.score(direction)
             entries.append((-direction.score, tie, count, direction))

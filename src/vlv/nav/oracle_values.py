@@ -32,7 +32,7 @@ class OracleValueFunction:
 
     needs_poses = True
 
-    def __init__(self, gamma: float = 0.99, views: int = 1, probe_radius: float = 0.5) -> None:
+    def __init__(self, gamma: float = 0.95, views: int = 1, probe_radius: float = 0.5) -> None:
         if not 0.0 < gamma <= 1.0:
             raise ValueError(f"OracleValueFunction: gamma must lie in (0, 1], got {gamma!r}")
         self.gamma = gamma

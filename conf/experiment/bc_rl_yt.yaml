@@ -1,0 +1,24 @@
+# @package _global_
+# Table 1: Behavior Cloning + RL, V_yt: the BC policy (model.bc, trained as bc_yt) fine-tuned by dense-reward PPO.
+defaults:
+  - /model@model.bc: bc     # the BC policy that initialises the RL one (the learner stage trains it first)
+  - override /dataset: yt
+  - override /model: ppo
+  - override /nav: vlv
+
+experiment_name: bc_rl_yt
+stages: [data, inverse, detector, labels, learner, calibrate, evaluate]
+model:
+  init: bc
+  sensors: rgb
+  rgb_encoder: resnet
+  rgb_arch: ${model.bc.arch}
+  rgb_width: ${model.bc.width}
+  rgb_layers: 3
+  features_dim: ${model.bc.hidden}
+  lstm_hidden: ${model.bc.hidden}
+  allow_stop: false
+  reward: dense
+  env_splits: [train]
+  budget: {tiny: 128, small: 50000, paper: 12000000}
+table: {row: "Behavior Cloning + RL, V_yt", active_frames: "12M (E_train)", reward: "Dense", other: "V_yt (pseudo-labelled)"}

@@ -1,0 +1,131 @@
+"""`python -m vlv.bench learn [--steps N] [--gpu]`: Double-DQN training throughput (samples/s).
+
+Trains `DQNLearner` with Lightning for a few steps on (a) the real frame loader, `QuadrupleDataset`
+over a frame store written with `vlv.data.store` (2 workers), and (b) the same quadruples held in
+memory (`VideoQuadruples`), at the `small` and `paper` network sizes. `loader_over_memory` is (a)/(b):
+near 1 means the loader keeps up with training. `--gpu`: on a GPU machine, mixed precision,
+channels_last, uint8 batches moved to the device before conversion. The last line is JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import lightning.pytorch as pl
+import numpy as np
+import torch
+
+from vlv.learn.datamodule import VideoQuadruples, make_loader
+from vlv.learn.dqn import DQNLearner
+
+
+class _StepTimer(pl.Callback):
+    """Wall time from the end of the warm-up steps to the end of training."""
+
+    def __init__(self, warmup: int) -> None:
+        self.warmup, self.t0, self.t1, self.timed_steps = warmup, 0.0, 0.0, 0
+
+    def on_train_batch_end(self, trainer: pl.Trainer, *args: Any) -> None:
+        if trainer.global_step == self.warmup:
+            self._sync(trainer)
+            self.t0 = time.perf_counter()
+        self.timed_steps = trainer.global_step - self.warmup
+
+    def on_train_end(self, trainer: pl.Trainer, *args: Any) -> None:
+        self._sync(trainer)
+        self.t1 = time.perf_counter()
+
+    @staticmethod
+    def _sync(trainer: pl.Trainer) -> None:
+        if torch.cuda.is_available() and trainer.strategy.root_device.type == "cuda":
+            torch.cuda.synchronize()
+
+
+def _write_store(root: Path, videos: int, length: int, size: int, seed: int = 0) -> tuple[Path, Path, list]:
+    """A frame store of random-texture videos plus pseudo-label files (as vlv.data / vlv.labels write)."""
+    from vlv.data.store import FrameStore
+
+    rng = np.random.default_rng(seed)
+    store = FrameStore.create(root / "store", source="bench", image_size=size, views=1)
+    labels = root / "labels"
+    labels.mkdir(parents=True, exist_ok=True)
+    frames_all = []
+    for v in range(videos):
+        frames = rng.integers(0, 256, (length, 1, size, size, 3), dtype=np.uint8)
+        store.write_video(f"bench{v:03d}", frames)
+        action = rng.integers(0, 3, length - 1).astype(np.int64)
+        reward = (rng.random((length, 5)) < 0.1).astype(np.float32)
+        np.savez(labels / f"bench{v:03d}.npz", action=action, action_conf=np.ones(length - 1, np.float32),
+                 reward=reward)
+        frames_all.append((frames[:, 0], action, reward))
+    return root / "store", labels, frames_all
+
+
+def _train_rate(learner: DQNLearner, loader: Any, steps: int, warmup: int,
+                trainer_kw: dict[str, Any]) -> float:
+    """Samples/s over `steps` Lightning training steps after `warmup` untimed ones."""
+    timer = _StepTimer(warmup)
+    trainer = pl.Trainer(max_steps=warmup + steps, max_epochs=-1, logger=False, enable_checkpointing=False,
+                         enable_model_summary=False, enable_progress_bar=False, callbacks=[timer],
+                         **trainer_kw)
+    trainer.fit(learner, train_dataloaders=loader)
+    return timer.timed_steps * loader.batch_size / max(timer.t1 - timer.t0, 1e-9)
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    ap = argparse.ArgumentParser(prog="python -m vlv.bench learn", description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=12, help="timed training steps per setting")
+    ap.add_argument("--warmup", type=int, default=3)
+    ap.add_argument("--batch", type=int, default=16, help="minibatch (paper: 16)")
+    ap.add_argument("--image-size", type=int, default=64)
+    ap.add_argument("--archs", default="small,paper")
+    ap.add_argument("--workers", type=int, default=2, help="DataLoader workers over the frame store")
+    ap.add_argument("--threads", type=int, default=2, help="torch threads (the machine has 2 cores)")
+    ap.add_argument("--gpu", action="store_true", help="GPU: 16-mixed (bf16 if supported), channels_last")
+    args = ap.parse_args(argv)
+    logging.getLogger("lightning.pytorch").setLevel(logging.ERROR)
+    torch.set_num_threads(max(1, args.threads))
+    if args.gpu and not torch.cuda.is_available():
+        raise SystemExit("--gpu given but torch.cuda.is_available() is False")
+    trainer_kw: dict[str, Any] = {"accelerator": "gpu" if args.gpu else "cpu", "devices": 1}
+    if args.gpu:
+        trainer_kw["precision"] = "bf16-mixed" if torch.cuda.is_bf16_supported() else "16-mixed"
+    total = (args.warmup + args.steps) * args.batch
+    result: dict[str, Any] = {"bench": "learn", "device": "cuda" if args.gpu else "cpu", "batch": args.batch,
+                              "image_size": args.image_size, "steps": args.steps, "workers": args.workers,
+                              "precision": trainer_kw.get("precision", "32-true")}
+    from vlv.data.datasets import QuadrupleDataset
+
+    with tempfile.TemporaryDirectory(prefix="vlv_bench_learn_") as tmp:
+        store, labels, videos = _write_store(Path(tmp), videos=8, length=max(32, total // 8 + 2),
+                                             size=args.image_size)
+        real = QuadrupleDataset(store, labels)
+        frames, actions, rewards = zip(*videos, strict=True)
+        memory = VideoQuadruples(list(frames), list(actions), list(rewards))
+        for arch in [a.strip() for a in args.archs.split(",") if a.strip()]:
+            rates = {}
+            for kind, ds, workers in (("memory", memory, 0), ("loader", real, args.workers)):
+                torch.manual_seed(0)
+                learner = DQNLearner(arch=arch, image_size=args.image_size, channels_last=args.gpu)
+                loader = make_loader(ds, args.batch, args.warmup + args.steps + 1, workers)
+                if args.gpu:
+                    loader = torch.utils.data.DataLoader(ds, batch_size=args.batch, sampler=loader.sampler,
+                                                         num_workers=workers, pin_memory=True, drop_last=True,
+                                                         persistent_workers=workers > 0)
+                rates[kind] = _train_rate(learner, loader, args.steps, args.warmup, trainer_kw)
+                print(f"{arch:>5} {kind:>6}: {rates[kind]:8.1f} samples/s")
+            result[f"{arch}_memory_sps"] = round(rates["memory"], 1)
+            result[f"{arch}_loader_sps"] = round(rates["loader"], 1)
+            result[f"{arch}_loader_over_memory"] = round(rates["loader"] / max(rates["memory"], 1e-9), 3)
+    print(json.dumps(result))
+    return result
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,84 @@
+"""The learner stage over a real frame store and label files (vlv.data formats), for every learner."""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+import pytest
+import torch
+from omegaconf import OmegaConf
+
+from vlv.data.datasets import QuadrupleDataset
+from vlv.data.store import FrameStore
+from vlv.learn import load_value_function
+from vlv.learn.bc import load_bc_policy
+from vlv.learn.datamodule import with_returns
+from vlv.learn.policy_eval import mc_returns
+from vlv.learn.stage import train_value_learner
+
+
+@pytest.fixture(autouse=True)
+def _one_thread():
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    logging.getLogger("lightning.pytorch").setLevel(logging.WARNING)
+    yield
+    torch.set_num_threads(n)
+
+
+@pytest.fixture(scope="module")
+def store_and_labels(tmp_path_factory):
+    root = tmp_path_factory.mktemp("learn_stage")
+    rng = np.random.default_rng(0)
+    store = FrameStore.create(root / "store", source="syn", image_size=16, views=4)
+    labels = root / "labels"
+    labels.mkdir()
+    for v in range(3):
+        t = 12
+        dist = rng.uniform(0.5, 4.0, (t, 5)).astype(np.float32)
+        meta = {"dist": dist, "dist_next": np.repeat(dist[:, None], 3, 1),
+                "action": rng.integers(0, 3, t - 1).astype(np.int8)}
+        store.write_video(f"v{v}", rng.integers(0, 256, (t, 4, 16, 16, 3), dtype=np.uint8), meta)
+        reward = np.zeros((t, 5), np.float32)
+        reward[6:8, 1] = 1
+        np.savez(labels / f"v{v}.npz", action=rng.integers(0, 3, t - 1), action_conf=np.ones(t - 1, np.float32),
+                 reward=reward)
+    return root / "store", labels
+
+
+def test_mc_returns_follow_the_store_videos(store_and_labels):
+    store, labels = store_and_labels
+    ds = with_returns(QuadrupleDataset(store, labels), 0.5)
+    g = mc_returns(ds.base.reward[0], 0.5)
+    assert torch.allclose(ds[4]["return"], torch.from_numpy(g[4]))       # video 0, t = 4
+    assert float(ds[4]["return"][1]) == 0.25                             # reward at frame 6: gamma^1
+
+
+@pytest.mark.parametrize("name,views", [("dqn", 1), ("mc", 1), ("strong", 1), ("strong_vlv", 4), ("bc", 1)])
+def test_stage_trains_each_learner(store_and_labels, tmp_path, name, views):
+    store, labels = store_and_labels
+    cfg = OmegaConf.create({
+        "seed": 0, "scale": {"image_size": 16},
+        "model": {"name": name, "arch": "small", "width": 4, "views": views, "lr": 1e-3, "gamma": 0.9,
+                  "batch_size": 4, "steps": 3, "target_sync": 2, "tau": 0.0, "loss": "mse", "num_workers": 0,
+                  "bc_horizon": 4, "hidden": 16, "with_stop": True, "ckpt_every": 2},
+        "trainer": {"accelerator": "cpu", "enable_progress_bar": False, "log_every_n_steps": 1},
+    })
+    ckpt = train_value_learner(cfg, store, labels if name != "strong" else None, tmp_path)
+    assert ckpt.is_file() and (tmp_path / "checkpoints" / "last.ckpt").is_file()
+    if name == "bc":
+        policy = load_bc_policy(ckpt)
+        policy.reset()
+        assert policy.act({"rgb": np.zeros((16, 16, 3), np.uint8), "goal": 1}) in (0, 1, 2, 3)
+    else:
+        vf = load_value_function(tmp_path)
+        assert vf.views == views and vf.image_size == 16
+        assert vf.all_values(torch.zeros(2, 3 * views, 16, 16, dtype=torch.uint8)).shape == (2, 5)
+
+
+def test_stage_needs_labels_for_q_learning(store_and_labels, tmp_path):
+    store, _ = store_and_labels
+    cfg = OmegaConf.create({"model": {"name": "dqn", "width": 4, "steps": 1, "batch_size": 2}})
+    with pytest.raises(ValueError, match="pseudo-labels"):
+        train_value_learner(cfg, store, None, tmp_path)
