@@ -52,7 +52,8 @@ def test_mc_returns_follow_the_store_videos(store_and_labels):
     ds = with_returns(QuadrupleDataset(store, labels), 0.5)
     g = mc_returns(ds.base.reward[0], 0.5)
     assert torch.allclose(ds[4]["return"], torch.from_numpy(g[4]))       # video 0, t = 4
-    assert float(ds[4]["return"][1]) == 0.25                             # reward at frame 6: gamma^1
+    assert float(ds[4]["return"][1]) == 0.5     # transition 4 -> 5, reward at frame 6: gamma^1
+    assert float(ds[5]["return"][1]) == 1.0     # transition 5 -> 6 enters it
 
 
 @pytest.mark.parametrize("name,views", [("dqn", 1), ("mc", 1), ("strong", 1), ("strong_vlv", 4), ("bc", 1)])

@@ -70,7 +70,7 @@ def test_oracle_values_reach_goal_with_high_spl(world) -> None:
     te = HierarchicalAgent(None, None, {"l1": 0, "l2": 0, "l3": 1})
     te_spl = np.mean(
         [
-            run_episode(te, world, e, i, stop="oracle", max_steps=200).oracle_stop["spl"]
+            run_episode(te, world, e, i, stop="oracle", max_steps=120).oracle_stop["spl"]
             for i, e in enumerate(eps)
         ]
     )

@@ -41,7 +41,7 @@ class QNetValues:
 
     def values(self, images: torch.Tensor, classes: torch.Tensor) -> torch.Tensor:
         with torch.no_grad():
-            q = self.net(images)                                # (B, 3, 5)
+            q = self.net(images)  # (B, 3, 5)
         return q.max(dim=1).values.gather(1, classes.view(-1, 1)).squeeze(1)
 
 
@@ -69,18 +69,39 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     house = make_split(0, "test", 1)[0]
     episodes = sample_episodes([house], args.episodes, seed=0, split="test")
     worlds = HouseWorlds(args.image_size, houses={house.seed: house})
-    factory = partial(HierarchicalAgent, QNetValues(args.image_size), TrueDetector(),
-                      {"l1": 1.0, "l2": 1.0, "l3": 1.0}, {"thresholds": 1.0})
-    out: dict[str, Any] = {"bench": "nav", "image_size": args.image_size, "max_steps": args.max_steps,
-                           "episodes": args.episodes}
+    factory = partial(
+        HierarchicalAgent,
+        QNetValues(args.image_size),
+        TrueDetector(),
+        {"l1": 1.0, "l2": 1.0, "l3": 1.0},
+        {"thresholds": 1.0},
+    )
+    out: dict[str, Any] = {
+        "bench": "nav",
+        "image_size": args.image_size,
+        "max_steps": args.max_steps,
+        "episodes": args.episodes,
+    }
     for workers in (1, 2):
         t0 = time.perf_counter()
-        res = run_episodes(factory, episodes, worlds, workers=workers, stop="both", max_steps=args.max_steps,
-                           desc=f"bench nav ({workers} worker{'s' * (workers > 1)})")
+        res = run_episodes(
+            factory,
+            episodes,
+            worlds,
+            workers=workers,
+            stop="both",
+            max_steps=args.max_steps,
+            desc=f"bench nav ({workers} worker{'s' * (workers > 1)})",
+        )
         wall = time.perf_counter() - t0
         steps = sum(r.steps for r in res)
         out[f"episodes_per_min_{workers}w"] = round(60.0 * len(res) / wall, 2)
         out[f"steps_per_s_{workers}w"] = round(steps / wall, 1)
+        # time inside episodes (rendering + agent), without process start-up: tells contention from overhead
+        out[f"episode_s_{workers}w"] = round(
+            float(np.mean([r.timers.get("rendering", 0.0) + r.timers.get("agent", 0.0) for r in res])), 2
+        )
+        out[f"wall_s_{workers}w"] = round(wall, 1)
         if workers == 1:
             out.update(_shares(res))
             out["mean_steps"] = float(np.mean([r.steps for r in res]))

@@ -79,15 +79,16 @@ class Pipeline:
     def trainer_cfg(self) -> dict[str, Any]:
         return dict(_c(self.cfg, "trainer") or {})
 
-    def dataset_cfg(self, name: str) -> DictConfig:
-        """`conf/dataset/<name>.yaml` resolved against this run's config (for the sources a run needs
-        besides its own `dataset`, e.g. the interaction data)."""
-        if self.cfg.dataset.name == name:
-            return self.cfg.dataset
-        merged = OmegaConf.merge(self.cfg, {"dataset": OmegaConf.load(CONF_DIR / "dataset" / f"{name}.yaml")})
-        return merged.dataset
+    def dataset_cfg(self, name: str) -> dict[str, Any]:
+        """`conf/dataset/<name>.yaml` resolved for this run: its own `dataset`, or another source it
+        needs (the interaction data, the walkthrough corpus) resolved against its `scale`."""
+        from vlv.data.build import dataset_config
 
-    def _build_source(self, ds: DictConfig, out: Path, **kw: Any) -> None:
+        if self.cfg.dataset.name == name:
+            return _c(self.cfg, "dataset")
+        return dataset_config(name, self.cfg.scale)
+
+    def _build_source(self, ds: dict[str, Any], out: Path, **kw: Any) -> None:
         from vlv.data import build_dataset
 
         build_dataset(ds, self.cfg.scale, self.cfg.sim, out, **kw)
@@ -97,7 +98,7 @@ class Pipeline:
         ds = self.dataset_cfg("interaction")
         deps = {
             **self.world(),
-            "dataset": OmegaConf.to_container(ds, resolve=True),
+            "dataset": ds,
             "houses": _c(self.cfg, "scale.houses.train"),
             "frames": _c(self.cfg, "scale.interaction_frames"),
         }
@@ -107,7 +108,7 @@ class Pipeline:
         ds = self.dataset_cfg("walkthrough")
         deps = {
             **self.world(),
-            "dataset": OmegaConf.to_container(ds, resolve=True),
+            "dataset": ds,
             "houses": _c(self.cfg, "scale.houses.video"),
             "walkthrough": _c(self.cfg, "scale.walkthrough"),
         }
@@ -115,13 +116,13 @@ class Pipeline:
 
     def _data(self) -> Path:
         """The videos the value function learns from: V_syn, or real-video ingestion (V_yt)."""
-        ds = self.cfg.dataset
+        ds = self.dataset_cfg(self.cfg.dataset.name)
         deps: dict[str, Any] = {
             "dataset": _c(self.cfg, "dataset"),
             "image_size": _c(self.cfg, "scale.image_size"),
         }
         kw: dict[str, Any] = {}
-        if ds.name == "yt":
+        if ds["name"] == "yt":
             video_dir = ds.get("video_dir")
             if not video_dir:  # default input: our walkthrough corpus, the YouTube stand-in
                 video_dir = str(self.get("walkthrough"))
@@ -132,7 +133,7 @@ class Pipeline:
             deps.update(self.world())
             deps["houses"] = _c(self.cfg, "scale.houses.video")
             deps["tours"] = _c(self.cfg, "scale.tours_per_house")
-        return self.cached(f"data_{ds.name}", deps, lambda out: self._build_source(ds, out, **kw))
+        return self.cached(f"data_{ds['name']}", deps, lambda out: self._build_source(ds, out, **kw))
 
     def _inverse(self) -> Path:
         from vlv.data.store import FrameStore
