@@ -157,3 +157,25 @@ def test_calibrate_stop_returns_a_grid_value_per_class(world, tmp_path) -> None:
     table = saved["spl"]["toilet"]
     assert len(table) == len(grid) and all(0.0 <= v <= 1.0 for v in table)
     assert d["toilet"] == grid[table.index(max(table))]  # the SPL-maximising threshold (ties: smaller)
+
+
+def test_behaviour_cloning_policy_runs_with_the_step_stop(world, tmp_path) -> None:
+    import torch
+
+    from vlv.learn.bc import BCLearner
+    from vlv.nav.agents import StepStopAgent
+    from vlv.nav.factory import StepPolicyFactory
+
+    torch.manual_seed(0)
+    learner = BCLearner(width=8, hidden=16, image_size=48)  # untrained: the plumbing is under test
+    torch.save(
+        {"vlv_learner": "bc", "hyper_parameters": dict(learner.hparams), "state_dict": learner.state_dict()},
+        tmp_path / "bc.ckpt",
+    )
+    agent = StepPolicyFactory(str(tmp_path), "bc", "true", {"toilet": 1.2})()
+    assert isinstance(agent, StepStopAgent)
+    r = run_episode(agent, world, toilet_episode(world, 6.0), stop="both", max_steps=30)
+    assert r.policy_stop is not None and r.oracle_stop is not None
+    assert len(agent.probes) >= r.policy_stop["steps"]  # the criterion was checked at every step
+    alone = StepPolicyFactory(str(tmp_path), "bc", None, None)()  # Oracle Stop only: the policy alone
+    assert not isinstance(alone, StepStopAgent)

@@ -27,6 +27,7 @@ def cfg():
         "eval.max_steps=60",
         "eval.bootstrap=100",
         "scale.houses.train=1",
+        "eval.pictures=1",
     ]
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
         return compose(config_name="train", overrides=overrides)
@@ -46,6 +47,7 @@ def test_calibrate_then_evaluate_then_reevaluate(cfg, tmp_path) -> None:
     assert len(on_disk["per_episode"]) == 2
     assert metrics["summary"]["policy_stop"]["spl"] is not None  # eval.stop = both
     assert metrics["meta"]["thresholds"] == thresholds
+    assert (run / "pictures" / f"episode000_{on_disk['per_episode'][0]['class']}_trajectory.png").is_file()
 
     # re-evaluate the run with Topological Exploration weights and Oracle Stop only
     (run / ".hydra").mkdir()

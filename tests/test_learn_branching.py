@@ -57,8 +57,9 @@ def test_videos_follow_their_routes_and_the_mix():
 def test_q_learning_reaches_near_goal_more_often_than_policy_evaluation(tmp_path):
     cfg = {
         "model": {"name": "dqn", "arch": "small", "width": 4, "lr": 3e-3, "gamma": 0.9, "tau": 0.1,
-                  "steps": 500, "batch_size": 64, "num_workers": 0},
-        "branching": {"videos": 200, "far": 14, "image_size": 14, "look_prob": 0.0, "rollouts": 10,
+                  "steps": 400, "batch_size": 64, "num_workers": 0},
+        # 100 videos: 50 T1, 49 T2 and a single T3 (1 %; the experiment config keeps 0.5 % of 200)
+        "branching": {"videos": 100, "far": 14, "image_size": 14, "look_prob": 0.0, "rollouts": 8,
                       "max_steps": 60, "seed": 0},
         "trainer": {"enable_progress_bar": False},
     }

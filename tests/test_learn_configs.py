@@ -30,7 +30,7 @@ def test_branching_experiment_sets_sizes_for_every_learner():
     with initialize_config_dir(config_dir=CONF, version_base="1.3"):
         for name in ("dqn", "td0", "mc"):
             cfg = compose("train", overrides=["+experiment=branching", f"model={name}"])
-            assert cfg.model.name == name and cfg.model.width == 8 and cfg.stages == ["branching"]
+            assert cfg.model.name == name and cfg.model.width == 4 and cfg.stages == ["branching"]
             assert list(cfg.branching.mix) == [0.5, 0.495, 0.005]
         sweep = compose("train", overrides=["+sweep=branching"], return_hydra_config=True)
     assert str(sweep.hydra.mode).endswith("MULTIRUN")

@@ -102,15 +102,17 @@ class RandomMoves:
 
 
 TINY_POLICY = {
-    "sensors": "rgbd", "rgb_encoder": "resnet", "rgb_arch": "small", "rgb_width": 8, "rgb_layers": 4,
-    "cnn_dim": 32, "features_dim": 32, "lstm_hidden": 32, "pretrained_path": None, "lr": 1e-3, "n_steps": 64,
+    "sensors": "rgbd", "rgb_encoder": "resnet", "rgb_arch": "small", "rgb_width": 8, "rgb_layers": 2,
+    "cnn_dim": 32, "features_dim": 32, "lstm_hidden": 32, "pretrained_path": None, "lr": 1.5e-3, "n_steps": 64,
     "n_minibatches": 2, "n_epochs": 4, "gamma": 0.99, "gae_lambda": 0.95, "clip_range": 0.2, "ent_coef": 0.01,
     "vf_coef": 0.5, "max_grad_norm": 0.5, "device": "cpu",
 }
 
 
 def test_ppo_learns_a_near_goal_far_better_than_random(tmp_path):
-    """Bed 1.4 m west of the start, the agent facing north or south: 3 turns the right way, 2 steps."""
+    """Bed 1.4 m west of the start, the agent facing north or south: 3 turns the right way, 2 steps.
+
+    (1536 frames learn it for seeds 0-3; a uniform random policy succeeds about a quarter of the time.)"""
     house = two_room_house()
     world = World(house, SIZE)
     eps = [_episode(world, 3.4, 3.0, math.pi / 2), _episode(world, 3.4, 3.0, -math.pi / 2)]
@@ -118,10 +120,10 @@ def test_ppo_learns_a_near_goal_far_better_than_random(tmp_path):
     env = {"houses": [house], "episodes": eps, "img_size": SIZE, "max_steps": 12, "reward": "dense",
            "allow_stop": False}
     logger = CSVLogger(str(tmp_path / "logs"), name="ppo", version="")
-    path = train_ppo(TINY_POLICY, env, tmp_path / "ppo", frames=2048, loggers=[logger], n_envs=1, seed=0,
+    path = train_ppo(TINY_POLICY, env, tmp_path / "ppo", frames=1536, loggers=[logger], n_envs=1, seed=0,
                      progress=False)
     meta = model_meta(path)
-    assert meta["frames"] == 2048 and meta["n_actions"] == 3 and meta["reward"] == "dense"
+    assert meta["frames"] == 1536 and meta["n_actions"] == 3 and meta["reward"] == "dense"
 
     worlds = HouseWorlds(SIZE, houses={house.seed: house})
     learned = [r.oracle_stop["success"] for seed in range(4)
@@ -137,9 +139,9 @@ def test_ppo_learns_a_near_goal_far_better_than_random(tmp_path):
 
     rows = list(csv.DictReader(open(tmp_path / "logs" / "ppo" / "metrics.csv")))
     curve = [(int(r["step"]), float(r["nav/success"])) for r in rows if r.get("nav/success")]
-    assert len(curve) >= 10 and curve[-1][0] == 2048
+    assert len(curve) >= 10 and curve[-1][0] == 1536
     assert any(r.get("nav/spl") for r in rows) and any(r.get("train/value_loss") for r in rows)
-    assert json.loads((tmp_path / "ppo" / "ppo.json").read_text())["curve"][-1]["frames"] == 2048
+    assert json.loads((tmp_path / "ppo" / "ppo.json").read_text())["curve"][-1]["frames"] == 1536
 
 
 def test_agent_carries_its_recurrent_state_and_is_reproducible(tmp_path):

@@ -11,3 +11,4 @@ bootstrap: 1000            # resamples for the 90% intervals
 seed: 0                    # bootstrap and agent seeds
 value_fn: learned          # learned (the learner stage) | oracle (the perfect value function, vlv.nav.oracle_values)
 detector: learned          # learned (the detector stage) | true (detections from the true segmentation)
+pictures: 2                # episodes re-run and drawn into <run>/pictures/ (trajectory, best node's panorama)

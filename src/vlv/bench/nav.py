@@ -6,7 +6,8 @@ with random weights (timing only: its values are meaningless, the cost is the re
 detector reads the true segmentation (its cost is not the learned detector's). Reports episodes per
 minute with 1 and 2 worker processes, the share of step time spent rendering, mapping, planning,
 in value inference and in detection (perf_counter accumulators), and the projected wall time of a
-1075-episode paper evaluation with 2 workers. The last printed line is one JSON object.
+1075-episode paper evaluation with 2 workers at these sizes (from the in-episode time; other
+processes on the machine inflate it). The last printed line is one JSON object.
 """
 
 from __future__ import annotations
@@ -106,7 +107,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             out.update(_shares(res))
             out["mean_steps"] = float(np.mean([r.steps for r in res]))
             out["oracle_success"] = float(np.mean([r.oracle_stop["success"] for r in res]))
-    out["projected_paper_eval_h_2w"] = round(PAPER_EPISODES / out["episodes_per_min_2w"] / 60.0, 2)
+    # 1075 episodes split over 2 workers at the in-episode time measured with 2 running at once
+    # (start-up, ~once per worker, is negligible at that length); "_free" if both cores were idle
+    out["projected_paper_eval_h_2w"] = round(PAPER_EPISODES / 2 * out["episode_s_2w"] / 3600.0, 2)
+    out["projected_paper_eval_h_2w_free"] = round(PAPER_EPISODES / 2 * out["episode_s_1w"] / 3600.0, 2)
     print(json.dumps(out))
     return out
 

@@ -2,13 +2,13 @@
 
     python -m vlv.evaluate run_dir=outputs/2026-01-01/12-00-00 nav=detection_seeker stop=oracle
     python -m vlv.evaluate run_dir=RUN value_fn=oracle detector=true   # the perfect value function
-    python -m vlv.evaluate value_fn=PATH detector=PATH episodes=EPISODES.json houses=test [out=DIR]
+    python -m vlv.evaluate value_fn=PATH detector=PATH episodes=EPISODES.json [out=DIR]
 
 Arguments are key=value: run_dir (reads RUN/resolved_config.yaml, else RUN/.hydra/config.yaml,
-and RUN/artifacts.json), nav
-(a conf/nav/ name), stop (oracle | policy | both), value_fn (checkpoint, "oracle" or "none"),
-detector (checkpoint or "true"), thresholds (stop.json), episodes (an episodes JSON file),
-out (default: RUN/reeval/<nav>_<stop>/), and any dotted config key (eval.workers=1).
+and RUN/artifacts.json), nav (a conf/nav/ name), stop (oracle | policy | both), value_fn
+(checkpoint, "oracle" or "none"), detector (checkpoint or "true"), thresholds (stop.json),
+episodes (an episodes JSON file), out (default: RUN/reeval/<nav>_<stop>/), and any dotted
+config key (eval.workers=1).
 """
 
 from __future__ import annotations
@@ -89,6 +89,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         cfg, Path(learner) if learner else None, Path(detector) if detector else None, None
     )
     if "value_fn" in args:
+        if not hasattr(factory, "value_fn"):
+            raise ValueError(f"value_fn= applies to the hierarchical agent, not to model={cfg.model.name}")
         factory.value_fn = None if args["value_fn"] == "none" else args["value_fn"]
     if "detector" in args:
         factory.detector = args["detector"]
@@ -125,7 +127,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         meta={
             "split": split,
             "nav": OmegaConf.to_container(cfg.nav, resolve=True),
-            "value_fn": factory.value_fn,
+            "value_fn": getattr(factory, "value_fn", None),
             "detector": factory.detector,
         },
     )

@@ -13,7 +13,7 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 from vlv.evaluate.runner import HouseWorlds, evaluate
-from vlv.nav.factory import AgentFactory
+from vlv.nav.factory import AgentFactory, StepPolicyFactory
 from vlv.nav.stopping import DEFAULT_D, calibrate_stop, load_thresholds
 
 log = logging.getLogger("vlv.evaluate")
@@ -56,8 +56,10 @@ def agent_factory(
     learner_dir: Path | None,
     detector_dir: Path | None,
     thresholds: dict[str, float] | float | None,
-) -> AgentFactory:
-    """The run's hierarchical agent: nav weights from `nav`, value function from the learner stage."""
+) -> Any:
+    """The run's agent factory: the hierarchical policy (nav weights from `nav`, value function from
+    the learner stage), or, for `model=bc` / `model=ppo`, the step-level policy with the stop
+    criterion checked at every step."""
     # `eval.detector=true` on a Hydra command line arrives as the boolean True
     det = str(_plain(cfg, "eval.detector", "learned")).lower()
     if det not in ("learned", "true"):
@@ -66,15 +68,18 @@ def agent_factory(
     if val not in ("learned", "oracle"):
         raise ValueError(f"eval.value_fn must be 'learned' or 'oracle', got {val!r}")
     detector = "true" if det == "true" else (str(detector_dir) if detector_dir is not None else None)
+    tau, seed = float(cfg.eval.tau), int(_plain(cfg, "eval.seed", 0))
+    model = str(_plain(cfg, "model.name", "none"))
+    if model in ("bc", "ppo"):
+        if learner_dir is None:
+            raise ValueError(f"model={model} needs its learner stage (no learner directory given)")
+        if model == "bc":
+            return StepPolicyFactory(str(learner_dir), "bc", detector, thresholds, tau)
+        from vlv.rl.agent import PPOAgentFactory
+
+        return PPOAgentFactory(str(learner_dir), detector, thresholds, tau, seed)
     value = "oracle" if val == "oracle" else (str(learner_dir) if learner_dir is not None else None)
-    return AgentFactory(
-        dict(_plain(cfg, "nav")),
-        value,
-        detector,
-        thresholds,
-        float(cfg.eval.tau),
-        int(_plain(cfg, "eval.seed", 0)),
-    )
+    return AgentFactory(dict(_plain(cfg, "nav")), value, detector, thresholds, tau, seed)
 
 
 def calibrate_run(cfg: DictConfig, learner_dir: Path | None, detector_dir: Path | None, out: Path) -> Path:
@@ -115,12 +120,13 @@ def evaluate_run(
     factory = agent_factory(cfg, learner_dir, detector_dir, thresholds)
     meta = {
         "split": split,
+        "model": _plain(cfg, "model.name", "none"),
         "nav": _plain(cfg, "nav"),
         "thresholds": thresholds,
-        "value_fn": factory.value_fn,
+        "value_fn": getattr(factory, "value_fn", None),
         "detector": factory.detector,
     }
-    return evaluate(
+    metrics = evaluate(
         factory,
         episodes,
         worlds,
@@ -132,3 +138,11 @@ def evaluate_run(
         seed=int(_plain(cfg, "eval.seed", 0)),
         meta=meta,
     )
+    n_pics = int(_plain(cfg, "eval.pictures", 0) or 0)
+    if n_pics > 0:
+        from vlv.nav.viz import save_episode_pictures
+
+        save_episode_pictures(
+            factory, episodes[:n_pics], worlds, Path(run_dir) / "pictures", stop, int(cfg.eval.max_steps)
+        )
+    return metrics

@@ -1,8 +1,8 @@
 """Detector training and evaluation sets rendered from the simulator, and `evaluate_detector`.
 
 Views are taken from random navigable poses; with probability `look_at_prob` the pose is instead chosen
-0.6-4 m from a random target instance and turned towards it (with noise), so that every class is seen
-often enough. Labels are the simulator's true masks mapped to 0 (other) / 1..5 (targets).
+0.6-4 m from an instance of a random target class and turned towards it (with noise), so that every
+class is seen often enough. Labels are the simulator's true masks mapped to 0 (other) / 1..5 (targets).
 """
 
 from __future__ import annotations
@@ -27,10 +27,13 @@ YAW_NOISE = 0.3          # radians (std) around the direction to the object
 
 
 def sample_view_pose(world: World, rng: np.random.Generator, look_at_prob: float) -> Pose:
-    """A navigable pose, biased (with probability `look_at_prob`) to face a target instance."""
-    targets = [o for o in world.house.objects if o.category in TARGET_CLASSES]
-    if targets and rng.random() < look_at_prob:
-        obj = targets[int(rng.integers(len(targets)))]
+    """A navigable pose, biased (with probability `look_at_prob`) to face a target instance; the class
+    is drawn uniformly among those the house has, so small and rare classes are seen often enough."""
+    by_class = [world.house.instances(c) for c in TARGET_CLASSES]
+    present = [insts for insts in by_class if insts]
+    if present and rng.random() < look_at_prob:  # a class first (uniformly), then one of its instances
+        insts = present[int(rng.integers(len(present)))]
+        obj = insts[int(rng.integers(len(insts)))]
         cx, cy = obj.footprint[0], obj.footprint[1]
         for _ in range(60):
             x, y = world.grid.sample_navigable(rng)

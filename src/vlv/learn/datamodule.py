@@ -24,7 +24,10 @@ from vlv.sim.classes import NUM_CLASSES, NUM_MOVE_ACTIONS
 
 def _chw(frames: np.ndarray | torch.Tensor) -> torch.Tensor:
     """uint8 (T, C, H, W), (T, H, W, 3) or (T, V, H, W, 3) -> uint8 tensor (T, 3V, H, W)."""
-    x = torch.as_tensor(np.asarray(frames))
+    if not torch.is_tensor(frames):
+        a = np.asarray(frames)
+        frames = a if a.flags.writeable else a.copy()  # memory maps of the store are read-only
+    x = torch.as_tensor(frames)
     if x.dtype != torch.uint8:
         raise ValueError(f"frames must be uint8, got {x.dtype}")
     if x.ndim == 5 and x.shape[-1] == 3:                      # (T, V, H, W, 3): views on channels

@@ -15,6 +15,7 @@ Whenever the agent checks the stop criterion it appends the proxy distance to `s
 
 from __future__ import annotations
 
+import inspect
 import math
 import zlib
 from collections.abc import Generator, Mapping
@@ -90,6 +91,18 @@ def value_batch(value_fn: Any, rgbs: np.ndarray, c: int, poses: np.ndarray) -> n
         else:
             out = value_fn.values(imgs, classes)
     return torch.as_tensor(out).detach().float().cpu().numpy().reshape(-1)
+
+
+def reset_policy(policy: Any, episode: Any, world: Any) -> None:
+    """`policy.reset(episode, world)`, or `policy.reset(episode)` for policies that take no world."""
+    try:
+        params = inspect.signature(policy.reset).parameters
+    except (TypeError, ValueError):
+        params = {}
+    if len(params) >= 2 or any(p.kind == p.VAR_POSITIONAL for p in params.values()):
+        policy.reset(episode, world)
+    else:
+        policy.reset(episode)
 
 
 def _pose(obs: Mapping[str, Any]) -> tuple[float, float, float]:
@@ -341,7 +354,7 @@ class StepStopAgent:
         self.probes = []
         if hasattr(self.detector, "bind"):
             self.detector.bind(world)
-        self.policy.reset(episode, world)
+        reset_policy(self.policy, episode, world)
 
     def act(self, obs: Mapping[str, Any]) -> int:
         seg = obs.get("seg")

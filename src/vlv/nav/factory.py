@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from vlv.nav.agents import HierarchicalAgent
+from vlv.nav.agents import HierarchicalAgent, StepStopAgent
 from vlv.nav.oracle_values import OracleValueFunction, TrueDetector
 from vlv.nav.stopping import StopCriterion
 
@@ -54,3 +54,29 @@ class AgentFactory:
         detector = load_detector_spec(self.detector)
         stop = StopCriterion(self.thresholds, self.tau) if self.thresholds is not None and detector else None
         return HierarchicalAgent(value_fn, detector, nav, stop, seed=self.seed, keep_images=self.keep_images)
+
+
+@dataclass
+class StepPolicyFactory:
+    """Builds a step-level policy (behaviour cloning) with the stop criterion checked at every step.
+
+    `kind` "bc": `vlv.learn.bc.load_bc_policy(path)`. Without `thresholds` (Oracle Stop only) the
+    policy runs alone; with them it is wrapped in `StepStopAgent` (its own STOP replaced, S1).
+    """
+
+    path: str
+    kind: str = "bc"
+    detector: str | None = None
+    thresholds: dict[str, float] | float | None = None
+    tau: float = 0.75
+
+    def __call__(self) -> Any:
+        if self.kind != "bc":
+            raise ValueError(f"StepPolicyFactory: unknown policy kind {self.kind!r}; expected 'bc'")
+        from vlv.learn.bc import load_bc_policy
+
+        policy = load_bc_policy(self.path)
+        detector = load_detector_spec(self.detector)
+        if self.thresholds is None or detector is None:
+            return policy
+        return StepStopAgent(policy, detector, StopCriterion(self.thresholds, self.tau))
