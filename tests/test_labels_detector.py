@@ -15,6 +15,7 @@ from vlv.labels.detector import (
     fit_detector,
     instances_from_probs,
     load_detector,
+    pixel_class_weights,
     seg_to_labels,
 )
 from vlv.labels.detector_data import present_classes, score_detector
@@ -117,3 +118,12 @@ def test_detection_distances_use_the_median_depth_inside_confident_masks() -> No
     assert d[0, chair] == 2.0 and np.isinf(d[0, bed])  # nearest confident chair; the bed is below tau
     with pytest.raises(ValueError, match="depth has"):
         detection_distances(dets, np.stack([depth, depth]))
+
+
+def test_class_weights_follow_pixel_frequency() -> None:
+    lab = np.zeros((1, 10, 10), np.uint8)
+    lab[0, 0, :4] = 1  # 4% bed, 1% chair, no other target
+    lab[0, 1, 0] = 2
+    w = pixel_class_weights(lab, power=0.5, cap=9.0)
+    assert w[0] == 1.0 and w[1] == pytest.approx((0.95 / 0.04) ** 0.5) and w[2] == 9.0  # sqrt(95) > 9: capped
+    assert w[3:] == [9.0, 9.0, 9.0]  # absent classes get the cap

@@ -46,4 +46,4 @@ def test_bad_model_values_are_rejected_by_name():
     with pytest.raises(ValueError, match="unknown arch"):
         build_learner({"name": "td0", "arch": "huge"}, image_size=16)
     with pytest.raises(FileNotFoundError, match="weights not found"):
-        build_learner({"name": "dqn", "arch": "paper", "pretrained_path": "/nonexistent/r18.pt"}, image_size=32)
+        build_learner({"name": "dqn", "arch": "paper", "pretrained_path": "/no/r18.pt"}, image_size=32)

@@ -42,8 +42,8 @@ def store_and_labels(tmp_path_factory):
         store.write_video(f"v{v}", rng.integers(0, 256, (t, 4, 16, 16, 3), dtype=np.uint8), meta)
         reward = np.zeros((t, 5), np.float32)
         reward[6:8, 1] = 1
-        np.savez(labels / f"v{v}.npz", action=rng.integers(0, 3, t - 1), action_conf=np.ones(t - 1, np.float32),
-                 reward=reward)
+        np.savez(labels / f"v{v}.npz", action=rng.integers(0, 3, t - 1),
+                 action_conf=np.ones(t - 1, np.float32), reward=reward)
     return root / "store", labels
 
 

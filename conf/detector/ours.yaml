@@ -9,6 +9,7 @@ stem_stride: 2            # unet: 2 halves the cost of every stage; logits are u
 lr: 2.0e-3
 weight_decay: 1.0e-4
 class_weight_power: 0.5   # cross-entropy weights ~ pixel frequency^-power (rare classes count more)
+class_weight_cap: 5.0     # ... at most this many times the background's weight
 images: ${scale.detector.images}
 steps: ${scale.detector.steps}
 batch: ${scale.detector.batch}

@@ -20,5 +20,5 @@ model:
   allow_stop: false
   reward: dense
   env_splits: [train]
-  budget: {tiny: 128, small: 50000, paper: 12000000}
+  budget: {tiny: 64, small: 50000, paper: 12000000}
 table: {row: "Behavior Cloning + RL, V_yt", active_frames: "12M (E_train)", reward: "Dense", other: "V_yt (pseudo-labelled)"}

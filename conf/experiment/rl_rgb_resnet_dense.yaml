@@ -11,5 +11,5 @@ model:
   rgb_encoder: resnet
   reward: dense
   env_splits: [train]
-  budget: {tiny: 128, small: 50000, paper: 20000000}
+  budget: {tiny: 64, small: 50000, paper: 20000000}
 table: {row: "RL (RGB ResNet)", active_frames: "20M (E_train)", reward: "Dense", other: "-"}

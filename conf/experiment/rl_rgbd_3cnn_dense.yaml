@@ -11,5 +11,5 @@ model:
   rgb_encoder: 3cnn
   reward: dense
   env_splits: [train, video]
-  budget: {tiny: 128, small: 50000, paper: 38000000}
+  budget: {tiny: 64, small: 50000, paper: 38000000}
 table: {row: "RL (RGB-D 3CNN)", active_frames: "38M (E_train + E_video)", reward: "Dense", other: "-"}

@@ -11,5 +11,5 @@ model:
   rgb_encoder: resnet
   reward: sparse
   env_splits: [train]
-  budget: {tiny: 128, small: 100000, paper: 100000}
+  budget: {tiny: 64, small: 100000, paper: 100000}
 table: {row: "RL (RGB-D ResNet+3CNN)", active_frames: "100K (E_train)", reward: "Sparse", other: "-"}

@@ -24,7 +24,7 @@ slack: -0.01              # per-step reward of the dense reward
 allow_stop: false         # false: oracle-stop training (3 move actions, episode ends on arrival)
 max_steps: ${scale.max_steps}
 # frame budget (env steps) per scale; each experiment sets its own
-budget: {tiny: 128, small: 50000, paper: 10000000}
+budget: {tiny: 64, small: 50000, paper: 10000000}
 frames: ${model.budget.${scale.name}}
 n_envs: ${model.sizes.${scale.name}.n_envs}          # environment processes (1: in-process)
 # PPO (Habitat's baseline values)

@@ -80,13 +80,15 @@ def _train_rate(learner: DQNLearner, loader: Any, steps: int, warmup: int,
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     ap = argparse.ArgumentParser(prog="python -m vlv.bench learn", description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=12, help="timed training steps per setting")
+    ap.add_argument("--steps", type=int, default=10, help="timed training steps per setting")
     ap.add_argument("--warmup", type=int, default=3)
+    ap.add_argument("--rounds", type=int, default=2, help="interleaved repeats; the best of each is kept")
     ap.add_argument("--batch", type=int, default=16, help="minibatch (paper: 16)")
     ap.add_argument("--image-size", type=int, default=64)
     ap.add_argument("--archs", default="small,paper")
     ap.add_argument("--workers", type=int, default=2, help="DataLoader workers over the frame store")
-    ap.add_argument("--threads", type=int, default=2, help="torch threads (the machine has 2 cores)")
+    ap.add_argument("--threads", type=int, default=1,
+                    help="torch threads; 1 beats 2 on 2 shared cores with 2 loader workers (10x under load)")
     ap.add_argument("--gpu", action="store_true", help="GPU: 16-mixed (bf16 if supported), channels_last")
     args = ap.parse_args(argv)
     logging.getLogger("lightning.pytorch").setLevel(logging.ERROR)
@@ -108,18 +110,25 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         real = QuadrupleDataset(store, labels)
         frames, actions, rewards = zip(*videos, strict=True)
         memory = VideoQuadruples(list(frames), list(actions), list(rewards))
+        loader = make_loader(real, args.batch, 20, args.workers)
+        t0 = time.perf_counter()
+        n = sum(len(b["obs"]) for b in loader)
+        result["loader_alone_sps"] = round(n / (time.perf_counter() - t0), 1)
+        print(f"frame loader alone: {result['loader_alone_sps']:8.1f} samples/s")
         for arch in [a.strip() for a in args.archs.split(",") if a.strip()]:
-            rates = {}
-            for kind, ds, workers in (("memory", memory, 0), ("loader", real, args.workers)):
-                torch.manual_seed(0)
-                learner = DQNLearner(arch=arch, image_size=args.image_size, channels_last=args.gpu)
-                loader = make_loader(ds, args.batch, args.warmup + args.steps + 1, workers)
-                if args.gpu:
-                    loader = torch.utils.data.DataLoader(ds, batch_size=args.batch, sampler=loader.sampler,
-                                                         num_workers=workers, pin_memory=True, drop_last=True,
-                                                         persistent_workers=workers > 0)
-                rates[kind] = _train_rate(learner, loader, args.steps, args.warmup, trainer_kw)
-                print(f"{arch:>5} {kind:>6}: {rates[kind]:8.1f} samples/s")
+            rates: dict[str, float] = {"memory": 0.0, "loader": 0.0}
+            for _ in range(args.rounds):  # interleaved rounds, best of each: shared cores make timings noisy
+                for kind, ds, workers in (("memory", memory, 0), ("loader", real, args.workers)):
+                    torch.manual_seed(0)
+                    learner = DQNLearner(arch=arch, image_size=args.image_size, channels_last=args.gpu)
+                    loader = make_loader(ds, args.batch, args.warmup + args.steps + 1, workers)
+                    if args.gpu:
+                        loader = torch.utils.data.DataLoader(
+                            ds, batch_size=args.batch, sampler=loader.sampler, num_workers=workers,
+                            pin_memory=True, drop_last=True, persistent_workers=workers > 0)
+                    rate = _train_rate(learner, loader, args.steps, args.warmup, trainer_kw)
+                    rates[kind] = max(rates[kind], rate)
+                    print(f"{arch:>5} {kind:>6}: {rate:8.1f} samples/s")
             result[f"{arch}_memory_sps"] = round(rates["memory"], 1)
             result[f"{arch}_loader_sps"] = round(rates["loader"], 1)
             result[f"{arch}_loader_over_memory"] = round(rates["loader"] / max(rates["memory"], 1e-9), 3)

@@ -190,7 +190,7 @@ class Detector(nn.Module):
         return Detections(scores=s, masks=masks)
 
 
-def pixel_class_weights(labels: np.ndarray, power: float = 0.5, cap: float = 20.0) -> list[float]:
+def pixel_class_weights(labels: np.ndarray, power: float = 0.5, cap: float = 5.0) -> list[float]:
     """Class weights ~ (frequency)^-power, normalised so background is 1, capped (absent classes: cap)."""
     counts = np.bincount(labels.reshape(-1), minlength=NUM_SEG_CLASSES).astype(np.float64)
     freq = counts / max(counts.sum(), 1.0)
@@ -222,7 +222,8 @@ def fit_detector(
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     pl.seed_everything(int(cfg.get("seed", 0)), verbose=False)
-    weights = pixel_class_weights(labels, float(cfg.get("class_weight_power", 0.5)))
+    weights = pixel_class_weights(labels, float(cfg.get("class_weight_power", 0.5)),
+                                  float(cfg.get("class_weight_cap", 5.0)))
     module = DetectorModule(**{k: cfg[k] for k in MODEL_KEYS if k in cfg}, class_weights=weights)
     ds = TensorDataset(torch.from_numpy(images).permute(0, 3, 1, 2).contiguous(), torch.from_numpy(labels))
     batch = int(cfg.get("batch", 16))

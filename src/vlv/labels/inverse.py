@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import os
 import pickle
+import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -183,7 +184,9 @@ def train_inverse(
         default_root_dir=str(out_dir),
         **targs,
     )
+    t0 = time.perf_counter()
     trainer.fit(model, train_dl, val_dl)
+    seconds = time.perf_counter() - t0
     trainer.validate(model, val_dl, verbose=False)
     tmp = out_dir / f".{CKPT_NAME}.tmp"
     trainer.save_checkpoint(str(tmp))
@@ -197,6 +200,7 @@ def train_inverse(
         "val_pairs": len(val_ds),
         "val_videos": val_names,
         "steps": int(trainer.global_step),
+        "train_seconds": round(seconds, 1),
     }
     tmpj = out_dir / ".inverse_metrics.json.tmp"
     tmpj.write_text(json.dumps(metrics, indent=2))

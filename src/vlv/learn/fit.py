@@ -70,7 +70,6 @@ def fit_learner(
     out_dir = Path(out_dir)
     ckpt_dir = out_dir / "checkpoints"
     ckpt_dir.mkdir(parents=True, exist_ok=True)
-    torch.set_num_threads(min(torch.get_num_threads(), int(os.environ.get("VLV_TORCH_THREADS", 2))))
     last = ckpt_dir / "last.ckpt"
     targs = dict(trainer_cfg or {})
     targs.setdefault("enable_progress_bar", True)
@@ -81,8 +80,14 @@ def fit_learner(
                             every_n_train_steps=max(1, int(ckpt_every)))
     trainer = pl.Trainer(max_steps=int(steps), max_epochs=-1, logger=logger, callbacks=[saver],
                          enable_model_summary=False, default_root_dir=str(out_dir), **targs)
-    trainer.fit(learner, train_dataloaders=train_dataloaders,
-                ckpt_path=str(last) if resume and last.is_file() else None)
+    # 2 shared cores and loader workers: more than one intra-op thread thrashes (VLV_TORCH_THREADS overrides)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(max(1, min(threads, int(os.environ.get("VLV_TORCH_THREADS", 1)))))
+    try:
+        trainer.fit(learner, train_dataloaders=train_dataloaders,
+                    ckpt_path=str(last) if resume and last.is_file() else None)
+    finally:
+        torch.set_num_threads(threads)
     name = "bc.ckpt" if getattr(learner, "learner_name", "") == "bc" else "value.ckpt"
     tmp = out_dir / f".{name}.tmp"
     trainer.save_checkpoint(str(tmp))

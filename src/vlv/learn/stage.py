@@ -82,8 +82,9 @@ def train_value_learner(cfg: Any, data_dir: str | Path, labels_dir: str | Path |
     elif name == "strong":
         loader = make_loader(StoreStrongDataset(data_dir, views), batch, steps, workers, seed)
     elif name == "strong_vlv":
-        loader = joint_loader(make_loader(StoreStrongDataset(data_dir, views), batch, steps, workers, seed),
-                              make_loader(_quadruples(data_dir, labels, views), batch, steps, workers, seed + 1))
+        strong = make_loader(StoreStrongDataset(data_dir, views), batch, steps, workers, seed)
+        vlv = make_loader(_quadruples(data_dir, labels, views), batch, steps, workers, seed + 1)
+        loader = joint_loader(strong, vlv)
     elif name == "bc":
         loader = make_loader(_bc_sequences(data_dir, labels, model), batch, steps, workers, seed)
     else:

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from vlv.nav.agents import value_batch
+from vlv.nav.agents import HierarchicalAgent, value_batch
 from vlv.nav.high_level import NUM_VIEWS
 from vlv.nav.stopping import class_of
 from vlv.sim.classes import TARGET_CLASSES
@@ -139,7 +139,7 @@ def save_episode_pictures(
     if dataclasses.is_dataclass(agent_factory) and hasattr(agent_factory, "keep_images"):
         agent_factory = dataclasses.replace(agent_factory, keep_images=True)
     agent = agent_factory()
-    if not hasattr(agent, "nodes"):
+    if not isinstance(agent, HierarchicalAgent):
         return []  # a step-level policy has no reasoning nodes to draw
     import torch
 

@@ -45,6 +45,10 @@ def bc_mapping(extractor: torch.nn.Module, bc_state: dict[str, torch.Tensor]) ->
             mapping[key] = "net.trunk." + key[len("rgb.trunk."):]
         elif key.startswith("fuse.0."):
             mapping[key] = "net.embed.0." + key[len("fuse.0."):]
+    ours_trunk = {m[len("rgb.trunk."):] for m in mapping if m.startswith("rgb.trunk.")}
+    extra = [k for k in bc_state if k.startswith("net.trunk.") and k[len("net.trunk."):] not in ours_trunk]
+    if extra:
+        raise ValueError(f"BC trunk has stages the policy lacks (e.g. {extra[0]!r}): set model.rgb_layers to match")
     own = extractor.state_dict()
     for ours, theirs in mapping.items():
         if theirs not in bc_state:
@@ -52,11 +56,8 @@ def bc_mapping(extractor: torch.nn.Module, bc_state: dict[str, torch.Tensor]) ->
                              "rgb_width and rgb_layers as the BC model (conf/model/bc.yaml: arch, width; 3 stages)")
         if tuple(bc_state[theirs].shape) != tuple(own[ours].shape):
             raise ValueError(f"BC {theirs!r} has shape {tuple(bc_state[theirs].shape)} but policy {ours!r} has "
-                             f"{tuple(own[ours].shape)}: set model.features_dim = bc hidden, and the BC trunk sizes")
-    extra = [k for k in bc_state if k.startswith("net.trunk.") and k[len("net.trunk."):] not in
-             {m[len("rgb.trunk."):] for m in mapping if m.startswith("rgb.trunk.")}]
-    if extra:
-        raise ValueError(f"BC trunk has stages the policy lacks (e.g. {extra[0]!r}): set model.rgb_layers to match")
+                             f"{tuple(own[ours].shape)}: set model.rgb_arch/rgb_width as the BC arch/width and "
+                             "model.features_dim as the BC hidden size")
     return mapping
 
 

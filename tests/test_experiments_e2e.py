@@ -1,0 +1,53 @@
+"""Every experiment runs end to end at scale=tiny through `vlv.train.train`, sharing one stage cache
+(so the later runs also exercise cache reuse), and writes a metrics.json of the documented schema."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from tests.conftest import CONF_DIR, compose_cfg
+from vlv.train import train
+
+pytestmark = pytest.mark.slow
+
+EXPERIMENTS = sorted(p.stem for p in (Path(CONF_DIR) / "experiment").glob("*.yaml"))
+
+
+@pytest.fixture(scope="module")
+def root(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return tmp_path_factory.mktemp("e2e")
+
+
+def _check_nav_metrics(m: dict, n_episodes: int, modes: tuple[str, ...]) -> None:
+    assert set(m) >= {"summary", "by_difficulty", "by_class", "per_episode"}
+    assert len(m["per_episode"]) == n_episodes
+    for mode in modes:
+        s = m["summary"][mode]
+        for key in ("spl", "success"):
+            lo, hi = s[f"{key}_ci90"]
+            assert 0.0 <= lo <= s[key] <= hi <= 1.0
+        assert s["spl"] <= s["success"] + 1e-9  # SPL never exceeds success
+    for ep in m["per_episode"]:
+        assert ep["difficulty"] in ("easy", "medium", "hard")
+        assert ep["oracle_stop"]["failure_mode"] in ("success", "stopped_wrong", "out_of_steps", "stuck")
+
+
+@pytest.mark.parametrize("name", EXPERIMENTS)
+def test_experiment_runs_end_to_end(name: str, root: Path):
+    run_dir = root / "runs" / name
+    cfg = compose_cfg(
+        [f"+experiment={name}", "scale=tiny", f"paths.root={root}", f"paths.output_dir={run_dir}",
+         "logger=csv", "eval.workers=1", "trainer.enable_progress_bar=false"]
+    )
+    metrics = train(cfg)
+    on_disk = json.loads((run_dir / "metrics.json").read_text())
+    assert on_disk == json.loads(json.dumps(metrics))
+    if name == "branching":
+        assert 0.0 <= metrics["reach_near"] <= 1.0 and 0.0 <= metrics["reach_far"] <= 1.0
+        return
+    modes = ("oracle_stop",) if cfg.eval.stop == "oracle" else ("oracle_stop", "policy_stop")
+    _check_nav_metrics(metrics, int(cfg.eval.episodes), modes)
+    assert (run_dir / "artifacts.json").is_file() and (run_dir / "resolved_config.yaml").is_file()
