@@ -13,6 +13,7 @@ from vlv.learn.bc import IGNORE, BCLearner, BCSequences, bc_segments, load_bc_po
 from vlv.learn.datamodule import make_loader
 from vlv.learn.fit import build_learner, fit_learner
 from vlv.sim.classes import FORWARD, STOP
+from vlv.sim.episodes import Episode
 
 QUIET = {"enable_progress_bar": False, "accelerator": "cpu"}
 
@@ -63,6 +64,8 @@ def test_bc_trains_and_rollouts_reach_the_goal(tmp_path):
     ckpt = fit_learner(learner, make_loader(seqs, 16, 120), tmp_path, 120, QUIET, logger=False)
     assert ckpt.name == "bc.ckpt"
     policy = load_bc_policy(ckpt)
+    policy.reset(Episode(0, 0, "train", (0.0, 0.0, 0.0), chain.GOAL_CLASS, 2.0, 1.0, "easy"))
+    assert policy.goal == chain.GOAL_CLASS                 # taken from the episode's target
     for start in range(chain.N - 1):
         policy.reset({"goal": chain.GOAL_CLASS})
         s, actions = start, []

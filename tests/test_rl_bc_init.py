@@ -25,10 +25,26 @@ from vlv.sim.world import World
 
 SIZE = 16
 POLICY = {
-    "sensors": "rgb", "rgb_encoder": "resnet", "rgb_arch": "small", "rgb_width": 8, "rgb_layers": 3,
-    "cnn_dim": 32, "features_dim": 32, "lstm_hidden": 32, "pretrained_path": None, "lr": 1e-3, "n_steps": 8,
-    "n_minibatches": 2, "n_epochs": 1, "gamma": 0.99, "gae_lambda": 0.95, "clip_range": 0.2, "ent_coef": 0.01,
-    "vf_coef": 0.5, "max_grad_norm": 0.5, "device": "cpu",
+    "sensors": "rgb",
+    "rgb_encoder": "resnet",
+    "rgb_arch": "small",
+    "rgb_width": 8,
+    "rgb_layers": 3,
+    "cnn_dim": 32,
+    "features_dim": 32,
+    "lstm_hidden": 32,
+    "pretrained_path": None,
+    "lr": 1e-3,
+    "n_steps": 8,
+    "n_minibatches": 2,
+    "n_epochs": 1,
+    "gamma": 0.99,
+    "gae_lambda": 0.95,
+    "clip_range": 0.2,
+    "ent_coef": 0.01,
+    "vf_coef": 0.5,
+    "max_grad_norm": 0.5,
+    "device": "cpu",
 }
 
 
@@ -46,23 +62,40 @@ def bc_ckpt(tmp_path_factory):
     """A real BC checkpoint (BCLearner trained a few steps by fit_learner on chain demonstrations)."""
     torch.manual_seed(7)
     data = chain.videos(8, seed=4)
-    seqs = BCSequences([f.numpy() for f in data.frames], [a.numpy() for a in data.actions],
-                       [r.numpy() for r in data.rewards], horizon=6, with_stop=True)
-    learner = build_learner({"name": "bc", "arch": "small", "width": 8, "hidden": 32, "lr": 3e-3, "bc_horizon": 6},
-                            image_size=SIZE)
+    seqs = BCSequences(
+        [f.numpy() for f in data.frames],
+        [a.numpy() for a in data.actions],
+        [r.numpy() for r in data.rewards],
+        horizon=6,
+        with_stop=True,
+    )
+    learner = build_learner(
+        {"name": "bc", "arch": "small", "width": 8, "hidden": 32, "lr": 3e-3, "bc_horizon": 6},
+        image_size=SIZE,
+    )
     out = tmp_path_factory.mktemp("bc")
-    return fit_learner(learner, make_loader(seqs, 8, 4), out, 4,
-                       {"enable_progress_bar": False, "accelerator": "cpu"}, logger=False)
+    return fit_learner(
+        learner,
+        make_loader(seqs, 8, 4),
+        out,
+        4,
+        {"enable_progress_bar": False, "accelerator": "cpu"},
+        logger=False,
+    )
 
 
 @pytest.fixture
 def setup():
     house = two_room_house()
     world = World(house, SIZE)
-    ep = make_episode(0, 0, "train", Pose(3.4, 3.0, math.pi / 2), 0, world.grid.distance_to_class(3.4, 3.0, 0))
+    ep = make_episode(
+        0, 0, "train", Pose(3.4, 3.0, math.pi / 2), 0, world.grid.distance_to_class(3.4, 3.0, 0)
+    )
     frame = world.observe(ep.start)
     world.close()
-    venv = make_vec_env({"houses": [house], "episodes": [ep], "img_size": SIZE, "max_steps": 8, "allow_stop": False})
+    venv = make_vec_env(
+        {"houses": [house], "episodes": [ep], "img_size": SIZE, "max_steps": 8, "allow_stop": False}
+    )
     yield venv, ep, {"rgb": frame.rgb, "depth": frame.depth, "goal": 0}
     venv.close()
 
@@ -103,7 +136,7 @@ def test_bc_init_copies_the_encoder_and_changes_the_policy(bc_ckpt, setup):
 
     agent.reset(ep)
     after = agent.probs(obs)
-    assert not torch.allclose(before, after, atol=1e-4)   # the starting policy now acts differently
+    assert not torch.allclose(before, after, atol=1e-4)  # the starting policy now acts differently
 
 
 def _pre(model, t):

@@ -1,4 +1,4 @@
-"""Every RL row of Table 1 composes with the paper's budgets and runs at scale=tiny through train_ppo_stage."""
+"""Every RL row of Table 1 composes with the paper's budgets and trains at scale=tiny via train_ppo_stage."""
 
 from __future__ import annotations
 
@@ -13,8 +13,9 @@ from tests.conftest import CONF_DIR, compose_cfg
 from vlv.config import validate
 from vlv.rl.ppo import stage_env_kwargs, stage_house_seeds, train_ppo_stage
 
-RL = sorted(p.stem for p in (Path(CONF_DIR) / "experiment").glob("*.yaml")
-            if p.stem.startswith(("rl_", "bc_rl_")))
+RL = sorted(
+    p.stem for p in (Path(CONF_DIR) / "experiment").glob("*.yaml") if p.stem.startswith(("rl_", "bc_rl_"))
+)
 # Table 1: (frames at scale=paper, houses, reward, inputs)
 PAPER = {
     "rl_rgbd_resnet_sparse_100k": (100_000, ["train"], "sparse", ("rgbd", "resnet")),
@@ -47,14 +48,24 @@ def test_rl_rows_have_the_papers_budgets_and_houses(name):
     validate(cfg)
     m = cfg.model
     assert (m.name, m.frames, list(m.env_splits), m.reward, m.sensors, m.rgb_encoder) == (
-        "ppo", frames, splits, reward, sensors, rgb)
+        "ppo",
+        frames,
+        splits,
+        reward,
+        sensors,
+        rgb,
+    )
     assert m.allow_stop is False and cfg.table.active_frames.startswith(f"{frames // 10**6 or 100}")
     assert len(stage_house_seeds(cfg)) == sum({"train": 15, "video": 85}[s] for s in splits)
     small = compose_cfg([f"+experiment={name}", "scale=small", "paths.output_dir=/tmp/x"])
     if name == "rl_rgbd_resnet_sparse_100k":
-        assert small.model.frames == 100_000             # the 100K row at its real budget
+        assert small.model.frames == 100_000  # the 100K row at its real budget
     if name.startswith("bc_rl"):
-        assert m.init == "bc" and (m.rgb_arch, m.rgb_width, m.features_dim) == (m.bc.arch, m.bc.width, m.bc.hidden)
+        assert m.init == "bc" and (m.rgb_arch, m.rgb_width, m.features_dim) == (
+            m.bc.arch,
+            m.bc.width,
+            m.bc.hidden,
+        )
 
 
 def _bc_checkpoint(cfg, path: Path) -> Path:
@@ -62,9 +73,13 @@ def _bc_checkpoint(cfg, path: Path) -> Path:
     from vlv.learn.bc import BCLearner
 
     b = cfg.model.bc
-    learner = BCLearner(b.arch, int(b.width), int(b.hidden), bool(b.with_stop), image_size=int(cfg.scale.image_size))
-    torch.save({"state_dict": learner.state_dict(), "hyper_parameters": dict(learner.hparams), "vlv_learner": "bc"},
-               path)
+    learner = BCLearner(
+        b.arch, int(b.width), int(b.hidden), bool(b.with_stop), image_size=int(cfg.scale.image_size)
+    )
+    torch.save(
+        {"state_dict": learner.state_dict(), "hyper_parameters": dict(learner.hparams), "vlv_learner": "bc"},
+        path,
+    )
     return path
 
 
@@ -98,7 +113,9 @@ def _evaluate_in_both_stop_modes(cfg, path: Path, tmp_path: Path) -> None:
 
     episodes, worlds = split_episodes(cfg, "test", 2, 0)
     factory = PPOAgentFactory(str(path), detector="true", thresholds=1.0)
-    metrics = evaluate(factory, episodes, worlds, 1, tmp_path / "run", stop="both", max_steps=15, bootstrap=50)
+    metrics = evaluate(
+        factory, episodes, worlds, 1, tmp_path / "run", stop="both", max_steps=15, bootstrap=50
+    )
     assert (tmp_path / "run" / "metrics.json").is_file()
     for mode in ("oracle_stop", "policy_stop"):
         assert 0.0 <= metrics["summary"][mode]["success"] <= 1.0

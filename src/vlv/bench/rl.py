@@ -21,10 +21,26 @@ import numpy as np
 import torch
 
 SMALL_POLICY = {
-    "sensors": "rgbd", "rgb_encoder": "resnet", "rgb_arch": "small", "rgb_width": 16, "rgb_layers": 4,
-    "cnn_dim": 128, "features_dim": 128, "lstm_hidden": 128, "pretrained_path": None,
-    "lr": 2.5e-4, "n_steps": 128, "n_minibatches": 2, "n_epochs": 4, "gamma": 0.99, "gae_lambda": 0.95,
-    "clip_range": 0.2, "ent_coef": 0.01, "vf_coef": 0.5, "max_grad_norm": 0.5, "device": "cpu",
+    "sensors": "rgbd",
+    "rgb_encoder": "resnet",
+    "rgb_arch": "small",
+    "rgb_width": 16,
+    "rgb_layers": 4,
+    "cnn_dim": 128,
+    "features_dim": 128,
+    "lstm_hidden": 128,
+    "pretrained_path": None,
+    "lr": 2.5e-4,
+    "n_steps": 128,
+    "n_minibatches": 2,
+    "n_epochs": 4,
+    "gamma": 0.99,
+    "gae_lambda": 0.95,
+    "clip_range": 0.2,
+    "ent_coef": 0.01,
+    "vf_coef": 0.5,
+    "max_grad_norm": 0.5,
+    "device": "cpu",
 }
 
 
@@ -66,7 +82,7 @@ def train_fps(n_envs: int, frames: int, size: int, houses: int) -> float:
 
             model.set_logger(configure(str(Path(tmp)), ["csv"]))
             rollout = model.n_steps * n_envs
-            model.learn(total_timesteps=rollout, callback=NavCurves())     # warm-up: worlds, allocations
+            model.learn(total_timesteps=rollout, callback=NavCurves())  # warm-up: worlds, allocations
             t = time.perf_counter()
             model.learn(total_timesteps=frames, callback=NavCurves(), reset_num_timesteps=False)
             done = model.num_timesteps - rollout
@@ -83,8 +99,12 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--houses", type=int, default=2, help="E_train houses used")
     args = p.parse_args(argv)
     torch.set_num_threads(1)
-    out: dict[str, Any] = {"bench": "rl", "image_size": args.size, "policy": "rgbd resnet(small)+3cnn, lstm 128",
-                           "torch_threads": 1}
+    out: dict[str, Any] = {
+        "bench": "rl",
+        "image_size": args.size,
+        "policy": "rgbd resnet(small)+3cnn, lstm 128",
+        "torch_threads": 1,
+    }
     for n in (1, 2):
         fe = env_fps(n, args.env_steps, args.size, args.houses)
         ft = train_fps(n, args.frames, args.size, args.houses)

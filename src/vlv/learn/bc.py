@@ -154,13 +154,15 @@ class BCPolicy:
         self.h: torch.Tensor | None = None
         self.goal: int | None = None
 
-    def reset(self, episode: Any = None) -> None:
+    def reset(self, episode: Any = None, world: Any = None) -> None:
         """Start an episode: clear the GRU state; take the goal class from the episode if it has one."""
         self.h = None
-        goal = getattr(episode, "goal", None) if episode is not None else None
-        if goal is None and isinstance(episode, Mapping):
-            goal = episode.get("goal")
-        self.goal = None if goal is None else int(goal) if not isinstance(goal, str) else None
+        goal = None
+        if isinstance(episode, Mapping):
+            goal = episode.get("goal", episode.get("target"))
+        elif episode is not None:   # vlv.sim.episodes.Episode: `target` is the class index
+            goal = getattr(episode, "target", getattr(episode, "goal", None))
+        self.goal = int(goal) if isinstance(goal, int | np.integer) else None
 
     @torch.no_grad()
     def act(self, obs: Mapping[str, Any]) -> int:

@@ -59,7 +59,7 @@ class PPOAgent:
 
     def reset(self, episode: Any = None, world: Any = None) -> None:
         """Clear the recurrent state; seed the action sampling from the episode."""
-        shape = self.policy.lstm_hidden_state_shape                       # (layers, 1, hidden)
+        shape = self.policy.lstm_hidden_state_shape  # (layers, 1, hidden)
         zeros = torch.zeros(shape, dtype=torch.float32, device=self.policy.device)
         self.state = (zeros, zeros.clone())
         self.first = True
@@ -122,7 +122,9 @@ class PPOAgentFactory:
         from vlv.nav.factory import load_detector_spec
         from vlv.nav.stopping import StopCriterion
 
-        return StepStopAgent(agent, load_detector_spec(self.detector), StopCriterion(self.thresholds, self.tau))
+        return StepStopAgent(
+            agent, load_detector_spec(self.detector), StopCriterion(self.thresholds, self.tau)
+        )
 
 
 def model_meta(path: str | Path) -> dict[str, Any]:

@@ -36,28 +36,36 @@ def load_bc_state(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str, 
 def bc_mapping(extractor: torch.nn.Module, bc_state: dict[str, torch.Tensor]) -> dict[str, str]:
     """policy-extractor key -> BC key, for every tensor that is copied; raises ValueError on a mismatch."""
     if getattr(extractor, "sensors", None) != "rgb" or getattr(extractor, "rgb_kind", None) != "resnet":
-        raise ValueError("BC init needs model.sensors=rgb and model.rgb_encoder=resnet (the BC policy's inputs), "
-                         f"got sensors={getattr(extractor, 'sensors', None)!r}, "
-                         f"rgb_encoder={getattr(extractor, 'rgb_kind', None)!r}")
+        raise ValueError(
+            "BC init needs model.sensors=rgb and model.rgb_encoder=resnet (the BC policy's inputs), "
+            f"got sensors={getattr(extractor, 'sensors', None)!r}, "
+            f"rgb_encoder={getattr(extractor, 'rgb_kind', None)!r}"
+        )
     mapping: dict[str, str] = {}
     for key in extractor.state_dict():
         if key.startswith("rgb.trunk."):
-            mapping[key] = "net.trunk." + key[len("rgb.trunk."):]
+            mapping[key] = "net.trunk." + key[len("rgb.trunk.") :]
         elif key.startswith("fuse.0."):
-            mapping[key] = "net.embed.0." + key[len("fuse.0."):]
-    ours_trunk = {m[len("rgb.trunk."):] for m in mapping if m.startswith("rgb.trunk.")}
-    extra = [k for k in bc_state if k.startswith("net.trunk.") and k[len("net.trunk."):] not in ours_trunk]
+            mapping[key] = "net.embed.0." + key[len("fuse.0.") :]
+    ours_trunk = {m[len("rgb.trunk.") :] for m in mapping if m.startswith("rgb.trunk.")}
+    extra = [k for k in bc_state if k.startswith("net.trunk.") and k[len("net.trunk.") :] not in ours_trunk]
     if extra:
-        raise ValueError(f"BC trunk has stages the policy lacks (e.g. {extra[0]!r}): set model.rgb_layers to match")
+        raise ValueError(
+            f"BC trunk has stages the policy lacks (e.g. {extra[0]!r}): set model.rgb_layers to match"
+        )
     own = extractor.state_dict()
     for ours, theirs in mapping.items():
         if theirs not in bc_state:
-            raise ValueError(f"BC checkpoint has no {theirs!r} for policy key {ours!r}: set model.rgb_arch, "
-                             "rgb_width and rgb_layers as the BC model (conf/model/bc.yaml: arch, width; 3 stages)")
+            raise ValueError(
+                f"BC checkpoint has no {theirs!r} for policy key {ours!r}: set model.rgb_arch, "
+                "rgb_width and rgb_layers as the BC model (conf/model/bc.yaml: arch, width; 3 stages)"
+            )
         if tuple(bc_state[theirs].shape) != tuple(own[ours].shape):
-            raise ValueError(f"BC {theirs!r} has shape {tuple(bc_state[theirs].shape)} but policy {ours!r} has "
-                             f"{tuple(own[ours].shape)}: set model.rgb_arch/rgb_width as the BC arch/width and "
-                             "model.features_dim as the BC hidden size")
+            raise ValueError(
+                f"BC {theirs!r} has shape {tuple(bc_state[theirs].shape)} but policy {ours!r} has "
+                f"{tuple(own[ours].shape)}: set model.rgb_arch/rgb_width as the BC arch/width and "
+                "model.features_dim as the BC hidden size"
+            )
     return mapping
 
 
@@ -73,5 +81,9 @@ def init_from_bc(model: Any, path: str | Path) -> dict[str, Any]:
     own = extractor.state_dict()
     for ours, theirs in mapping.items():
         own[ours].copy_(state[theirs])
-    return {"path": str(file), "tensors": len(mapping), "bc_image_size": hparams.get("image_size"),
-            "reinitialised": ["lstm_actor", "lstm_critic", "action_net", "value_net"]}
+    return {
+        "path": str(file),
+        "tensors": len(mapping),
+        "bc_image_size": hparams.get("image_size"),
+        "reinitialised": ["lstm_actor", "lstm_critic", "action_net", "value_net"],
+    }

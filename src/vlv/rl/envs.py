@@ -66,8 +66,12 @@ class EpisodeStats(gym.Wrapper):
         if terminated or truncated:
             ok = bool(info["success"])
             info["episode"] = {"r": self._return, "l": self._steps, "t": time.perf_counter() - self._t0}
-            info["nav"] = {"success": float(ok), "spl": spl(ok, self._shortest, self._path),
-                           "path_length": self._path, "steps": self._steps}
+            info["nav"] = {
+                "success": float(ok),
+                "spl": spl(ok, self._shortest, self._path),
+                "path_length": self._path,
+                "steps": self._steps,
+            }
         return obs, reward, terminated, truncated, info
 
 
@@ -89,8 +93,12 @@ class EnvFn:
         return make_env(self.env_kwargs)
 
 
-def make_vec_env(env_kwargs: Mapping[str, Any] | list[Mapping[str, Any]], n_envs: int = 1, seed: int = 0,
-                 start_method: str = "forkserver") -> Any:
+def make_vec_env(
+    env_kwargs: Mapping[str, Any] | list[Mapping[str, Any]],
+    n_envs: int = 1,
+    seed: int = 0,
+    start_method: str = "forkserver",
+) -> Any:
     """`n_envs` environments as an SB3 VecEnv (DummyVecEnv for 1, SubprocVecEnv otherwise), seeded
     `seed, seed+1, ...`. `env_kwargs` may be one mapping for all or a list with one per env."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv

@@ -62,7 +62,9 @@ class SimpleCNN(nn.Module):
         for i, (k, s) in enumerate(convs):
             layers += [nn.Conv2d(chans[i], chans[i + 1], k, s), nn.ReLU(inplace=True)]
         self.convs = convs
-        self.net = nn.Sequential(*layers, nn.Flatten(), nn.Linear(32 * side * side, out_dim), nn.ReLU(inplace=True))
+        self.net = nn.Sequential(
+            *layers, nn.Flatten(), nn.Linear(32 * side * side, out_dim), nn.ReLU(inplace=True)
+        )
         self.out_dim = int(out_dim)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
@@ -76,8 +78,9 @@ class ResNetEncoder(nn.Module):
     `arch="paper"`: ResNet-18's widths (64..512 with `layers=4`); "small": `width` channels first.
     """
 
-    def __init__(self, arch: str = "paper", width: int = 16, layers: int = 4,
-                 pretrained_path: str | None = None) -> None:
+    def __init__(
+        self, arch: str = "paper", width: int = 16, layers: int = 4, pretrained_path: str | None = None
+    ) -> None:
         super().__init__()
         if arch not in RGB_ARCHS:
             raise ValueError(f"unknown model.rgb_arch {arch!r}; expected one of {RGB_ARCHS}")
@@ -96,9 +99,18 @@ class ResNetEncoder(nn.Module):
 class NavEncoder(BaseFeaturesExtractor):
     """Observation dict -> features (B, features_dim); see the module docstring."""
 
-    def __init__(self, observation_space: gym.spaces.Dict, sensors: str = "rgbd", rgb_encoder: str = "resnet",
-                 rgb_arch: str = "paper", rgb_width: int = 16, rgb_layers: int = 4, cnn_dim: int = 512,
-                 features_dim: int = 512, pretrained_path: str | None = None) -> None:
+    def __init__(
+        self,
+        observation_space: gym.spaces.Dict,
+        sensors: str = "rgbd",
+        rgb_encoder: str = "resnet",
+        rgb_arch: str = "paper",
+        rgb_width: int = 16,
+        rgb_layers: int = 4,
+        cnn_dim: int = 512,
+        features_dim: int = 512,
+        pretrained_path: str | None = None,
+    ) -> None:
         super().__init__(observation_space, int(features_dim))
         if sensors not in SENSORS:
             raise ValueError(f"unknown model.sensors {sensors!r}; expected one of {SENSORS}")
@@ -106,7 +118,9 @@ class NavEncoder(BaseFeaturesExtractor):
             raise ValueError(f"unknown model.rgb_encoder {rgb_encoder!r}; expected one of {RGB_ENCODERS}")
         for key in ("rgb", "depth", "goal"):
             if key not in observation_space.spaces:
-                raise ValueError(f"NavEncoder needs observation key {key!r}; got {list(observation_space.spaces)}")
+                raise ValueError(
+                    f"NavEncoder needs observation key {key!r}; got {list(observation_space.spaces)}"
+                )
         size = int(observation_space["depth"].shape[0])
         self.sensors, self.rgb_kind = sensors, rgb_encoder
         self.rgb: nn.Module | None = None
@@ -126,19 +140,27 @@ class NavEncoder(BaseFeaturesExtractor):
     def forward(self, obs: Mapping[str, torch.Tensor]) -> torch.Tensor:
         parts = []
         if self.rgb is not None:
-            parts.append(self.rgb(obs["rgb"].float()))                                 # (B, F_rgb)
+            parts.append(self.rgb(obs["rgb"].float()))  # (B, F_rgb)
         if self.depth is not None:
             d = obs["depth"].float()
-            if d.shape[-1] == 1:                                                       # (B, S, S, 1)
+            if d.shape[-1] == 1:  # (B, S, S, 1)
                 d = d.permute(0, 3, 1, 2)
-            parts.append(self.depth(d / MAX_DEPTH))                                    # (B, F_depth)
+            parts.append(self.depth(d / MAX_DEPTH))  # (B, F_depth)
         goal = obs["goal"].float()
-        parts.append(goal.reshape(goal.shape[0], -1))                                  # (B, 5) one-hot
+        parts.append(goal.reshape(goal.shape[0], -1))  # (B, 5) one-hot
         return self.fuse(torch.cat(parts, dim=1))
 
 
-ENCODER_KEYS = ("sensors", "rgb_encoder", "rgb_arch", "rgb_width", "rgb_layers", "cnn_dim", "features_dim",
-                "pretrained_path")
+ENCODER_KEYS = (
+    "sensors",
+    "rgb_encoder",
+    "rgb_arch",
+    "rgb_width",
+    "rgb_layers",
+    "cnn_dim",
+    "features_dim",
+    "pretrained_path",
+)
 
 
 def policy_kwargs(model_cfg: Mapping[str, Any]) -> dict[str, Any]:
@@ -154,6 +176,6 @@ def policy_kwargs(model_cfg: Mapping[str, Any]) -> dict[str, Any]:
         "features_extractor_kwargs": enc,
         "lstm_hidden_size": int(model_cfg["lstm_hidden"]),
         "n_lstm_layers": 1,
-        "net_arch": {"pi": [], "vf": []},   # Habitat: linear action and value heads on the recurrent state
+        "net_arch": {"pi": [], "vf": []},  # Habitat: linear action and value heads on the recurrent state
         "normalize_images": True,
     }

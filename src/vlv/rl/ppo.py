@@ -15,6 +15,7 @@ from __future__ import annotations
 import json
 import logging
 import math
+import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -31,8 +32,18 @@ from vlv.rl.policy import policy_kwargs
 log = logging.getLogger("vlv.rl")
 MODEL_FILE = "ppo.zip"
 META_FILE = "ppo.json"
-PPO_KEYS = ("lr", "n_steps", "n_minibatches", "n_epochs", "gamma", "gae_lambda", "clip_range", "ent_coef",
-            "vf_coef", "max_grad_norm")
+PPO_KEYS = (
+    "lr",
+    "n_steps",
+    "n_minibatches",
+    "n_epochs",
+    "gamma",
+    "gae_lambda",
+    "clip_range",
+    "ent_coef",
+    "vf_coef",
+    "max_grad_norm",
+)
 ENV_SPLITS = ("train", "video")
 
 
@@ -43,8 +54,11 @@ class LoggerWriter(KVWriter):
         self.loggers = list(loggers)
 
     def write(self, key_values: dict[str, Any], key_excluded: dict[str, Any], step: int = 0) -> None:
-        metrics = {k: float(v) for k, v in key_values.items()
-                   if isinstance(v, (int, float, np.number)) and not isinstance(v, bool) and math.isfinite(float(v))}
+        metrics = {
+            k: float(v)
+            for k, v in key_values.items()
+            if isinstance(v, (int, float, np.number)) and not isinstance(v, bool) and math.isfinite(float(v))
+        }
         if metrics:
             for lg in self.loggers:
                 lg.log_metrics(metrics, step=int(step))
@@ -74,10 +88,13 @@ class NavCurves(BaseCallback):
         self.logger.record("nav/frames", self.num_timesteps)
         if not self._done:
             return
-        row = {"frames": float(self.num_timesteps), "episodes": float(len(self._done)),
-               "success": float(np.mean([d["success"] for d in self._done])),
-               "spl": float(np.mean([d["spl"] for d in self._done])),
-               "return": float(np.mean(self._returns)) if self._returns else 0.0}
+        row = {
+            "frames": float(self.num_timesteps),
+            "episodes": float(len(self._done)),
+            "success": float(np.mean([d["success"] for d in self._done])),
+            "spl": float(np.mean([d["spl"] for d in self._done])),
+            "return": float(np.mean(self._returns)) if self._returns else 0.0,
+        }
         for k in ("success", "spl", "return", "episodes"):
             self.logger.record(f"nav/{k}", row[k])
         self.history.append(row)
@@ -114,11 +131,16 @@ def _ppo_args(model_cfg: Mapping[str, Any], n_envs: int, frames: int) -> dict[st
     if n_mb < 1:
         raise ValueError(f"model.n_minibatches must be >= 1, got {n_mb}")
     return {
-        "learning_rate": float(model_cfg["lr"]), "n_steps": n_steps,
-        "batch_size": max(1, n_steps * n_envs // n_mb), "n_epochs": int(model_cfg["n_epochs"]),
-        "gamma": float(model_cfg["gamma"]), "gae_lambda": float(model_cfg["gae_lambda"]),
-        "clip_range": float(model_cfg["clip_range"]), "ent_coef": float(model_cfg["ent_coef"]),
-        "vf_coef": float(model_cfg["vf_coef"]), "max_grad_norm": float(model_cfg["max_grad_norm"]),
+        "learning_rate": float(model_cfg["lr"]),
+        "n_steps": n_steps,
+        "batch_size": max(1, n_steps * n_envs // n_mb),
+        "n_epochs": int(model_cfg["n_epochs"]),
+        "gamma": float(model_cfg["gamma"]),
+        "gae_lambda": float(model_cfg["gae_lambda"]),
+        "clip_range": float(model_cfg["clip_range"]),
+        "ent_coef": float(model_cfg["ent_coef"]),
+        "vf_coef": float(model_cfg["vf_coef"]),
+        "max_grad_norm": float(model_cfg["max_grad_norm"]),
     }
 
 
@@ -126,14 +148,28 @@ def build_model(model_cfg: Mapping[str, Any], venv: Any, frames: int, seed: int 
     """A RecurrentPPO (MultiInputLstmPolicy with `NavEncoder`) on `venv`, sized for `frames`."""
     from sb3_contrib import RecurrentPPO
 
-    return RecurrentPPO("MultiInputLstmPolicy", venv, policy_kwargs=policy_kwargs(model_cfg),
-                        seed=int(seed), device=str(model_cfg.get("device", "auto")), verbose=0,
-                        **_ppo_args(model_cfg, venv.num_envs, frames))
+    return RecurrentPPO(
+        "MultiInputLstmPolicy",
+        venv,
+        policy_kwargs=policy_kwargs(model_cfg),
+        seed=int(seed),
+        device=str(model_cfg.get("device", "auto")),
+        verbose=0,
+        **_ppo_args(model_cfg, venv.num_envs, frames),
+    )
 
 
-def train_ppo(model_cfg: Mapping[str, Any], env_kwargs: Mapping[str, Any] | list[Mapping[str, Any]], out: Path,
-              frames: int, loggers: Sequence[Any] = (), bc_ckpt: Path | None = None, n_envs: int = 1,
-              seed: int = 0, progress: bool = True) -> Path:
+def train_ppo(
+    model_cfg: Mapping[str, Any],
+    env_kwargs: Mapping[str, Any] | list[Mapping[str, Any]],
+    out: Path,
+    frames: int,
+    loggers: Sequence[Any] = (),
+    bc_ckpt: Path | None = None,
+    n_envs: int = 1,
+    seed: int = 0,
+    progress: bool = True,
+) -> Path:
     """Train for `frames` environment steps (rounded up to whole rollouts); returns out/ppo.zip.
 
     `env_kwargs`: `ObjectNavEnv` arguments (one mapping, or one per env); `bc_ckpt`: a BC checkpoint
@@ -153,22 +189,33 @@ def train_ppo(model_cfg: Mapping[str, Any], env_kwargs: Mapping[str, Any] | list
 
             bc_info = init_from_bc(model, bc_ckpt)
         writer = LoggerWriter(loggers)
-        model.set_logger(Logger(folder=str(out), output_formats=[writer, CSVOutputFormat(str(out / "progress.csv"))]))
+        model.set_logger(
+            Logger(folder=str(out), output_formats=[writer, CSVOutputFormat(str(out / "progress.csv"))])
+        )
         curves = NavCurves()
         callbacks: list[BaseCallback] = [curves] + ([FrameBar(frames)] if progress else [])
         model.learn(total_timesteps=frames, callback=CallbackList(callbacks), log_interval=1)
         model.logger.close()
         for lg in loggers:
             lg.finalize("success")
-        path = out / MODEL_FILE
-        model.save(path)
+        path, tmp = out / MODEL_FILE, out / f".{MODEL_FILE}.tmp.zip"
+        model.save(tmp)  # temporary name, then rename: a crash never leaves a complete-looking model
+        os.replace(tmp, path)
         first = env_kwargs[0] if isinstance(env_kwargs, list) else env_kwargs
         meta = {
-            "frames": int(model.num_timesteps), "budget": frames, "n_envs": int(n_envs), "seed": int(seed),
-            "image_size": int(first.get("img_size", 64)), "allow_stop": bool(first.get("allow_stop", True)),
-            "reward": str(first.get("reward", "sparse")), "n_actions": int(model.action_space.n),
-            "model": {k: v for k, v in model_cfg.items() if isinstance(v, (int, float, str, bool, type(None)))},
-            "bc_init": bc_info, "curve": curves.history,
+            "frames": int(model.num_timesteps),
+            "budget": frames,
+            "n_envs": int(n_envs),
+            "seed": int(seed),
+            "image_size": int(first.get("img_size", 64)),
+            "allow_stop": bool(first.get("allow_stop", True)),
+            "reward": str(first.get("reward", "sparse")),
+            "n_actions": int(model.action_space.n),
+            "model": {
+                k: v for k, v in model_cfg.items() if isinstance(v, (int, float, str, bool, type(None)))
+            },
+            "bc_init": bc_info,
+            "curve": curves.history,
         }
         (out / META_FILE).write_text(json.dumps(meta, indent=1))
     finally:
@@ -203,9 +250,13 @@ def stage_env_kwargs(cfg: DictConfig) -> list[dict[str, Any]]:
     m = _plain(cfg, "model")
     n_envs = int(m["n_envs"])
     base = {
-        "img_size": int(cfg.scale.image_size), "max_steps": int(m["max_steps"]), "reward": str(m["reward"]),
-        "success_reward": float(m["success_reward"]), "slack": float(m["slack"]),
-        "allow_stop": bool(m["allow_stop"]), "renderer": str(_plain(cfg, "sim.renderer", "tiny")),
+        "img_size": int(cfg.scale.image_size),
+        "max_steps": int(m["max_steps"]),
+        "reward": str(m["reward"]),
+        "success_reward": float(m["success_reward"]),
+        "slack": float(m["slack"]),
+        "allow_stop": bool(m["allow_stop"]),
+        "renderer": str(_plain(cfg, "sim.renderer", "tiny")),
         "grid_resolution": float(_plain(cfg, "sim.grid_resolution", 0.05)),
         "n_rooms": tuple(_plain(cfg, "sim.rooms", [5, 12])),
     }
@@ -226,5 +277,13 @@ def train_ppo_stage(cfg: DictConfig, out: Path, loggers: list, bc_ckpt: Path | N
         log.warning("model.init is %r: ignoring bc_ckpt %s", init, bc_ckpt)
         bc_ckpt = None
     m = _plain(cfg, "model")
-    return train_ppo(m, stage_env_kwargs(cfg), Path(out), int(m["frames"]), loggers, bc_ckpt,
-                     int(m["n_envs"]), int(cfg.seed))
+    return train_ppo(
+        m,
+        stage_env_kwargs(cfg),
+        Path(out),
+        int(m["frames"]),
+        loggers,
+        bc_ckpt,
+        int(m["n_envs"]),
+        int(cfg.seed),
+    )
