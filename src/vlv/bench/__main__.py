@@ -1,11 +1,11 @@
-"""`python -m vlv.bench {sim,data,labels,learn,nav,all} [args...]`: run one benchmark (or all in turn)."""
+"""`python -m vlv.bench {sim,data,labels,learn,nav,rl,all} [args...]`: run one benchmark (or all in turn)."""
 
 from __future__ import annotations
 
 import importlib
 import sys
 
-BENCHES = ("sim", "data", "labels", "learn", "nav")
+BENCHES = ("sim", "data", "labels", "learn", "nav", "rl")
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -77,7 +77,8 @@ def agent_factory(
             return StepPolicyFactory(str(learner_dir), "bc", detector, thresholds, tau)
         from vlv.rl.agent import PPOAgentFactory
 
-        return PPOAgentFactory(str(learner_dir), detector, thresholds, tau, seed)
+        deterministic = bool(_plain(cfg, "model.deterministic", False))
+        return PPOAgentFactory(str(learner_dir), detector, thresholds, tau, seed, deterministic)
     value = "oracle" if val == "oracle" else (str(learner_dir) if learner_dir is not None else None)
     return AgentFactory(dict(_plain(cfg, "nav")), value, detector, thresholds, tau, seed)
 

@@ -49,6 +49,7 @@ class Pipeline:
             "learner": self._learner,
             "calibrate": self._calibrate,
             "evaluate": self._evaluate,
+            "branching": self._branching,
         }
 
     # -- plumbing -------------------------------------------------------------------------------
@@ -189,25 +190,65 @@ class Pipeline:
 
         return self.cached("labels", deps, build)
 
-    def _learner(self) -> Path:
-        from vlv.learn.stage import train_value_learner
+    def derived(self, **subtrees: Any) -> Pipeline:
+        """A pipeline over this run's config with some subtrees replaced (e.g. `model=` the BC config
+        that initialises BC+RL, `dataset=` the yt source of strong_vlv); it shares the cache, so its
+        stages are the very artifacts the corresponding table row builds."""
+        cfg = OmegaConf.create(OmegaConf.to_container(self.cfg, resolve=True))
+        for key, value in subtrees.items():
+            cfg[key] = value
+        return Pipeline(cfg, self.run_dir)
 
+    def _learner(self) -> Path:
         model = _c(self.cfg, "model")
-        if model["name"] == "none":
+        name = model["name"]
+        if name == "none":
             raise ValueError("model=none has no learner stage; remove 'learner' from `stages`")
-        deps = {
-            "model": model,
-            "learner": _c(self.cfg, "scale.learner"),
-            "seed": int(self.cfg.seed),
-            "labels": self.key("labels") if model["name"] != "strong" else None,
-            "data": self.key("data"),
-        }
+        if name == "ppo":
+            return self._ppo(model)
+        deps: dict[str, Any] = {"model": model, "seed": int(self.cfg.seed), "data": self.key("data")}
+        if name != "strong":
+            deps["labels"] = self.key("labels")
+        yt = None
+        if name == "strong_vlv":  # strong targets from V_syn + the Q-learning loss on pseudo-labelled V_yt
+            yt = self.derived(dataset=self.dataset_cfg("yt"))
+            deps["vlv_data"], deps["vlv_labels"] = yt.key("data"), yt.key("labels")
 
         def build(out: Path) -> None:
-            labels = self.get("labels") if model["name"] != "strong" else None
-            train_value_learner(self.cfg, self.get("data"), labels, out, self.loggers("learner"))
+            from vlv.learn.stage import train_value_learner
+
+            labels = self.get("labels") if name != "strong" else None
+            extra = {"vlv_data_dir": yt.get("data"), "vlv_labels_dir": yt.get("labels")} if yt else {}
+            train_value_learner(self.cfg, self.get("data"), labels, out, self.loggers("learner"), **extra)
 
         return self.cached("learner", deps, build)
+
+    def _ppo(self, model: dict[str, Any]) -> Path:
+        """End-to-end RL by direct interaction (optionally initialised from the BC learner: BC+RL)."""
+        deps: dict[str, Any] = {
+            "model": model,
+            "seed": int(self.cfg.seed),
+            **self.world(),
+            "houses": _c(self.cfg, "scale.houses"),
+        }
+        bc = None
+        if model.get("init") == "bc":
+            bc = self.derived(model=model["bc"])
+            deps["bc"] = bc.key("learner")
+
+        def build(out: Path) -> None:
+            from vlv.rl.ppo import train_ppo_stage
+
+            train_ppo_stage(self.cfg, out, self.loggers("learner"), bc.get("learner") if bc else None)
+
+        return self.cached("learner", deps, build)
+
+    def _branching(self) -> Path:
+        """The branching experiment: its own small world, trained and probed in the run directory."""
+        from vlv.learn.branching import run_branching
+
+        run_branching(self.cfg, self.run_dir)
+        return self.run_dir
 
     def _calibrate(self) -> Path:
         from vlv.evaluate.stage import calibrate_run
