@@ -8,7 +8,13 @@ import json
 import numpy as np
 import pytest
 
-from tests.test_labels_helpers import interaction_store, trained_detector, trained_inverse, yt_like_store
+from tests.test_labels_helpers import (  # noqa: F401 (fixture)
+    interaction_store,
+    one_torch_thread,
+    trained_detector,
+    trained_inverse,
+    yt_like_store,
+)
 from vlv.data.datasets import QuadrupleDataset
 from vlv.labels.detector import load_detector
 from vlv.labels.pseudo import pseudo_label

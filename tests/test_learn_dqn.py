@@ -84,6 +84,12 @@ def test_resume_from_last_ckpt_continues_the_step_count(tmp_path):
     assert resumed.global_step == 10
     assert Counting.calls == 6 + 4                    # the second run did only the 4 missing steps
     assert torch.load(tmp_path / "value.ckpt", weights_only=False)["global_step"] == 10
+    # the resumed run draws new batches instead of replaying the first ones
+    a, b = make_loader(data, 8, 100, seed=0), make_loader(data, 8, 100, seed=0)
+    assert torch.equal(next(iter(a))["t"], next(iter(b))["t"])
+    b.reseed(6)
+    assert not torch.equal(next(iter(a))["t"], next(iter(b))["t"]) or not torch.equal(
+        next(iter(a))["video"], next(iter(b))["video"])
     # it started from the saved weights, not from a fresh init
     fresh = Counting(image_size=8, width=4)
     key = "net.head.3.weight"

@@ -5,8 +5,8 @@ houses: {train: 15, test: 5, video: 85}
 interaction_frames: 40000
 tours_per_house: 300
 walkthrough: {videos: 85, seconds: 600, width: 320, height: 240, render_every: 3}
-inverse: {steps: 20000, batch: 64}
-detector: {images: 20000, steps: 20000, batch: 16}
+inverse: {steps: 20000, batch: 64, trunk_layers: 4, width: 64}   # the full ResNet-18
+detector: {images: 20000, steps: 20000, batch: 16, eval_images: 1000}
 learner: {steps: 300000, batch: 16}
 test_episodes: 1075
 calib_episodes: 100

@@ -55,6 +55,7 @@ def _class_list(v: Any) -> bool:
 RULES: list[tuple[str, Callable[[Any], bool], str]] = [
     ("seed", _non_negative_int, "an integer >= 0"),
     ("sim.world_seed", _non_negative_int, "an integer >= 0"),
+    ("torch_threads", lambda v: v is None or _positive_int(v), "null or a positive integer"),
     ("sim.renderer", _one_of("tiny", "egl"), "'tiny' or 'egl'"),
     ("sim.grid_resolution", _positive, "a positive number of metres"),
     ("scale.image_size", _positive_int, "a positive integer (pixels)"),

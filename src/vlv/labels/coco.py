@@ -135,3 +135,35 @@ def build_detector(cfg: Mapping[str, Any], checkpoint: str | Path | None = None)
             float(cfg.get("score_threshold", 0.05)), int(cfg.get("detections_per_img", 100)),
         )
     raise ValueError(f"unknown detector {name!r}; choose 'ours' or 'coco_maskrcnn'")
+
+
+DETECTOR_JSON = "detector.json"
+
+
+def save_detector_spec(cfg: Mapping[str, Any], out_dir: str | Path) -> Path:
+    """Record which detector a stage directory holds (its config), so `load_detector_dir` rebuilds it."""
+    import json
+
+    path = Path(out_dir) / DETECTOR_JSON
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(dict(cfg), indent=2, sort_keys=True, default=str))
+    tmp.replace(path)
+    return path
+
+
+def load_detector_dir(path: str | Path) -> Any:
+    """The detector of a detector-stage directory: ours from its checkpoint, or COCO Mask R-CNN from the
+    local weights file its `detector.json` names. A checkpoint file path loads our detector directly."""
+    import json
+
+    path = Path(path)
+    if path.is_file():
+        from vlv.labels.detector import load_detector
+
+        return load_detector(path)
+    spec = path / DETECTOR_JSON
+    if not spec.is_file():
+        raise FileNotFoundError(f"{path} is not a detector directory: {DETECTOR_JSON} is missing")
+    cfg = json.loads(spec.read_text())
+    ckpts = sorted(path.glob("*.ckpt"))
+    return build_detector(cfg, ckpts[0] if ckpts else None)

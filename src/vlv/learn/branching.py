@@ -214,3 +214,37 @@ def compare_branching(cfg: Mapping[str, Any], out_dir: str | Path,
                for n, r in results.items()}
     _write_json(out_dir / "branching_metrics.json", metrics)
     return metrics
+
+
+def main(argv: list[str] | None = None) -> dict[str, dict[str, Any]]:
+    """`python -m vlv.learn.branching [hydra overrides]`: dqn, td0 and mc side by side in one process.
+
+    Composes `train.yaml` with `+experiment=branching` (plus the overrides) and writes the figure and
+    metrics to `outputs/branching` (or `paths.output_dir`).
+    """
+    import sys
+
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    from vlv.pipeline.stages import CONF_DIR
+
+    overrides = list(sys.argv[1:] if argv is None else argv)
+    cfgs = {}
+    for name in ("dqn", "td0", "mc"):
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+            cfg = compose("train", overrides=["+experiment=branching", *overrides, f"model={name}"])
+        cfgs[name] = OmegaConf.to_container(cfg, resolve=False)
+        cfgs[name]["model"] = OmegaConf.to_container(cfg.model, resolve=True)
+        cfgs[name]["branching"] = OmegaConf.to_container(cfg.branching, resolve=True)
+    base = cfgs["dqn"]
+    out = OmegaConf.select(OmegaConf.create(base), "paths.output_dir", default=None) or "outputs/branching"
+    metrics = compare_branching({"model": base["model"], "branching": base["branching"],
+                                 "trainer": base.get("trainer", {})}, out,
+                                model_cfgs={n: c["model"] for n, c in cfgs.items()})
+    print(json.dumps(metrics))
+    return metrics
+
+
+if __name__ == "__main__":
+    main()

@@ -184,9 +184,17 @@ class StoreStrongDataset(Dataset):
         return {"obs": _chw(f)[0], "dist_next": torch.from_numpy(self.dist_next[i][t])}
 
 
+class StreamLoader(DataLoader):
+    """A DataLoader over a seeded with-replacement sampler; `reseed(step)` gives a resumed run fresh draws."""
+
+    def reseed(self, step: int) -> None:
+        """Continue with a stream that depends on the resume step (instead of replaying the first batches)."""
+        self.sampler.generator.manual_seed(int(self.base_seed) * 1_000_003 + int(step))
+
+
 def make_loader(
     dataset: Dataset, batch_size: int, steps: int, num_workers: int = 0, seed: int = 0
-) -> DataLoader:
+) -> StreamLoader:
     """A loader drawing `steps * batch_size` items with replacement (a seeded, reproducible stream)."""
     if len(dataset) == 0:  # type: ignore[arg-type]
         raise ValueError("the learner's dataset is empty: no quadruples to train on")
@@ -194,5 +202,7 @@ def make_loader(
         raise ValueError(f"batch_size and steps must be >= 1, got {batch_size} and {steps}")
     g = torch.Generator().manual_seed(int(seed))
     sampler = RandomSampler(dataset, replacement=True, num_samples=int(steps) * int(batch_size), generator=g)
-    return DataLoader(dataset, batch_size=int(batch_size), sampler=sampler, num_workers=int(num_workers),
-                      persistent_workers=num_workers > 0, drop_last=True)
+    loader = StreamLoader(dataset, batch_size=int(batch_size), sampler=sampler, num_workers=int(num_workers),
+                          persistent_workers=num_workers > 0, drop_last=True)
+    loader.base_seed = int(seed)
+    return loader

@@ -83,9 +83,13 @@ def fit_learner(
     # 2 shared cores and loader workers: more than one intra-op thread thrashes (VLV_TORCH_THREADS overrides)
     threads = torch.get_num_threads()
     torch.set_num_threads(max(1, min(threads, int(os.environ.get("VLV_TORCH_THREADS", 1)))))
+    resume_from = str(last) if resume and last.is_file() else None
+    if resume_from:  # fresh draws after the resume point rather than the first batches again
+        step = int(torch.load(last, map_location="cpu", weights_only=False).get("global_step", 0))
+        for loader in _loaders(train_dataloaders):
+            loader.reseed(step)
     try:
-        trainer.fit(learner, train_dataloaders=train_dataloaders,
-                    ckpt_path=str(last) if resume and last.is_file() else None)
+        trainer.fit(learner, train_dataloaders=train_dataloaders, ckpt_path=resume_from)
     finally:
         torch.set_num_threads(threads)
     name = "bc.ckpt" if getattr(learner, "learner_name", "") == "bc" else "value.ckpt"
@@ -93,3 +97,16 @@ def fit_learner(
     trainer.save_checkpoint(str(tmp))
     os.replace(tmp, out_dir / name)
     return out_dir / name
+
+
+def _loaders(train_dataloaders: Any) -> list[Any]:
+    """The `StreamLoader`s inside a loader, a CombinedLoader or a dict/list of loaders."""
+    from lightning.pytorch.utilities import CombinedLoader
+
+    if isinstance(train_dataloaders, CombinedLoader):
+        train_dataloaders = train_dataloaders.iterables
+    if isinstance(train_dataloaders, Mapping):
+        train_dataloaders = list(train_dataloaders.values())
+    if not isinstance(train_dataloaders, list | tuple):
+        train_dataloaders = [train_dataloaders]
+    return [d for d in train_dataloaders if hasattr(d, "reseed")]

@@ -22,14 +22,15 @@ def load_value_fn(spec: str | None) -> Any:
 
 
 def load_detector_spec(spec: str | None) -> Any:
-    """None / "none" -> None; "true" -> TrueDetector (segmentation); anything else a checkpoint path."""
+    """None / "none" -> None; "true" -> TrueDetector (segmentation); anything else a detector-stage
+    directory (ours or COCO Mask R-CNN) or a checkpoint path."""
     if spec is None or spec == "none":
         return None
     if spec == "true":
         return TrueDetector()
-    from vlv.labels.detector import load_detector
+    from vlv.labels.coco import load_detector_dir
 
-    return load_detector(spec)
+    return load_detector_dir(spec)
 
 
 @dataclass

@@ -9,6 +9,7 @@ every seed and every table row reuses one world, one data set, one inverse model
 
 from __future__ import annotations
 
+import json
 import logging
 from collections.abc import Callable
 from pathlib import Path
@@ -150,28 +151,42 @@ class Pipeline:
         return self.cached("inverse", deps, build)
 
     def _detector(self) -> Path:
-        from vlv.labels.detector import train_detector
-
+        """Ours: trained on E_train renders with true masks. coco_maskrcnn: COCO weights from a local file.
+        Either way the directory records its config (detector.json) and the E_test evaluation."""
         dcfg = _c(self.cfg, "detector")
         deps = {**self.world(), "detector": dcfg, "houses": _c(self.cfg, "scale.houses.train")}
 
         def build(out: Path) -> None:
-            train_detector(
+            from vlv.labels.coco import load_detector_dir, save_detector_spec
+            from vlv.labels.detector import train_detector
+            from vlv.labels.detector_data import evaluate_detector
+
+            if dcfg["name"] == "ours":
+                train_detector(
+                    int(self.cfg.sim.world_seed),
+                    int(dcfg["houses"]),
+                    int(dcfg["images"]),
+                    int(self.cfg.scale.image_size),
+                    dcfg,
+                    out,
+                    self.trainer_cfg(),
+                    logger=self.loggers("detector"),
+                )
+            save_detector_spec(dcfg, out)
+            report = evaluate_detector(
+                load_detector_dir(out),
                 int(self.cfg.sim.world_seed),
-                int(self.cfg.scale.houses.train),
-                int(dcfg["images"]),
-                int(self.cfg.scale.image_size),
-                dcfg,
-                out,
-                self.trainer_cfg(),
-                logger=self.loggers("detector"),
+                int(dcfg["eval_images"]),
+                image_size=int(self.cfg.scale.image_size),
             )
+            (out / "detector_eval.json").write_text(json.dumps(report, indent=2, default=float))
+            log.info("detector on E_test: %s", {k: v for k, v in report.items() if not isinstance(v, dict)})
 
         return self.cached("detector", deps, build)
 
     def _labels(self) -> Path:
         from vlv.data.store import FrameStore
-        from vlv.labels.detector import load_detector
+        from vlv.labels.coco import load_detector_dir
         from vlv.labels.pseudo import pseudo_label
 
         true_actions = bool(OmegaConf.select(self.cfg, "ablation.true_actions", default=False))
@@ -185,7 +200,7 @@ class Pipeline:
 
         def build(out: Path) -> None:
             inv = None if true_actions else _ckpt(self.get("inverse"))
-            det = load_detector(_ckpt(self.get("detector"))) if "detector" in deps else None
+            det = load_detector_dir(self.get("detector")) if "detector" in deps else None
             pseudo_label(FrameStore(data), inv, reward, det, out, true_actions=true_actions)
 
         return self.cached("labels", deps, build)
