@@ -4,7 +4,7 @@ image_size: 32
 houses: {train: 2, test: 1, video: 2}   # houses used from each split
 interaction_frames: 160
 tours_per_house: 2
-walkthrough: {videos: 1, seconds: 8}
+walkthrough: {videos: 2, seconds: 24}
 inverse: {steps: 20, batch: 32}
 detector: {images: 48, steps: 20, batch: 16, eval_images: 16}
 learner: {steps: 20, batch: 16}

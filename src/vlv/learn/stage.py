@@ -60,8 +60,13 @@ def _bc_sequences(data_dir: Path, labels_dir: Path | None, model: dict[str, Any]
 
 
 def train_value_learner(cfg: Any, data_dir: str | Path, labels_dir: str | Path | None, out: str | Path,
-                        loggers: Any = None) -> Path:
-    """Train `cfg.model` on the store at `data_dir`; returns the checkpoint written under `out`."""
+                        loggers: Any = None, vlv_data_dir: str | Path | None = None,
+                        vlv_labels_dir: str | Path | None = None) -> Path:
+    """Train `cfg.model` on the store at `data_dir`; returns the checkpoint written under `out`.
+
+    `strong_vlv` takes its Q-learning stream from `vlv_data_dir`/`vlv_labels_dir` (pseudo-labelled V_yt,
+    as in the paper) when given, else from `data_dir`/`labels_dir`.
+    """
     model = dict(_plain(cfg, "model"))
     name = str(model["name"])
     data_dir, out = Path(data_dir), Path(out)
@@ -83,7 +88,9 @@ def train_value_learner(cfg: Any, data_dir: str | Path, labels_dir: str | Path |
         loader = make_loader(StoreStrongDataset(data_dir, views), batch, steps, workers, seed)
     elif name == "strong_vlv":
         strong = make_loader(StoreStrongDataset(data_dir, views), batch, steps, workers, seed)
-        vlv = make_loader(_quadruples(data_dir, labels, views), batch, steps, workers, seed + 1)
+        q_data = Path(vlv_data_dir) if vlv_data_dir is not None else data_dir
+        q_labels = Path(vlv_labels_dir) if vlv_labels_dir is not None else labels
+        vlv = make_loader(_quadruples(q_data, q_labels, views), batch, steps, workers, seed + 1)
         loader = joint_loader(strong, vlv)
     elif name == "bc":
         loader = make_loader(_bc_sequences(data_dir, labels, model), batch, steps, workers, seed)
