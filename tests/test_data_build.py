@@ -69,7 +69,7 @@ def test_build_yt_from_folder_and_errors(tmp_path):
     with pytest.raises(ValueError, match="unknown dataset name"):
         build_dataset({"name": "youtube"}, cfg.scale, cfg.sim, tmp_path / "x")
     frames = st.frames(st.videos[0].name)
-    assert frames.dtype == np.uint8 and frames.shape[1:] == (1, 48, 48, 3)
+    assert frames.dtype == np.uint8 and frames.shape[1:] == (1, cfg.scale.image_size, cfg.scale.image_size, 3)
 
 
 def test_room_order_starts_at_the_entrance_and_covers_connected_rooms():

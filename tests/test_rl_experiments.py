@@ -90,7 +90,8 @@ def test_rl_rows_train_at_scale_tiny(name, tiny_cfg, tmp_path):
     cfg = tiny_cfg(f"+experiment={name}")
     OmegaConf.resolve(cfg)
     kws = stage_env_kwargs(cfg)
-    assert len(kws) == cfg.model.n_envs and kws[0]["img_size"] == 48 and kws[0]["reward"] == cfg.model.reward
+    assert len(kws) == cfg.model.n_envs and kws[0]["img_size"] == cfg.scale.image_size
+    assert kws[0]["reward"] == cfg.model.reward
     bc = _bc_checkpoint(cfg, tmp_path / "bc.ckpt") if cfg.model.init == "bc" else None
     logger = CSVLogger(str(tmp_path / "logs"), name="learner", version="")
     path = train_ppo_stage(cfg, tmp_path / "learner", [logger], bc)

@@ -7,6 +7,7 @@ workers: 2                 # episode worker processes (spawned, one World each)
 max_steps: ${scale.max_steps}
 episodes: ${scale.test_episodes}
 split: test
+classes: [bed, chair, couch, dining_table, toilet]   # target classes evaluated (a subset drops the others' episodes)
 bootstrap: 1000            # resamples for the 90% intervals
 seed: 0                    # bootstrap and agent seeds
 value_fn: learned          # learned (the learner stage) | oracle (the perfect value function, vlv.nav.oracle_values)

@@ -15,6 +15,7 @@ from omegaconf import DictConfig, OmegaConf
 from vlv.evaluate.runner import HouseWorlds, evaluate
 from vlv.nav.factory import AgentFactory, StepPolicyFactory
 from vlv.nav.stopping import DEFAULT_D, calibrate_stop, load_thresholds
+from vlv.sim.classes import class_index
 
 log = logging.getLogger("vlv.evaluate")
 STOP_FILE = "stop.json"
@@ -110,6 +111,12 @@ def evaluate_run(
     """Evaluate the run's agent on `eval.split` and write run_dir/metrics.json."""
     split = str(cfg.eval.split)
     episodes, worlds = split_episodes(cfg, split, int(cfg.eval.episodes), int(_plain(cfg, "eval.seed", 0)))
+    classes = _plain(cfg, "eval.classes")
+    if classes is not None:  # the same episodes as a full run, restricted to these classes
+        keep = {class_index(c) for c in classes}
+        episodes = [e for e in episodes if e.target in keep]
+        if not episodes:
+            raise ValueError(f"eval.classes={classes} leaves no episodes to evaluate")
     stop = str(cfg.eval.stop)
     thresholds: dict[str, float] | float | None = None
     if stop != "oracle":
