@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import os
 from pathlib import Path
 
@@ -13,6 +14,19 @@ CONF_DIR = str(Path(__file__).resolve().parents[1] / "conf")
 
 os.environ.setdefault("WANDB_MODE", "offline")
 os.environ.setdefault("WANDB_SILENT", "true")
+
+
+@pytest.fixture(autouse=True)
+def one_torch_thread():
+    """Tests run their tiny nets on one torch thread (restored after): on a 2-core machine shared with
+    DataLoader workers and environment processes, two intra-op threads ran them up to 10x slower."""
+    import torch
+
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    logging.getLogger("lightning.pytorch").setLevel(logging.WARNING)
+    yield
+    torch.set_num_threads(n)
 
 
 def compose_cfg(overrides: list[str], config_name: str = "train") -> DictConfig:

@@ -11,7 +11,6 @@ import torch
 from omegaconf import OmegaConf
 from torchvision.models.detection import maskrcnn_resnet50_fpn
 
-from tests.test_labels_helpers import one_torch_thread  # noqa: F401 (autouse fixture)
 from vlv.labels.coco import COCO_NUM_CLASSES, CocoDetector, build_detector, load_maskrcnn, map_coco_output
 from vlv.sim.classes import NUM_CLASSES, class_index
 

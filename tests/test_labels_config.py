@@ -8,7 +8,6 @@ import pytest
 from omegaconf import OmegaConf
 
 from tests.conftest import compose_cfg
-from tests.test_labels_helpers import one_torch_thread  # noqa: F401 (autouse fixture)
 from vlv.bench.labels import main as bench_main
 from vlv.labels.inverse import build_inverse
 from vlv.labels.rewards import reward_settings

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import torch
 
-from tests.test_labels_helpers import SIZE, detector_views, one_torch_thread, trained_detector  # noqa: F401 (fixture)
+from tests.test_labels_helpers import SIZE, detector_views, trained_detector  # noqa: F401 (fixture)
 from vlv.labels.detector import (
     Detections,
     Detector,

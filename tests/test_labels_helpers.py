@@ -13,8 +13,6 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-import pytest
-import torch
 
 from vlv.data.interaction import generate_interaction
 from vlv.data.store import FrameStore
@@ -28,16 +26,6 @@ DETECTOR_CFG = {"arch": "unet", "width": 8, "depth": 3, "lr": 5e-3, "steps": 60,
                 "class_weight_power": 1.0, "class_weight_cap": 20.0,
                 "score_topk": 0.01, "mask_threshold": 0.5, "min_area": 0.005}
 
-
-
-@pytest.fixture(autouse=True)
-def one_torch_thread():
-    """Run each labels test on one torch thread (restored after): on 2 shared cores, two intra-op threads
-    competing with other processes ran these tiny nets up to 10x slower. Test modules import this."""
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
 
 
 @functools.cache

@@ -12,7 +12,7 @@ import torch
 import torchvision
 from torch.utils.data import DataLoader
 
-from tests.test_labels_helpers import INVERSE_CFG, interaction_store, one_torch_thread, trained_inverse  # noqa: F401 (fixture)
+from tests.test_labels_helpers import INVERSE_CFG, interaction_store, trained_inverse  # noqa: F401 (fixture)
 from vlv.data.datasets import PairDataset
 from vlv.labels.inverse import build_inverse, load_inverse, predict_actions, split_videos
 from vlv.labels.trunk import ResNetTrunk, load_trunk_weights

@@ -10,7 +10,6 @@ import pytest
 
 from tests.test_labels_helpers import (  # noqa: F401 (fixture)
     interaction_store,
-    one_torch_thread,
     trained_detector,
     trained_inverse,
     yt_like_store,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tests.test_labels_helpers import interaction_store, one_torch_thread, trained_detector, yt_like_store  # noqa: F401 (fixture)
+from tests.test_labels_helpers import interaction_store, trained_detector, yt_like_store  # noqa: F401 (fixture)
 from vlv.labels.detector import load_detector
 from vlv.labels.rewards import compute_rewards, reward_settings, top_fraction
 from vlv.sim.classes import NUM_CLASSES, SUCCESS_DISTANCE

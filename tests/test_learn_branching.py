@@ -3,24 +3,13 @@
 from __future__ import annotations
 
 import json
-import logging
 
 import numpy as np
 import pytest
-import torch
 
 from vlv.learn.branching import compare_branching, make_videos, video_counts
 from vlv.learn.branching_world import EAST, BranchingWorld
 from vlv.sim.classes import FORWARD, LEFT, RIGHT
-
-
-@pytest.fixture(autouse=True)
-def _one_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    logging.getLogger("lightning.pytorch").setLevel(logging.WARNING)
-    yield
-    torch.set_num_threads(n)
 
 
 def test_world_dynamics_and_views():

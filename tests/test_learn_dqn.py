@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import logging
-
 import numpy as np
 import pytest
 import torch
@@ -16,14 +14,6 @@ from vlv.learn.fit import fit_learner
 QUIET = {"enable_progress_bar": False, "accelerator": "cpu"}
 
 
-@pytest.fixture(autouse=True)
-def _one_thread():
-    """Tiny nets on shared cores: one thread is faster than two fighting over them."""
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    logging.getLogger("lightning.pytorch").setLevel(logging.WARNING)
-    yield
-    torch.set_num_threads(n)
 
 
 def test_double_and_vanilla_targets_differ_where_online_and_target_disagree():

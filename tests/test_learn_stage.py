@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import logging
-
 import numpy as np
 import pytest
 import torch
@@ -16,15 +14,6 @@ from vlv.learn.bc import load_bc_policy
 from vlv.learn.datamodule import with_returns
 from vlv.learn.policy_eval import mc_returns
 from vlv.learn.stage import train_value_learner
-
-
-@pytest.fixture(autouse=True)
-def _one_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    logging.getLogger("lightning.pytorch").setLevel(logging.WARNING)
-    yield
-    torch.set_num_threads(n)
 
 
 @pytest.fixture(scope="module")

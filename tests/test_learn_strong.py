@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import logging
 import math
 
 import numpy as np
@@ -17,13 +16,6 @@ from vlv.learn.strong import StrongLearner, expected_strong_value, joint_loader,
 QUIET = {"enable_progress_bar": False, "accelerator": "cpu"}
 
 
-@pytest.fixture(autouse=True)
-def _one_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    logging.getLogger("lightning.pytorch").setLevel(logging.WARNING)
-    yield
-    torch.set_num_threads(n)
 
 
 def test_strong_targets_count_forward_steps_beyond_success_distance():

@@ -27,12 +27,6 @@ BED = TARGET_CLASSES.index("bed")
 SIZE = 16
 
 
-@pytest.fixture(autouse=True)
-def _one_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
 
 
 def _space(size: int = SIZE) -> spaces.Dict:
