@@ -7,3 +7,6 @@ sweep:
   subdir: ${hydra.job.num}
 job:
   chdir: false
+callbacks:
+  sweep_report:           # a failing sweep job is recorded and reported; the others run on
+    _target_: vlv.sweep_report.SweepReport

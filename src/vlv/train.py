@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import logging
+import traceback
 from pathlib import Path
 from typing import Any
 
@@ -52,9 +53,27 @@ def train(cfg: DictConfig, run_dir: Path | None = None) -> dict[str, Any]:
     return metrics
 
 
+def _in_sweep() -> bool:
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    return HydraConfig.initialized() and HydraConfig.get().mode == RunMode.MULTIRUN
+
+
 @hydra.main(version_base="1.3", config_path="../../conf", config_name="train")
 def main(cfg: DictConfig) -> float | None:
-    metrics = train(cfg)
+    try:
+        metrics = train(cfg)
+    except Exception:
+        if not _in_sweep():
+            raise
+        # In a sweep one failing job must not stop the others: record it and let the sweeper go on.
+        from vlv.sweep_report import FAILED
+
+        run_dir = run_dir_of(cfg)
+        (run_dir / FAILED).write_text(traceback.format_exc())
+        log.exception("job failed (recorded in %s); the sweep goes on", run_dir / FAILED)
+        return None
     spl = metrics.get("summary", {}).get("oracle_stop", {}).get("spl")
     if spl is not None:
         log.info("oracle-stop SPL %.3f", spl)
