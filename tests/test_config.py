@@ -28,8 +28,13 @@ def test_every_experiment_composes_and_validates(name: str, scale: str):
 
 @pytest.mark.parametrize("name", SWEEPS)
 def test_every_sweep_composes(name: str):
-    cfg = compose_cfg([f"+sweep={name}", "scale=tiny"])
-    assert cfg.hydra.mode == "MULTIRUN" if "hydra" in cfg else True
+    from hydra import compose, initialize_config_dir
+
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        cfg = compose("train", overrides=[f"+sweep={name}", "scale=tiny"], return_hydra_config=True)
+    assert cfg.hydra.mode.name == "MULTIRUN"
+    swept = [e.strip() for e in cfg.hydra.sweeper.params["+experiment"].split(",")]
+    assert swept and all(e in EXPERIMENTS for e in swept)
 
 
 @pytest.mark.parametrize("ablation", ABLATIONS)
@@ -79,3 +84,23 @@ def test_unknown_experiment_group_or_key_is_hydras_error():
         compose_cfg(["scale=huge"])
     with pytest.raises(ConfigCompositionException):
         compose_cfg(["model.no_such_key=1"])
+
+
+@pytest.mark.parametrize("launcher", ["joblib", "slurm"])
+def test_launchers_compose(launcher: str):
+    from hydra import compose, initialize_config_dir
+
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        cfg = compose(
+            "train", overrides=[f"hydra/launcher={launcher}", "+sweep=table1"], return_hydra_config=True
+        )
+    target = cfg.hydra.launcher._target_
+    assert target.endswith("JoblibLauncher" if launcher == "joblib" else "SlurmLauncher")
+    assert cfg.hydra.mode.name == "MULTIRUN"
+
+
+def test_trainer_scales_out_through_config():
+    cfg = compose_cfg(
+        ["+experiment=vlv_yt", "trainer.devices=4", "trainer.strategy=ddp", "trainer.precision=16-mixed"]
+    )
+    assert (cfg.trainer.devices, cfg.trainer.strategy, cfg.trainer.accelerator) == (4, "ddp", "auto")
