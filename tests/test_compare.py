@@ -54,7 +54,11 @@ def test_tables_match_metrics(tmp_path: Path):
     _write_run(sweep, "1", "vlv_yt", 1, [0.6, 0.2, 0.4, 0.0])
     _write_run(sweep, "2", "topological_exploration", 0, [0.1, 0.3, 0.0, 0.2])
     _write_run(sweep, "3", "vlv_syn_ablation", 0, [0.4, 0.4, 0.4, 0.4], ablation="pano360")
-    paths = compare([sweep], tmp_path / "out")
+    _write_run(tmp_path / "old", "0", "vlv_yt", 1, [0.0, 0.0, 0.0, 0.0])  # an older rerun of seed 1
+    import os
+
+    os.utime(tmp_path / "old" / "0" / "metrics.json", (0, 0))
+    paths = compare([sweep, tmp_path / "old"], tmp_path / "out")
 
     with paths["table_1__objectgoal_in_e_test"].open() as f:
         rows = {r["Method"]: r for r in csv.DictReader(f)}

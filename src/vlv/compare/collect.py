@@ -57,6 +57,8 @@ def load_run(metrics_path: Path) -> Run:
     scale = config.get("scale") or {}
     uses_interaction = "inverse" in stages and not (config.get("ablation") or {}).get("true_actions", False)
     active = int(scale.get("interaction_frames", 0)) if uses_interaction else 0
+    if model.get("name") == "ppo":  # RL: every environment frame is active interaction
+        active += int(model.get("frames", 0))
     return Run(
         path=run_dir,
         experiment=str(experiment),
@@ -71,12 +73,18 @@ def load_run(metrics_path: Path) -> Run:
 
 
 def collect(dirs: list[Path]) -> list[Run]:
-    """Every run with a metrics.json under the given folders, in a stable order."""
-    runs = []
+    """Every run with a metrics.json under the given folders, in a stable order. A run repeated with the
+    same experiment, ablation, learner and seed (a rerun) counts once: the newest metrics.json wins, so
+    a rerun never narrows an interval by counting the same episodes twice."""
+    newest: dict[tuple[str, str, str | None, int], tuple[float, Run]] = {}
     for d in dirs:
         d = Path(d)
         if not d.exists():
             raise FileNotFoundError(f"no such sweep folder: {d}")
         for p in sorted(d.rglob("metrics.json")):
-            runs.append(load_run(p))
-    return runs
+            run = load_run(p)
+            key = (run.experiment, run.ablation, run.learner, run.seed)
+            mtime = p.stat().st_mtime
+            if key not in newest or mtime >= newest[key][0]:
+                newest[key] = (mtime, run)
+    return sorted((r for _, r in newest.values()), key=lambda r: str(r.path))

@@ -134,7 +134,7 @@ def _row(label: str, agg: Agg | None) -> list[str]:
     s = agg.summary
     return [
         label,
-        str(agg.table.get("active_frames", agg.active_frames or "-")),
+        f"{agg.active_frames:,}" if agg.active_frames else "-",
         str(agg.table.get("other", "-")),
         ",".join(map(str, agg.seeds)),
         s["oracle_stop"]["spl"].fmt(),
