@@ -4,7 +4,7 @@ image_size: 64
 houses: {train: 15, test: 5, video: 85}
 interaction_frames: 6000
 tours_per_house: 12
-walkthrough: {videos: 85, seconds: 60}
+walkthrough: {videos: 85, seconds: 180}   # ~9.8K sampled frames of V_yt; 60 s tours left VLV level with Detection Seeker
 inverse: {steps: 800, batch: 64}       # ~93% held-out accuracy, ~6 min here
 detector: {images: 3000, steps: 1500, batch: 32, eval_images: 300}
 learner: {steps: 4000, batch: 32}
