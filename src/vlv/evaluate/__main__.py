@@ -76,8 +76,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     if any(a in ("-h", "--help") for a in argv):
         print(__doc__)
         return {}
-    from vlv.evaluate.runner import HouseWorlds, evaluate
-    from vlv.evaluate.stage import STOP_FILE, agent_factory, split_episodes
+    from vlv.evaluate.stage import STOP_FILE, agent_factory, evaluate_with, house_worlds, split_episodes
     from vlv.nav.stopping import DEFAULT_D, load_thresholds
     from vlv.sim.episodes import load_episodes
 
@@ -103,34 +102,18 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     split = str(cfg.eval.split)
     if "episodes" in args:
         episodes = load_episodes(args["episodes"])
-        worlds = HouseWorlds(
-            int(cfg.scale.image_size),
-            str(cfg.sim.get("renderer", "tiny")),
-            float(cfg.sim.get("grid_resolution", 0.05)),
-            {},
-            tuple(cfg.sim.get("rooms", (5, 12))),
-        )
+        worlds = house_worlds(cfg, [])
     else:
         episodes, worlds = split_episodes(cfg, split, int(cfg.eval.episodes), int(cfg.eval.get("seed", 0)))
     name = f"{cfg.nav.get('name', 'nav')}_{stop}"
     out = Path(args["out"]) if "out" in args else Path(args.get("run_dir", ".")) / "reeval" / name
-    metrics = evaluate(
-        factory,
-        episodes,
-        worlds,
-        int(cfg.eval.workers),
-        out,
-        stop=stop,
-        max_steps=int(cfg.eval.max_steps),
-        bootstrap=int(cfg.eval.bootstrap),
-        seed=int(cfg.eval.get("seed", 0)),
-        meta={
-            "split": split,
-            "nav": OmegaConf.to_container(cfg.nav, resolve=True),
-            "value_fn": getattr(factory, "value_fn", None),
-            "detector": factory.detector,
-        },
-    )
+    meta = {
+        "split": split,
+        "nav": OmegaConf.to_container(cfg.nav, resolve=True),
+        "value_fn": getattr(factory, "value_fn", None),
+        "detector": factory.detector,
+    }
+    metrics = evaluate_with(cfg, factory, episodes, worlds, out, stop, meta)
     s = metrics["summary"]
     print(
         json.dumps(

@@ -42,14 +42,35 @@ def split_episodes(cfg: DictConfig, split: str, n: int, seed: int) -> tuple[list
     episodes = sample_episodes(
         houses, int(n), int(seed), split=split, resolution=float(_plain(cfg, "sim.grid_resolution", 0.05))
     )
-    worlds = HouseWorlds(
+    return episodes, house_worlds(cfg, houses)
+
+
+def house_worlds(cfg: DictConfig, houses: list[Any]) -> HouseWorlds:
+    """The World factory of a run's sim settings over `houses` (others are generated on demand)."""
+    return HouseWorlds(
         int(cfg.scale.image_size),
         str(_plain(cfg, "sim.renderer", "tiny")),
         float(_plain(cfg, "sim.grid_resolution", 0.05)),
         {h.seed: h for h in houses},
         tuple(_plain(cfg, "sim.rooms", [5, 12])),
     )
-    return episodes, worlds
+
+
+def evaluate_with(cfg: DictConfig, factory: Any, episodes: list[Any], worlds: HouseWorlds, out: Path,
+                  stop: str, meta: dict[str, Any]) -> dict[str, Any]:
+    """`evaluate` with the run's `eval` settings (workers, step limit, bootstrap, seed)."""
+    return evaluate(
+        factory,
+        episodes,
+        worlds,
+        int(cfg.eval.workers),
+        out,
+        stop=stop,
+        max_steps=int(cfg.eval.max_steps),
+        bootstrap=int(cfg.eval.bootstrap),
+        seed=int(_plain(cfg, "eval.seed", 0)),
+        meta=meta,
+    )
 
 
 def agent_factory(
@@ -134,18 +155,7 @@ def evaluate_run(
         "value_fn": getattr(factory, "value_fn", None),
         "detector": factory.detector,
     }
-    metrics = evaluate(
-        factory,
-        episodes,
-        worlds,
-        int(cfg.eval.workers),
-        run_dir,
-        stop=stop,
-        max_steps=int(cfg.eval.max_steps),
-        bootstrap=int(cfg.eval.bootstrap),
-        seed=int(_plain(cfg, "eval.seed", 0)),
-        meta=meta,
-    )
+    metrics = evaluate_with(cfg, factory, episodes, worlds, run_dir, stop, meta)
     n_pics = int(_plain(cfg, "eval.pictures", 0) or 0)
     if n_pics > 0:
         from vlv.nav.viz import save_episode_pictures
