@@ -70,3 +70,18 @@ def test_cli_rejects_bad_arguments(tmp_path) -> None:
         cli_main([f"run_dir={tmp_path}"])
     with pytest.raises(FileNotFoundError, match="unknown nav config"):
         cli_main(["nav=nope", "eval.episodes=1"])
+
+
+def test_agent_seed_follows_the_run_seed_and_episodes_do_not(cfg) -> None:
+    """Seed 0 keeps eval.seed; other run seeds change the agent's own random choices only."""
+    from vlv.evaluate.stage import AGENT_SEED_STRIDE, agent_factory, split_episodes
+
+    seeds = {}
+    for s in (0, 2):
+        c = OmegaConf.merge(cfg, {"seed": s})
+        seeds[s] = agent_factory(c, None, None, None).seed
+    assert seeds[0] == int(cfg.eval.seed)
+    assert seeds[2] == int(cfg.eval.seed) + 2 * AGENT_SEED_STRIDE
+    a, _ = split_episodes(cfg, "test", 3, int(cfg.eval.seed))
+    b, _ = split_episodes(OmegaConf.merge(cfg, {"seed": 2}), "test", 3, int(cfg.eval.seed))
+    assert a == b

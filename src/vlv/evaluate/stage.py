@@ -1,7 +1,8 @@
 """The pipeline's calibrate and evaluate stages (called by `vlv.pipeline.stages`).
 
 Episodes are sampled with `eval.seed` (not the run seed), so every method and every seed of a
-table is evaluated on the same episodes; calibration uses `eval.calib_episodes` E_train episodes.
+table is evaluated on the same episodes; the agents' own random choices also follow the run seed.
+Calibration uses `eval.calib_episodes` E_train episodes.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from vlv.sim.classes import class_index
 
 log = logging.getLogger("vlv.evaluate")
 STOP_FILE = "stop.json"
+AGENT_SEED_STRIDE = 1000  # agent seed = eval.seed + stride * run seed (seed 0 keeps eval.seed)
 
 
 def _plain(cfg: DictConfig, key: str, default: Any = None) -> Any:
@@ -90,7 +92,10 @@ def agent_factory(
     if val not in ("learned", "oracle"):
         raise ValueError(f"eval.value_fn must be 'learned' or 'oracle', got {val!r}")
     detector = "true" if det == "true" else (str(detector_dir) if detector_dir is not None else None)
-    tau, seed = float(cfg.eval.tau), int(_plain(cfg, "eval.seed", 0))
+    tau = float(cfg.eval.tau)
+    # the episodes come from eval.seed alone (paired across runs); the agent's own random choices
+    # (goal sampling, PPO actions) also follow the run seed, so seeds differ for every method
+    seed = int(_plain(cfg, "eval.seed", 0)) + AGENT_SEED_STRIDE * int(_plain(cfg, "seed", 0))
     model = str(_plain(cfg, "model.name", "none"))
     if model in ("bc", "ppo"):
         if learner_dir is None:
