@@ -19,7 +19,8 @@ def test_model_config_builds_its_learner(name):
     with initialize_config_dir(config_dir=CONF, version_base="1.3"):
         cfg = compose("train", overrides=[f"model={name}", "scale=tiny"])
     m = cfg.model
-    assert m.name == name and m.batch_size == cfg.scale.learner.batch and m.steps == cfg.scale.learner.steps
+    budget = cfg.scale.bc if name == "bc" else cfg.scale.learner  # BC batches are whole sequences
+    assert m.name == name and m.batch_size == budget.batch and m.steps == budget.steps
     for key in ("arch", "lr", "views"):
         assert key in m
     learner = build_learner(OmegaConf.to_container(m, resolve=True), image_size=16)

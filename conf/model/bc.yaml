@@ -4,8 +4,8 @@ arch: small               # CNN trunk per frame (small | paper), pooled, + class
 width: 16
 views: 1
 lr: 1.0e-3
-batch_size: ${scale.learner.batch}
-steps: ${scale.learner.steps}
+batch_size: ${scale.bc.batch}    # sequences of bc_horizon (+1) frames
+steps: ${scale.bc.steps}
 bc_horizon: 20            # frames before each detection onset used as one demonstration
 hidden: 128               # GRU width
 with_stop: true           # label the detection frame itself with STOP

@@ -72,6 +72,8 @@ RULES: list[tuple[str, Callable[[Any], bool], str]] = [
     ("scale.detector.steps", _positive_int, "a positive integer"),
     ("scale.learner.steps", _positive_int, "a positive integer"),
     ("scale.learner.batch", _positive_int, "a positive integer"),
+    ("scale.bc.steps", _positive_int, "a positive integer"),
+    ("scale.bc.batch", _positive_int, "a positive integer"),
     ("scale.test_episodes", _positive_int, "a positive integer"),
     ("scale.calib_episodes", _positive_int, "a positive integer"),
     ("scale.max_steps", _positive_int, "a positive integer"),
