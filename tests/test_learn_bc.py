@@ -74,3 +74,40 @@ def test_bc_trains_and_rollouts_reach_the_goal(tmp_path):
         policy.act({"rgb": chain.image(0).transpose(1, 2, 0)})
     with pytest.raises(FileNotFoundError):
         load_bc_policy(tmp_path / "missing.ckpt")
+
+
+def test_policy_for_evaluation_never_stops_and_samples_reproducibly(tmp_path) -> None:
+    """moves_only masks STOP even when it is the most likely action; sampling repeats per episode."""
+    from vlv.sim.classes import STOP
+
+    torch.manual_seed(0)
+    learner = BCLearner(width=8, hidden=16, image_size=32)
+    with torch.no_grad():  # make STOP the argmax whatever the frame
+        learner.net.out.bias[:] = torch.tensor([0.0, 0.0, 0.0, 50.0])
+    ckpt = tmp_path / "bc.ckpt"
+    torch.save({"vlv_learner": "bc", "hyper_parameters": dict(learner.hparams),
+                "state_dict": learner.state_dict()}, ckpt)
+    rng = np.random.default_rng(0)
+    frames = [rng.integers(0, 255, (32, 32, 3), dtype=np.uint8) for _ in range(12)]
+    free = load_bc_policy(ckpt)
+    free.reset({"goal": 1})
+    assert free.act({"rgb": frames[0]}) == STOP
+    greedy = load_bc_policy(ckpt, moves_only=True)
+    greedy.reset({"goal": 1})
+    assert all(greedy.act({"rgb": f}) != STOP for f in frames)
+
+    class Ep:  # what the evaluation passes: an episode with a start pose, house and target
+        start, house_seed, target = (1.0, 2.0, 0.0), 7, 1
+
+    def rollout(seed: int) -> list[int]:
+        p = load_bc_policy(ckpt, sample=True, moves_only=True, seed=seed)
+        p.reset(Ep())
+        return [p.act({"rgb": f}) for f in frames]
+
+    with torch.no_grad():
+        learner.net.out.bias[:] = torch.tensor([0.0, 0.0, 0.0, 0.0])
+    torch.save({"vlv_learner": "bc", "hyper_parameters": dict(learner.hparams),
+                "state_dict": learner.state_dict()}, ckpt)
+    a = rollout(3)
+    assert a == rollout(3) and STOP not in a
+    assert any(rollout(s) != a for s in (4, 5, 6))

@@ -10,6 +10,7 @@ split: test
 classes: [bed, chair, couch, dining_table, toilet]   # target classes evaluated (a subset drops the others' episodes)
 bootstrap: 1000            # resamples for the 90% intervals
 seed: 0                    # bootstrap and agent seeds
+step_policy: sample       # how step-level policies (BC) act: sample (their action distribution) | greedy
 value_fn: learned          # learned (the learner stage) | oracle (the perfect value function, vlv.nav.oracle_values)
 detector: learned          # learned (the detector stage) | true (detections from the true segmentation)
 pictures: 2                # episodes re-run and drawn into <run>/pictures/ (trajectory, best node's panorama)

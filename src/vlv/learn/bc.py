@@ -144,13 +144,20 @@ class BCPolicy:
     """The BC agent: `reset(episode)`, then `act(obs)` per step with obs = {rgb (S,S,3) uint8, goal int}.
 
     Actions are greedy (argmax) unless `sample=True`. Returns FORWARD/LEFT/RIGHT, or STOP when the
-    net was trained with a stop label and predicts it.
+    net was trained with a stop label and predicts it, unless `moves_only`: then the STOP logit is
+    masked and the policy's best movement is taken. Evaluation uses `moves_only`, as the method's own
+    stop is never used there (the oracle or the detector criterion stops), and a STOP that ends
+    nothing would leave a greedy policy looking at the same frame, predicting STOP again.
     """
 
-    def __init__(self, learner: BCLearner, sample: bool = False, seed: int = 0) -> None:
+    def __init__(
+        self, learner: BCLearner, sample: bool = False, seed: int = 0, moves_only: bool = False
+    ) -> None:
         self.learner = learner.eval()
         self.sample = sample
-        self.rng = torch.Generator().manual_seed(seed)
+        self.moves_only = moves_only
+        self.seed = int(seed)
+        self.rng = torch.Generator().manual_seed(self.seed)
         self.h: torch.Tensor | None = None
         self.goal: int | None = None
 
@@ -163,6 +170,10 @@ class BCPolicy:
         elif episode is not None:   # vlv.sim.episodes.Episode: `target` is the class index
             goal = getattr(episode, "target", getattr(episode, "goal", None))
         self.goal = int(goal) if isinstance(goal, int | np.integer) else None
+        if episode is not None and not isinstance(episode, Mapping):  # sampling reproducible per episode
+            from vlv.nav.agents import episode_seed
+
+            self.rng.manual_seed(episode_seed(episode, self.seed))
 
     @torch.no_grad()
     def act(self, obs: Mapping[str, Any]) -> int:
@@ -177,13 +188,17 @@ class BCPolicy:
             rgb = cv2.resize(rgb, (size, size), interpolation=cv2.INTER_AREA)
         x = torch.from_numpy(np.ascontiguousarray(rgb)).permute(2, 0, 1)[None, None]  # (1, 1, 3, S, S)
         logits, self.h = self.learner.net(x, torch.tensor([int(goal)]), self.h)
-        logits = logits[0, -1]
+        logits = logits[0, -1]                                                  # (A,)
+        if self.moves_only:
+            logits = logits[:NUM_MOVE_ACTIONS]
         if self.sample:
             return int(torch.multinomial(logits.softmax(-1), 1, generator=self.rng))
         return int(logits.argmax())
 
 
-def load_bc_policy(path: str | Path, sample: bool = False) -> BCPolicy:
+def load_bc_policy(
+    path: str | Path, sample: bool = False, moves_only: bool = False, seed: int = 0
+) -> BCPolicy:
     """A BCPolicy from a checkpoint written by `fit_learner` for a BCLearner (`bc.ckpt`)."""
     path = Path(path)
     if path.is_dir():
@@ -197,4 +212,4 @@ def load_bc_policy(path: str | Path, sample: bool = False) -> BCPolicy:
     hp["pretrained_path"] = None
     learner = BCLearner(**hp)
     learner.load_state_dict(ckpt["state_dict"])
-    return BCPolicy(learner, sample=sample)
+    return BCPolicy(learner, sample=sample, seed=seed, moves_only=moves_only)

@@ -61,8 +61,9 @@ class AgentFactory:
 class StepPolicyFactory:
     """Builds a step-level policy (behaviour cloning) with the stop criterion checked at every step.
 
-    `kind` "bc": `vlv.learn.bc.load_bc_policy(path)`. Without `thresholds` (Oracle Stop only) the
-    policy runs alone; with them it is wrapped in `StepStopAgent` (its own STOP replaced, S1).
+    `kind` "bc": `vlv.learn.bc.load_bc_policy(path)`, with its own STOP masked (it never ends an
+    episode here), greedy or, with `sample`, sampling its action distribution. Without `thresholds`
+    (Oracle Stop only) the policy runs alone; with them it is wrapped in `StepStopAgent` (S1).
     """
 
     path: str
@@ -70,13 +71,15 @@ class StepPolicyFactory:
     detector: str | None = None
     thresholds: dict[str, float] | float | None = None
     tau: float = 0.75
+    sample: bool = False
+    seed: int = 0
 
     def __call__(self) -> Any:
         if self.kind != "bc":
             raise ValueError(f"StepPolicyFactory: unknown policy kind {self.kind!r}; expected 'bc'")
         from vlv.learn.bc import load_bc_policy
 
-        policy = load_bc_policy(self.path)
+        policy = load_bc_policy(self.path, sample=self.sample, moves_only=True, seed=self.seed)
         detector = load_detector_spec(self.detector)
         if self.thresholds is None or detector is None:
             return policy
