@@ -47,15 +47,16 @@ def _last_ckpts(root: Path) -> list[Path]:
 
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT])
 def test_killed_training_resumes_from_last_ckpt(tmp_path: Path, sig: signal.Signals):
-    steps = 150
+    steps = 600  # several seconds at tiny even on an idle machine: the kill lands mid-training
     args = ["+experiment=strong_sup", f"model.steps={steps}", "model.ckpt_every=10", "model.num_workers=0",
             "stages=[learner]"]
     proc = _vlv_train(tmp_path, *args, wait=False)
     deadline = time.time() + 300
     while not _last_ckpts(tmp_path) and time.time() < deadline and proc.poll() is None:
-        time.sleep(0.2)
+        time.sleep(0.05)
     assert _last_ckpts(tmp_path), "training never wrote last.ckpt"
-    time.sleep(1.0)
+    time.sleep(0.2)
+    assert proc.poll() is None, "training finished before it could be interrupted"
     os.killpg(proc.pid, sig)
     proc.wait(timeout=60)
     [last] = _last_ckpts(tmp_path)
