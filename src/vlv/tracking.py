@@ -35,7 +35,10 @@ def make_loggers(cfg: DictConfig, run_dir: Path, stage: str) -> list[Any]:
                 job_type=stage,
                 tags=[*list(wcfg.get("tags", [])), f"ablation:{ablation}", f"scale:{cfg.scale.name}"],
                 save_dir=str(run_dir),
-                offline=wcfg.get("mode", "offline") == "offline",
+                # the mode goes straight to wandb.init: Lightning's `offline=True` sets the legacy
+                # WANDB_MODE=dryrun, which after an earlier wandb.init in the same sweep process
+                # asked for a login (no API key) instead of running offline
+                mode=wcfg.get("mode", "offline"),
                 config=OmegaConf.to_container(cfg, resolve=True),
             )
         )
