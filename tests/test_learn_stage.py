@@ -72,3 +72,25 @@ def test_stage_needs_labels_for_q_learning(store_and_labels, tmp_path):
     cfg = OmegaConf.create({"model": {"name": "dqn", "width": 4, "steps": 1, "batch_size": 2}})
     with pytest.raises(ValueError, match="pseudo-labels"):
         train_value_learner(cfg, store, None, tmp_path)
+
+
+def test_ctrl_c_is_deferred_to_the_training_loop() -> None:
+    """The first SIGINT only sets a flag (raised at the next batch end); a second one interrupts at once."""
+    import os
+    import signal
+
+    from vlv.learn.fit import InterruptAtBatchEnd
+
+    before = signal.getsignal(signal.SIGINT)
+    stopper = InterruptAtBatchEnd()
+    stopper.install()
+    try:
+        os.kill(os.getpid(), signal.SIGINT)
+        assert stopper.requested
+        with pytest.raises(KeyboardInterrupt):
+            stopper.on_train_batch_end(None)
+        with pytest.raises(KeyboardInterrupt):
+            os.kill(os.getpid(), signal.SIGINT)
+    finally:
+        stopper.restore()
+    assert signal.getsignal(signal.SIGINT) is before

@@ -12,13 +12,15 @@ The final weights go to `<out_dir>/value.ckpt` (or `bc.ckpt`), written atomicall
 from __future__ import annotations
 
 import os
+import signal
+import threading
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import lightning.pytorch as pl
 import torch
-from lightning.pytorch.callbacks import ModelCheckpoint
+from lightning.pytorch.callbacks import Callback, ModelCheckpoint
 
 from vlv.learn.dqn import DQNLearner
 from vlv.learn.policy_eval import MCLearner, TD0Learner
@@ -78,7 +80,8 @@ def fit_learner(
         logger = pl.loggers.CSVLogger(str(out_dir), name="learner_logs", version="")
     saver = ModelCheckpoint(dirpath=str(ckpt_dir), save_last=True, save_top_k=0,
                             every_n_train_steps=max(1, int(ckpt_every)))
-    trainer = pl.Trainer(max_steps=int(steps), max_epochs=-1, logger=logger, callbacks=[saver],
+    interrupt = InterruptAtBatchEnd()
+    trainer = pl.Trainer(max_steps=int(steps), max_epochs=-1, logger=logger, callbacks=[saver, interrupt],
                          enable_model_summary=False, default_root_dir=str(out_dir), **targs)
     # 2 shared cores and loader workers: more than one intra-op thread thrashes (VLV_TORCH_THREADS overrides)
     threads = torch.get_num_threads()
@@ -88,15 +91,49 @@ def fit_learner(
         step = int(torch.load(last, map_location="cpu", weights_only=False).get("global_step", 0))
         for loader in _loaders(train_dataloaders):
             loader.reseed(step)
+    interrupt.install()
     try:
         trainer.fit(learner, train_dataloaders=train_dataloaders, ckpt_path=resume_from)
     finally:
+        interrupt.restore()
         torch.set_num_threads(threads)
     name = "bc.ckpt" if getattr(learner, "learner_name", "") == "bc" else "value.ckpt"
     tmp = out_dir / f".{name}.tmp"
     trainer.save_checkpoint(str(tmp))
     os.replace(tmp, out_dir / name)
     return out_dir / name
+
+
+class InterruptAtBatchEnd(Callback):
+    """Ctrl+C (SIGINT) stops training at the next batch end, through Lightning's graceful shutdown.
+
+    Python raises KeyboardInterrupt wherever the main thread happens to be, and inside a library's
+    cleanup code (a `__del__`, a loader's shutdown) it can be swallowed and training goes on to the end.
+    Here the signal only sets a flag; the interrupt is raised from the training loop itself. A second
+    Ctrl+C interrupts at once, as usual.
+    """
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._previous: Any = None
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+
+    def install(self) -> None:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._handle)
+
+    def restore(self) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+            self._previous = None
+
+    def on_train_batch_end(self, trainer: pl.Trainer, *args: Any, **kwargs: Any) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
 
 
 def _loaders(train_dataloaders: Any) -> list[Any]:
