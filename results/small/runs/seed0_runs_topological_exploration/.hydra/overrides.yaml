@@ -1,0 +1,1 @@
+- +experiment=topological_exploration

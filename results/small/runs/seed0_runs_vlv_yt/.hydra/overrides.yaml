@@ -1,0 +1,2 @@
+- +experiment=vlv_yt
+- scale.walkthrough.seconds=180
