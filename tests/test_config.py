@@ -69,6 +69,7 @@ def test_ablation_base_uses_the_papers_weights():
         ("sim.renderer=vulkan", "sim.renderer"),
         ("eval.classes=[bed,sofa]", "eval.classes"),
         ("model.gamma=2", "model.gamma"),
+        ("eval.step_policy=argmax", "eval.step_policy"),
     ],
 )
 def test_bad_values_name_the_key(override: str, key: str):

@@ -10,7 +10,7 @@ from tests.conftest import compose_cfg
 from vlv.data.build import KEYS, build_dataset, dataset_config
 from vlv.data.store import FrameStore
 from vlv.data.videofile import write_pattern_video
-from vlv.data.walkthrough import room_order
+from vlv.data.videographer import room_order
 from vlv.sim.splits import make_split, split_seeds
 
 

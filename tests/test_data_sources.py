@@ -17,7 +17,8 @@ from vlv.data.ingest import ingest_videos
 from vlv.data.interaction import episode_lengths, generate_interaction
 from vlv.data.planner import run_tour
 from vlv.data.tours import generate_syn
-from vlv.data.walkthrough import generate_walkthrough, room_order
+from vlv.data.videographer import room_order
+from vlv.data.walkthrough import generate_walkthrough
 from vlv.sim.agent import Pose
 from vlv.sim.classes import FORWARD, NUM_CLASSES
 from vlv.sim.fixtures import two_room_house

@@ -70,6 +70,8 @@ def test_cli_rejects_bad_arguments(tmp_path) -> None:
         cli_main([f"run_dir={tmp_path}"])
     with pytest.raises(FileNotFoundError, match="unknown nav config"):
         cli_main(["nav=nope", "eval.episodes=1"])
+    with pytest.raises(ValueError, match=r"eval\.step_policy"):  # vlv.config's typed checks, as in vlv.train
+        cli_main(["eval.step_policy=argmax", "eval.episodes=1"])
 
 
 def test_agent_seed_follows_the_run_seed_and_episodes_do_not(cfg) -> None:

@@ -85,8 +85,12 @@ def test_policy_for_evaluation_never_stops_and_samples_reproducibly(tmp_path) ->
     with torch.no_grad():  # make STOP the argmax whatever the frame
         learner.net.out.bias[:] = torch.tensor([0.0, 0.0, 0.0, 50.0])
     ckpt = tmp_path / "bc.ckpt"
-    torch.save({"vlv_learner": "bc", "hyper_parameters": dict(learner.hparams),
-                "state_dict": learner.state_dict()}, ckpt)
+
+    def save() -> None:
+        torch.save({"vlv_learner": "bc", "hyper_parameters": dict(learner.hparams),
+                    "state_dict": learner.state_dict()}, ckpt)
+
+    save()
     rng = np.random.default_rng(0)
     frames = [rng.integers(0, 255, (32, 32, 3), dtype=np.uint8) for _ in range(12)]
     free = load_bc_policy(ckpt)
@@ -106,8 +110,7 @@ def test_policy_for_evaluation_never_stops_and_samples_reproducibly(tmp_path) ->
 
     with torch.no_grad():
         learner.net.out.bias[:] = torch.tensor([0.0, 0.0, 0.0, 0.0])
-    torch.save({"vlv_learner": "bc", "hyper_parameters": dict(learner.hparams),
-                "state_dict": learner.state_dict()}, ckpt)
+    save()
     a = rollout(3)
     assert a == rollout(3) and STOP not in a
     assert any(rollout(s) != a for s in (4, 5, 6))

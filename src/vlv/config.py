@@ -95,6 +95,7 @@ RULES: list[tuple[str, Callable[[Any], bool], str]] = [
     ("eval.workers", _positive_int, "a positive integer"),
     ("eval.classes", _class_list, f"a list of class names from {TARGET_CLASSES}"),
     ("eval.split", _one_of("train", "test", "video"), "'train', 'test' or 'video'"),
+    ("eval.step_policy", _one_of("sample", "greedy"), "'sample' or 'greedy'"),
 ]
 
 

@@ -22,7 +22,8 @@ from vlv.data.ingest import ingest_videos
 from vlv.data.interaction import generate_interaction
 from vlv.data.store import FrameStore, config_hash
 from vlv.data.tours import generate_syn
-from vlv.data.walkthrough import Videographer, generate_walkthrough
+from vlv.data.videographer import Videographer
+from vlv.data.walkthrough import generate_walkthrough
 
 CONF_DIR = Path(__file__).resolve().parents[3] / "conf"
 KEYS: dict[str, set[str]] = {

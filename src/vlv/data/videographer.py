@@ -15,6 +15,7 @@ from vlv.sim.agent import wrap_angle
 from vlv.sim.grid import NavGrid
 from vlv.sim.house import House
 
+# Showing order: public rooms first, then private ones.
 ROOM_PRIORITY = {
     "entrance": 0,
     "living_room": 1,
@@ -178,8 +179,7 @@ def camera_track(
     """Per-frame camera states (N, 6): x, y, yaw, height, pitch, roll (radians), and the hfov."""
     n = int(round(seconds * fps))
     dt = 1.0 / fps
-    order = [i for i in room_order(house)]
-    points = [room_viewpoint(grid, house.rooms[i].rect, rng) for i in order]
+    points = [room_viewpoint(grid, house.rooms[i].rect, rng) for i in room_order(house)]
     stops = [p for p in points if p is not None]
     if not stops:
         stops = [grid.sample_navigable(rng)]

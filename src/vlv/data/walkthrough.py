@@ -30,12 +30,13 @@ import numpy as np
 from vlv.data.fileio import atomic_write, config_hash, file_sha256
 from vlv.data.parallel import load_houses, run_jobs
 from vlv.data.videofile import Mp4Writer
-from vlv.data.videographer import Videographer, camera_track, room_order  # noqa: F401 (re-exported)
+from vlv.data.videographer import Videographer, camera_track
 from vlv.sim.agent import Pose
 from vlv.sim.house import House
 
 VERSION = 1
-# Showing order: public rooms first, then private ones.
+
+
 @dataclass(frozen=True)
 class _Task:
     out_dir: str

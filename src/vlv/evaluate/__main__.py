@@ -76,12 +76,14 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     if any(a in ("-h", "--help") for a in argv):
         print(__doc__)
         return {}
+    from vlv.config import validate
     from vlv.evaluate.stage import STOP_FILE, agent_factory, evaluate_with, house_worlds, split_episodes
     from vlv.nav.stopping import DEFAULT_D, load_thresholds
     from vlv.sim.episodes import load_episodes
 
     args, dotted = parse_args(argv)
     cfg, artifacts = load_config(args, dotted)
+    validate(cfg)  # the same typed value checks as vlv.train, before anything is loaded
     learner = artifacts.get("learner")
     detector = args.get("detector", artifacts.get("detector"))
     factory = agent_factory(

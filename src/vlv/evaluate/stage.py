@@ -101,10 +101,7 @@ def agent_factory(
         if learner_dir is None:
             raise ValueError(f"model={model} needs its learner stage (no learner directory given)")
         if model == "bc":
-            mode = str(_plain(cfg, "eval.step_policy", "sample")).lower()
-            if mode not in ("sample", "greedy"):
-                raise ValueError(f"eval.step_policy must be 'sample' or 'greedy', got {mode!r}")
-            sample = mode == "sample"
+            sample = str(_plain(cfg, "eval.step_policy", "sample")) == "sample"  # checked by vlv.config
             return StepPolicyFactory(str(learner_dir), "bc", detector, thresholds, tau, sample, seed)
         from vlv.rl.agent import PPOAgentFactory
 
