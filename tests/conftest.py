@@ -29,6 +29,14 @@ def one_torch_thread():
     torch.set_num_threads(n)
 
 
+@pytest.fixture(scope="session")
+def houses():
+    """Fifty generated houses (seeds 0..49), shared by the house-generator test modules."""
+    from vlv.sim.generate import generate_house
+
+    return [generate_house(s) for s in range(50)]
+
+
 def compose_cfg(overrides: list[str], config_name: str = "train") -> DictConfig:
     """The composed (unresolved) config for the given command-line overrides."""
     with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
