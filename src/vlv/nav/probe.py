@@ -1,0 +1,166 @@
+"""Direction probe: does a value function point the way to the target?
+
+The high-level policy picks, among a node's 12 views, the direction whose f(I, c) is highest. This
+probe measures that choice apart from the rest of the policy (mapping, spatial consistency, the
+low level). At random navigable poses of a split, 1.5-8 m from the nearest instance of a random
+target class, it renders the 12 views, scores them with the value function as the agent does
+(`vlv.nav.agents.value_batch`, so 4-view networks get their front/left/back/right stacks), and
+compares the best-scored view with the true best direction: the one whose point `probe_m` ahead
+has the smallest geodesic distance to the class.
+
+    python -m vlv.nav.probe base=.cache/vlv/learner/KEY true_rewards=.cache/vlv/learner/KEY2 oracle=oracle
+
+prints, per value function, the fraction of poses whose best view lies within 30 and 60 degrees of
+the true best direction (chance: 3/12 and 5/12), the mean angular error and the mean contrast
+(best view's value minus the median of the 12), as JSON lines.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from vlv.nav.agents import value_batch
+from vlv.sim.agent import Pose
+from vlv.sim.classes import NUM_CLASSES
+
+NUM_DIRS = 12  # the node scan: 12 views 30 degrees apart, view k at yaw 2 pi k / 12
+CHANCE = {"within_30": 3 / NUM_DIRS, "within_60": 5 / NUM_DIRS, "mean_error_deg": 90.0}
+
+
+@dataclass(frozen=True)
+class ProbePose:
+    """One probe: world index, position, target class and the true best of the 12 directions."""
+
+    world: int
+    x: float
+    y: float
+    c: int
+    best: int
+
+
+def _yaws() -> list[float]:
+    return [2 * math.pi * k / NUM_DIRS for k in range(NUM_DIRS)]
+
+
+def best_direction(world: Any, x: float, y: float, c: int, probe_m: float = 1.0) -> int:
+    """The direction k (of 12) whose point `probe_m` ahead is geodesically nearest to class c.
+
+    Points off the navigable grid count as infinitely far; -1 when every direction is blocked."""
+    field = world.grid.class_distance(c)
+    ds = []
+    for a in _yaws():
+        px, py = x + probe_m * math.cos(a), y + probe_m * math.sin(a)
+        ds.append(world.grid.sample_field(field, px, py) if world.grid.is_navigable(px, py) else math.inf)
+    return int(np.argmin(ds)) if np.isfinite(ds).any() else -1
+
+
+def probe_poses(
+    worlds: Sequence[Any], per_world: int, seed: int, d_range: tuple[float, float] = (1.5, 8.0),
+    probe_m: float = 1.0, tries: int = 50,
+) -> list[ProbePose]:
+    """Up to `per_world` probes per world, each at a navigable point d_range metres from its class."""
+    if per_world < 1:
+        raise ValueError(f"per_world must be >= 1, got {per_world}")
+    lo, hi = d_range
+    if not 0.0 <= lo < hi:
+        raise ValueError(f"d_range must be (lo, hi) with 0 <= lo < hi, got {d_range}")
+    rng = np.random.default_rng(seed)
+    out = []
+    for w, world in enumerate(worlds):
+        for _ in range(per_world):
+            c = int(rng.integers(NUM_CLASSES))
+            field = world.grid.class_distance(c)
+            for _ in range(tries):
+                x, y = world.grid.sample_navigable(rng)
+                if lo < world.grid.sample_field(field, x, y) < hi:
+                    best = best_direction(world, x, y, c, probe_m)
+                    if best >= 0:
+                        out.append(ProbePose(w, float(x), float(y), c, best))
+                    break
+    return out
+
+
+def direction_probe(
+    value_fn: Any, worlds: Sequence[Any], poses: Sequence[ProbePose], progress: bool = True
+) -> dict[str, float]:
+    """Score `value_fn` on the probes: within_30 / within_60 (fractions), mean_error_deg, contrast, n."""
+    if not poses:
+        raise ValueError("direction_probe: no probe poses (no class within range in these worlds?)")
+    errors, contrast = [], []
+    for p in tqdm(poses, desc="direction probe", disable=not progress, leave=False):
+        world = worlds[p.world]
+        if hasattr(value_fn, "bind"):
+            value_fn.bind(world)
+        yaws = _yaws()
+        rgbs = np.stack([world.observe(Pose(p.x, p.y, a)).rgb for a in yaws])
+        values = value_batch(value_fn, rgbs, p.c, np.array([[p.x, p.y, a] for a in yaws]))
+        k = int(np.argmax(values))
+        d = abs(k - p.best) % NUM_DIRS
+        errors.append(min(d, NUM_DIRS - d))
+        contrast.append(float(values.max() - np.median(values)))
+    e = np.asarray(errors)
+    step = 360.0 / NUM_DIRS
+    return {
+        "n": int(len(e)),
+        "within_30": float(np.mean(e <= 30.0 / step)),
+        "within_60": float(np.mean(e <= 60.0 / step)),
+        "mean_error_deg": float(step * e.mean()),
+        "contrast": float(np.mean(contrast)),
+    }
+
+
+def _load(spec: str) -> Any:
+    if spec == "oracle":
+        from vlv.nav.oracle_values import OracleValueFunction
+
+        return OracleValueFunction()
+    from vlv.learn.value_fn import load_value_function
+
+    return load_value_function(spec)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m vlv.nav.probe", description=__doc__.split("\n\n")[0])
+    ap.add_argument("value_fns", nargs="+", metavar="NAME=CHECKPOINT",
+                    help="value functions to probe: a learner folder or value.ckpt, or 'oracle'")
+    ap.add_argument("--split", default="train", help="house split (default: train, as Table S6)")
+    ap.add_argument("--houses", type=int, default=15, help="first N houses of the split")
+    ap.add_argument("--per-house", type=int, default=12, help="probe poses per house")
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--world-seed", type=int, default=0)
+    ap.add_argument("--img-size", type=int, default=64)
+    args = ap.parse_args(argv)
+    specs = []
+    for item in args.value_fns:
+        name, sep, path = item.partition("=")
+        if not sep or not name or not path:
+            ap.error(f"{item!r} is not NAME=CHECKPOINT")
+        specs.append((name, path))
+    value_fns = [(name, _load(path)) for name, path in specs]  # fail on a bad path before rendering
+
+    from vlv.sim.splits import make_split
+    from vlv.sim.world import World
+
+    worlds = [World(h, args.img_size) for h in make_split(args.world_seed, args.split, args.houses)]
+    try:
+        poses = probe_poses(worlds, args.per_house, args.seed)
+        print(json.dumps({"name": "chance", **CHANCE}))
+        for name, vf in value_fns:
+            print(json.dumps({"name": name, **direction_probe(vf, worlds, poses)}), flush=True)
+    finally:
+        for w in worlds:
+            w.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

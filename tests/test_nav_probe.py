@@ -1,0 +1,79 @@
+"""The direction probe against known answers: the perfect value function, a constant and its inverse."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from vlv.nav.oracle_values import OracleValueFunction
+from vlv.nav.probe import best_direction, direction_probe, main, probe_poses
+from vlv.sim.fixtures import two_room_house
+from vlv.sim.world import World
+
+TOILET = 4
+
+
+@pytest.fixture(scope="module")
+def worlds():
+    with World(two_room_house(), img_size=32) as w:
+        yield [w]
+
+
+class Constant:
+    """Every view scores the same: argmax picks view 0 (east)."""
+
+    def values(self, images: torch.Tensor, classes: torch.Tensor) -> torch.Tensor:
+        return torch.zeros(len(images))
+
+
+class Negated(OracleValueFunction):
+    """The oracle turned upside down: it points away from the target."""
+
+    def values(self, images, classes, poses=None):
+        return -super().values(images, classes, poses)
+
+
+def test_best_direction_points_at_the_toilet(worlds) -> None:
+    # (6.0, 0.4): the toilet's west edge is 1.5 m due east (yaw 0 = direction 0)
+    assert best_direction(worlds[0], 6.0, 0.4, TOILET) == 0
+
+
+def test_probe_known_answers(worlds) -> None:
+    poses = probe_poses(worlds, per_world=16, seed=3)
+    assert len(poses) >= 12 and all(0 <= p.best < 12 for p in poses)
+    assert probe_poses(worlds, per_world=16, seed=3) == poses  # seeded
+    oracle = direction_probe(OracleValueFunction(gamma=0.99), worlds, poses, progress=False)
+    assert oracle["n"] == len(poses)
+    assert oracle["within_60"] >= 0.9 and oracle["mean_error_deg"] <= 30.0, oracle
+    assert oracle["contrast"] > 0.0
+    # a constant always picks view 0, so its errors are the true directions' distances from view 0
+    const = direction_probe(Constant(), worlds, poses, progress=False)
+    err = np.array([min(p.best, 12 - p.best) for p in poses])
+    assert const["within_30"] == pytest.approx(np.mean(err <= 1))
+    assert const["mean_error_deg"] == pytest.approx(30.0 * err.mean())
+    assert const["contrast"] == 0.0
+    away = direction_probe(Negated(gamma=0.99), worlds, poses, progress=False)
+    assert away["mean_error_deg"] >= 120.0 and away["within_30"] < oracle["within_30"], away
+
+
+def test_probe_errors(worlds, capsys) -> None:
+    with pytest.raises(ValueError, match="per_world"):
+        probe_poses(worlds, per_world=0, seed=0)
+    with pytest.raises(ValueError, match="no probe poses"):
+        direction_probe(Constant(), worlds, [], progress=False)
+    with pytest.raises(FileNotFoundError, match="checkpoint not found"):
+        main(["base=/nonexistent/learner"])
+    with pytest.raises(SystemExit):
+        main(["no_equals_sign"])
+    assert "NAME=CHECKPOINT" in capsys.readouterr().err
+
+
+def test_cli_prints_one_json_line_per_value_function(capsys) -> None:
+    assert main(["oracle=oracle", "--houses", "1", "--per-house", "4", "--img-size", "32"]) == 0
+    lines = [json.loads(s) for s in capsys.readouterr().out.strip().splitlines()]
+    assert [d["name"] for d in lines] == ["chance", "oracle"]
+    assert lines[0]["within_30"] == pytest.approx(0.25)
+    assert lines[1]["n"] >= 1 and lines[1]["within_60"] >= 0.75
