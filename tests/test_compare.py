@@ -39,7 +39,7 @@ def _write_run(root: Path, name: str, experiment: str, seed: int, spls: list[flo
         "experiment_name": experiment,
         "seed": seed,
         "ablation": {"name": ablation},
-        "table": {"row": experiment.upper(), "active_frames": "40K"},
+        "table": {"row": experiment.upper(), "paper_frames": "40K (E_train)"},
         "stages": ["evaluate"],
     }
     (run / ".hydra" / "config.yaml").write_text(yaml.safe_dump(cfg))
@@ -69,6 +69,7 @@ def test_tables_match_metrics(tmp_path: Path):
     assert rows["Ours (VLV), V_yt"]["PS-SPL"].startswith(f"{pooled.mean() / 2:.3f}")
     assert rows["Topological Exploration"]["OS-SPL"].startswith("0.150")
     assert rows["Detection Seeker"]["OS-SPL"] == "missing"  # absent rows are shown, never invented
+    assert rows["Ours (VLV), V_yt"]["Paper's # Active Frames"] == "40K (E_train)"  # from the config
 
     with paths["table_s6__ablations__e_train__oracle_stop"].open() as f:
         abl = {r["Ablation"]: r for r in csv.DictReader(f)}

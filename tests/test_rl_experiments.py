@@ -49,7 +49,7 @@ def test_rl_rows_have_the_papers_budgets_and_houses(name):
         sensors,
         rgb,
     )
-    assert m.allow_stop is False and cfg.table.active_frames.startswith(f"{frames // 10**6 or 100}")
+    assert m.allow_stop is False and cfg.table.paper_frames.startswith(f"{frames // 10**6 or 100}")
     assert len(stage_house_seeds(cfg)) == sum({"train": 15, "video": 85}[s] for s in splits)
     small = compose_cfg([f"+experiment={name}", "scale=small", "paths.output_dir=/tmp/x"])
     if name == "rl_rgbd_resnet_sparse_100k":

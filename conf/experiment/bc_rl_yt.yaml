@@ -21,4 +21,4 @@ model:
   reward: dense
   env_splits: [train]
   budget: {tiny: 64, small: 50000, paper: 12000000}
-table: {row: "Behavior Cloning + RL, V_yt", active_frames: "12M (E_train)", reward: "Dense", other: "V_yt (pseudo-labelled)"}
+table: {row: "Behavior Cloning + RL, V_yt", paper_frames: "12M (E_train)", reward: "Dense", other: "V_yt (pseudo-labelled)"}

@@ -12,4 +12,4 @@ model:
   reward: dense
   env_splits: [train]
   budget: {tiny: 64, small: 50000, paper: 20000000}
-table: {row: "RL (RGB ResNet)", active_frames: "20M (E_train)", reward: "Dense", other: "-"}
+table: {row: "RL (RGB ResNet)", paper_frames: "20M (E_train)", reward: "Dense", other: "-"}

@@ -12,4 +12,4 @@ model:
   reward: sparse
   env_splits: [train]
   budget: {tiny: 64, small: 100000, paper: 100000}
-table: {row: "RL (RGB-D ResNet+3CNN)", active_frames: "100K (E_train)", reward: "Sparse", other: "-"}
+table: {row: "RL (RGB-D ResNet+3CNN)", paper_frames: "100K (E_train)", reward: "Sparse", other: "-"}

@@ -7,4 +7,4 @@ defaults:
 
 experiment_name: strong_sup
 stages: [data, detector, learner, calibrate, evaluate]
-table: {row: "Strong Supervision Values", active_frames: "-", reward: "-", other: "Labelled maps (E_video)"}
+table: {row: "Strong Supervision Values", paper_frames: "-", reward: "-", other: "Labelled maps (E_video)"}

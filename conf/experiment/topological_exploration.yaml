@@ -7,4 +7,4 @@ defaults:
 
 experiment_name: topological_exploration
 stages: [detector, calibrate, evaluate]
-table: {row: "Topological Exploration", active_frames: "-", reward: "-", other: "-"}
+table: {row: "Topological Exploration", paper_frames: "-", reward: "-", other: "-"}

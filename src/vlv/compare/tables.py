@@ -125,16 +125,19 @@ def _find(aggs: list[Agg], experiment: str, ablation: str | None = None) -> Agg 
     return None
 
 
-HEAD = ["Method", "# Active Frames", "Other", "Seeds", "OS-SPL", "OS-SR", "PS-SPL", "PS-SR"]
+HEAD = ["Method", "# Active Frames", "Paper's # Active Frames", "Other", "Seeds",
+        "OS-SPL", "OS-SR", "PS-SPL", "PS-SR"]
 
 
 def _row(label: str, agg: Agg | None) -> list[str]:
     if agg is None:
-        return [label, "", "", "missing", "missing", "missing", "missing", "missing"]
+        return [label, "", "", "", "missing", "missing", "missing", "missing", "missing"]
     s = agg.summary
     return [
         label,
-        f"{agg.active_frames:,}" if agg.active_frames else "-",
+        f"{agg.active_frames:,}" if agg.active_frames else "-",  # this run's interaction frames
+        # the paper's figure, from the experiment config (runs made before the rename call it active_frames)
+        str(agg.table.get("paper_frames", agg.table.get("active_frames", "-"))),
         str(agg.table.get("other", "-")),
         ",".join(map(str, agg.seeds)),
         s["oracle_stop"]["spl"].fmt(),
