@@ -39,7 +39,8 @@ def _write_run(root: Path, name: str, experiment: str, seed: int, spls: list[flo
         "experiment_name": experiment,
         "seed": seed,
         "ablation": {"name": ablation},
-        "table": {"row": experiment.upper(), "paper_frames": "40K (E_train)"},
+        "table": {"row": "VLV ablation (${ablation.name})" if ablation != "none" else experiment.upper(),
+                  "paper_frames": "40K (E_train)"},
         "stages": ["evaluate"],
     }
     (run / ".hydra" / "config.yaml").write_text(yaml.safe_dump(cfg))
@@ -78,6 +79,7 @@ def test_tables_match_metrics(tmp_path: Path):
 
     with paths["table_s2__oracle_stop_by_difficulty"].open() as f:
         diff = {r["Method"]: r for r in csv.DictReader(f)}
+    assert "VLV ablation (pano360)" in diff  # the saved config's interpolation resolved, named once
     assert diff["VLV_YT"]["easy SPL"].startswith(f"{np.mean([0.5, 0.7, 0.6, 0.2]):.3f}")
     html = paths["html"].read_text()
     assert "data:image/png;base64," in html and "Table 1" in html

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from omegaconf import OmegaConf
 
 
 @dataclass
@@ -43,6 +44,22 @@ def _override_value(overrides: list[str], key: str) -> str | None:
     return None
 
 
+def _table(config: dict[str, Any]) -> dict[str, Any]:
+    """The run's `table` block with interpolations such as `${ablation.name}` resolved against its config
+    (Hydra saves the config unresolved); a value that cannot be resolved is kept as written."""
+    table = config.get("table") or {}
+    if not isinstance(table, dict):
+        return {}
+    cfg = OmegaConf.create(config)
+    out = {}
+    for key, value in table.items():
+        try:
+            out[key] = OmegaConf.select(cfg, f"table.{key}", throw_on_resolution_failure=True)
+        except Exception:  # an interpolation into something the saved config lacks
+            out[key] = value
+    return out
+
+
 def load_run(metrics_path: Path) -> Run:
     """Read one run from its metrics.json and the Hydra files beside it."""
     run_dir = metrics_path.parent
@@ -67,7 +84,7 @@ def load_run(metrics_path: Path) -> Run:
         learner=metrics.get("learner") or model.get("name"),
         metrics=metrics,
         overrides=list(overrides),
-        table=config.get("table") or {},
+        table=_table(config),
         active_frames=active,
     )
 

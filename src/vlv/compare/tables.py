@@ -178,7 +178,8 @@ def breakdown_table(aggs: list[Agg], by: str, mode: str) -> tuple[list[str], lis
     rows = []
     for a in aggs:
         parts = a.by_difficulty if by == "difficulty" else a.by_class
-        row = [a.label if a.ablation in ("none", "base") else f"{a.label} ({a.ablation})"]
+        plain = a.ablation in ("none", "base") or f"({a.ablation})" in a.label
+        row = [a.label if plain else f"{a.label} ({a.ablation})"]
         for k in keys:
             cells = parts.get(k, {}).get(mode, {})
             row += [cells.get("spl", Cell()).fmt(), cells.get("success", Cell()).fmt()]
