@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from vlv.nav.oracle_values import OracleValueFunction
-from vlv.nav.probe import best_direction, direction_probe, main, probe_poses
+from vlv.nav.probe import best_direction, direction_probe, main, probe_poses, rank_correlation
 from vlv.sim.fixtures import two_room_house
 from vlv.sim.world import World
 
@@ -48,15 +48,25 @@ def test_probe_known_answers(worlds) -> None:
     oracle = direction_probe(OracleValueFunction(gamma=0.99), worlds, poses, progress=False)
     assert oracle["n"] == len(poses)
     assert oracle["within_60"] >= 0.9 and oracle["mean_error_deg"] <= 30.0, oracle
-    assert oracle["contrast"] > 0.0
+    assert oracle["contrast"] > 0.0 and oracle["distance_rank_corr"] > 0.8, oracle
     # a constant always picks view 0, so its errors are the true directions' distances from view 0
     const = direction_probe(Constant(), worlds, poses, progress=False)
     err = np.array([min(p.best, 12 - p.best) for p in poses])
     assert const["within_30"] == pytest.approx(np.mean(err <= 1))
     assert const["mean_error_deg"] == pytest.approx(30.0 * err.mean())
-    assert const["contrast"] == 0.0
+    assert const["contrast"] == 0.0 and const["distance_rank_corr"] == 0.0
     away = direction_probe(Negated(gamma=0.99), worlds, poses, progress=False)
     assert away["mean_error_deg"] >= 120.0 and away["within_30"] < oracle["within_30"], away
+    assert away["distance_rank_corr"] < -0.8
+
+
+def test_rank_correlation_known_answers() -> None:
+    assert rank_correlation([1, 2, 3, 4], [10, 20, 30, 40]) == pytest.approx(1.0)
+    assert rank_correlation([1, 2, 3, 4], [4, 3, 2, 1]) == pytest.approx(-1.0)
+    assert rank_correlation([1, 1, 1], [1, 2, 3]) == 0.0
+    # ties take their average rank: ranks (0.5, 0.5, 2) against (0, 1, 2)
+    r = np.corrcoef([0.5, 0.5, 2.0], [0.0, 1.0, 2.0])[0, 1]
+    assert rank_correlation([5, 5, 9], [1, 2, 3]) == pytest.approx(r)
 
 
 def test_probe_errors(worlds, capsys) -> None:

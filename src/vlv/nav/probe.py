@@ -11,8 +11,10 @@ has the smallest geodesic distance to the class.
     python -m vlv.nav.probe base=.cache/vlv/learner/KEY true_rewards=.cache/vlv/learner/KEY2 oracle=oracle
 
 prints, per value function, the fraction of poses whose best view lies within 30 and 60 degrees of
-the true best direction (chance: 3/12 and 5/12), the mean angular error and the mean contrast
-(best view's value minus the median of the 12), as JSON lines.
+the true best direction (chance: 3/12 and 5/12), the mean angular error, the mean contrast (best
+view's value minus the median of the 12), as JSON lines, and `distance_rank_corr`: the rank
+correlation between a pose's best value and minus its geodesic distance. The first numbers are the
+within-node choice; the last is what the policy uses when it compares views of different nodes.
 """
 
 from __future__ import annotations
@@ -45,6 +47,7 @@ class ProbePose:
     y: float
     c: int
     best: int
+    dist: float
 
 
 def _yaws() -> list[float]:
@@ -81,21 +84,41 @@ def probe_poses(
             field = world.grid.class_distance(c)
             for _ in range(tries):
                 x, y = world.grid.sample_navigable(rng)
-                if lo < world.grid.sample_field(field, x, y) < hi:
+                d = world.grid.sample_field(field, x, y)
+                if lo < d < hi:
                     best = best_direction(world, x, y, c, probe_m)
                     if best >= 0:
-                        out.append(ProbePose(w, float(x), float(y), c, best))
+                        out.append(ProbePose(w, float(x), float(y), c, best, float(d)))
                     break
     return out
+
+
+def _ranks(a: np.ndarray) -> np.ndarray:
+    """Ranks 0..n-1 with ties given their average rank."""
+    order = np.argsort(a, kind="stable")
+    ranks = np.empty(len(a), dtype=np.float64)
+    ranks[order] = np.arange(len(a), dtype=np.float64)
+    _, inverse = np.unique(a, return_inverse=True)
+    sums = np.bincount(inverse, weights=ranks)
+    return (sums / np.bincount(inverse))[inverse]
+
+
+def rank_correlation(a: Sequence[float], b: Sequence[float]) -> float:
+    """Spearman's rank correlation of two sequences (ties averaged); 0 when either is constant."""
+    ra, rb = _ranks(np.asarray(a, dtype=np.float64)), _ranks(np.asarray(b, dtype=np.float64))
+    if ra.std() == 0 or rb.std() == 0:
+        return 0.0
+    return float(np.corrcoef(ra, rb)[0, 1])
 
 
 def direction_probe(
     value_fn: Any, worlds: Sequence[Any], poses: Sequence[ProbePose], progress: bool = True
 ) -> dict[str, float]:
-    """Score `value_fn` on the probes: within_30 / within_60 (fractions), mean_error_deg, contrast, n."""
+    """Score `value_fn` on the probes: within_30 / within_60 (fractions), mean_error_deg, contrast,
+    distance_rank_corr, n."""
     if not poses:
         raise ValueError("direction_probe: no probe poses (no class within range in these worlds?)")
-    errors, contrast = [], []
+    errors, contrast, best_values = [], [], []
     for p in tqdm(poses, desc="direction probe", disable=not progress, leave=False):
         world = worlds[p.world]
         if hasattr(value_fn, "bind"):
@@ -107,6 +130,7 @@ def direction_probe(
         d = abs(k - p.best) % NUM_DIRS
         errors.append(min(d, NUM_DIRS - d))
         contrast.append(float(values.max() - np.median(values)))
+        best_values.append(float(values.max()))
     e = np.asarray(errors)
     step = 360.0 / NUM_DIRS
     return {
@@ -115,6 +139,7 @@ def direction_probe(
         "within_60": float(np.mean(e <= 60.0 / step)),
         "mean_error_deg": float(step * e.mean()),
         "contrast": float(np.mean(contrast)),
+        "distance_rank_corr": rank_correlation(best_values, [-p.dist for p in poses]),
     }
 
 
