@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from vlv.nav.oracle_values import OracleValueFunction
-from vlv.nav.probe import best_direction, direction_probe, main, probe_poses, rank_correlation
+from vlv.nav.probe import best_direction, direction_probe, main, probe_poses, probe_views, rank_correlation
 from vlv.sim.fixtures import two_room_house
 from vlv.sim.world import World
 
@@ -49,6 +49,8 @@ def test_probe_known_answers(worlds) -> None:
     assert oracle["n"] == len(poses)
     assert oracle["within_60"] >= 0.9 and oracle["mean_error_deg"] <= 30.0, oracle
     assert oracle["contrast"] > 0.0 and oracle["distance_rank_corr"] > 0.8, oracle
+    views = probe_views(worlds, poses, progress=False)  # rendered once, the same answer
+    assert direction_probe(OracleValueFunction(gamma=0.99), worlds, poses, views, progress=False) == oracle
     # a constant always picks view 0, so its errors are the true directions' distances from view 0
     const = direction_probe(Constant(), worlds, poses, progress=False)
     err = np.array([min(p.best, 12 - p.best) for p in poses])

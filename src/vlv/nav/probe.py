@@ -31,11 +31,12 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from vlv.nav.agents import value_batch
+from vlv.nav.high_level import NUM_VIEWS
 from vlv.sim.agent import Pose
 from vlv.sim.classes import NUM_CLASSES
 
-NUM_DIRS = 12  # the node scan: 12 views 30 degrees apart, view k at yaw 2 pi k / 12
-CHANCE = {"within_30": 3 / NUM_DIRS, "within_60": 5 / NUM_DIRS, "mean_error_deg": 90.0}
+YAWS = tuple(2 * math.pi * k / NUM_VIEWS for k in range(NUM_VIEWS))  # the node scan: view k at 30k degrees
+CHANCE = {"within_30": 3 / NUM_VIEWS, "within_60": 5 / NUM_VIEWS, "mean_error_deg": 90.0}
 
 
 @dataclass(frozen=True)
@@ -50,17 +51,13 @@ class ProbePose:
     dist: float
 
 
-def _yaws() -> list[float]:
-    return [2 * math.pi * k / NUM_DIRS for k in range(NUM_DIRS)]
-
-
 def best_direction(world: Any, x: float, y: float, c: int, probe_m: float = 1.0) -> int:
     """The direction k (of 12) whose point `probe_m` ahead is geodesically nearest to class c.
 
     Points off the navigable grid count as infinitely far; -1 when every direction is blocked."""
     field = world.grid.class_distance(c)
     ds = []
-    for a in _yaws():
+    for a in YAWS:
         px, py = x + probe_m * math.cos(a), y + probe_m * math.sin(a)
         ds.append(world.grid.sample_field(field, px, py) if world.grid.is_navigable(px, py) else math.inf)
     return int(np.argmin(ds)) if np.isfinite(ds).any() else -1
@@ -111,28 +108,38 @@ def rank_correlation(a: Sequence[float], b: Sequence[float]) -> float:
     return float(np.corrcoef(ra, rb)[0, 1])
 
 
+def probe_views(worlds: Sequence[Any], poses: Sequence[ProbePose], progress: bool = True) -> np.ndarray:
+    """The 12 node views of every probe, uint8 (P, 12, H, W, 3): rendered once, scored by any number of
+    value functions."""
+    return np.stack([
+        np.stack([worlds[p.world].observe(Pose(p.x, p.y, a)).rgb for a in YAWS])
+        for p in tqdm(poses, desc="probe views", disable=not progress, leave=False)
+    ])
+
+
 def direction_probe(
-    value_fn: Any, worlds: Sequence[Any], poses: Sequence[ProbePose], progress: bool = True
+    value_fn: Any, worlds: Sequence[Any], poses: Sequence[ProbePose], views: np.ndarray | None = None,
+    progress: bool = True,
 ) -> dict[str, float]:
     """Score `value_fn` on the probes: within_30 / within_60 (fractions), mean_error_deg, contrast,
-    distance_rank_corr, n."""
+    distance_rank_corr, n. `views` are the probes' `probe_views` (rendered here when None)."""
     if not poses:
         raise ValueError("direction_probe: no probe poses (no class within range in these worlds?)")
+    if views is None:
+        views = probe_views(worlds, poses, progress)
     errors, contrast, best_values = [], [], []
-    for p in tqdm(poses, desc="direction probe", disable=not progress, leave=False):
-        world = worlds[p.world]
+    for p, rgbs in tqdm(zip(poses, views, strict=True), total=len(poses), desc="direction probe",
+                        disable=not progress, leave=False):
         if hasattr(value_fn, "bind"):
-            value_fn.bind(world)
-        yaws = _yaws()
-        rgbs = np.stack([world.observe(Pose(p.x, p.y, a)).rgb for a in yaws])
-        values = value_batch(value_fn, rgbs, p.c, np.array([[p.x, p.y, a] for a in yaws]))
+            value_fn.bind(worlds[p.world])
+        values = value_batch(value_fn, rgbs, p.c, np.array([[p.x, p.y, a] for a in YAWS]))
         k = int(np.argmax(values))
-        d = abs(k - p.best) % NUM_DIRS
-        errors.append(min(d, NUM_DIRS - d))
+        d = abs(k - p.best) % NUM_VIEWS
+        errors.append(min(d, NUM_VIEWS - d))
         contrast.append(float(values.max() - np.median(values)))
         best_values.append(float(values.max()))
     e = np.asarray(errors)
-    step = 360.0 / NUM_DIRS
+    step = 360.0 / NUM_VIEWS
     return {
         "n": int(len(e)),
         "within_30": float(np.mean(e <= 30.0 / step)),
@@ -178,9 +185,10 @@ def main(argv: list[str] | None = None) -> int:
     worlds = [World(h, args.img_size) for h in make_split(args.world_seed, args.split, args.houses)]
     try:
         poses = probe_poses(worlds, args.per_house, args.seed)
+        views = probe_views(worlds, poses)
         print(json.dumps({"name": "chance", **CHANCE}))
         for name, vf in value_fns:
-            print(json.dumps({"name": name, **direction_probe(vf, worlds, poses)}), flush=True)
+            print(json.dumps({"name": name, **direction_probe(vf, worlds, poses, views)}), flush=True)
     finally:
         for w in worlds:
             w.close()
