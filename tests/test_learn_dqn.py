@@ -86,6 +86,36 @@ def test_resume_from_last_ckpt_continues_the_step_count(tmp_path):
     assert not torch.equal(first_weights[key], fresh.state_dict()[key])
 
 
+def test_snapshots_keep_the_weights_of_the_steps_asked_for(tmp_path):
+    data = chain.videos(10, seed=1)
+    learner = DQNLearner(image_size=8, width=4, target_sync=5)
+    final = fit_learner(learner, make_loader(data, 8, 100), tmp_path, 8, QUIET, logger=False,
+                        snapshots=[3, 6])
+    snaps = sorted(p.name for p in (tmp_path / "snapshots").iterdir())
+    assert snaps == ["step_3.ckpt", "step_6.ckpt"]                 # nothing else, no temporary files
+    key = "net.head.3.weight"
+    weights = {}
+    for name, step in (("step_3.ckpt", 3), ("step_6.ckpt", 6)):
+        ckpt = torch.load(tmp_path / "snapshots" / name, weights_only=False)
+        assert ckpt["global_step"] == step
+        weights[step] = ckpt["state_dict"][key]
+        load_value_function(tmp_path / "snapshots" / name)          # loads like value.ckpt
+    final_w = torch.load(final, weights_only=False)["state_dict"][key]
+    assert not torch.equal(weights[3], weights[6]) and not torch.equal(weights[6], final_w)
+    with pytest.raises(ValueError, match="positive"):
+        fit_learner(DQNLearner(image_size=8, width=4), make_loader(data, 8, 10), tmp_path / "x", 2, QUIET,
+                    logger=False, snapshots=[0])
+
+
+def test_no_snapshots_leave_the_learner_cache_key_as_it_was():
+    from vlv.pipeline.cache import stage_key
+    from vlv.pipeline.stages import learner_key_model
+
+    model = {"name": "dqn", "lr": 1e-4, "steps": 4000}
+    assert stage_key(learner_key_model({**model, "snapshots": []})) == stage_key(model)
+    assert stage_key(learner_key_model({**model, "snapshots": [2000]})) != stage_key(model)
+
+
 def test_value_function_api_and_errors(tmp_path):
     learner = DQNLearner(image_size=8, width=4, views=4)
     fit_learner(learner, make_loader(_pano_data(), 4, 2), tmp_path, 2, QUIET, logger=False)

@@ -11,4 +11,5 @@ hidden: 128               # GRU width
 with_stop: true           # label the detection frame itself with STOP
 pretrained_path: null
 ckpt_every: 500
+snapshots: []             # steps at which to keep the weights too: <learner>/snapshots/step_N.ckpt
 num_workers: 2

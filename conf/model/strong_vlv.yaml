@@ -14,5 +14,6 @@ double: true              # false: vanilla DQN max target
 channels_last: false      # true on a GPU (with trainer.precision=16-mixed)
 pretrained_path: null     # local ResNet-18 state dict (torch.load, weights_only); null: random init
 ckpt_every: 500           # steps between checkpoints/last.ckpt (resume continues the step count)
+snapshots: []             # steps at which to keep the weights too: <learner>/snapshots/step_N.ckpt
 num_workers: 2            # DataLoader workers over the frame store
 vlv_weight: 1.0           # weight of the Q-learning loss next to the strong-supervision loss

@@ -87,6 +87,8 @@ RULES: list[tuple[str, Callable[[Any], bool], str]] = [
     ("model.n_envs", _positive_int, "a positive integer"),
     ("model.sensors", _one_of("rgbd", "rgb", "depth"), "'rgbd', 'rgb' or 'depth'"),
     ("model.reward", _one_of("sparse", "dense"), "'sparse' or 'dense'"),
+    ("model.snapshots", lambda v: isinstance(v, list) and all(_positive_int(s) for s in v),
+     "a list of positive step numbers"),
     ("nav.l1", _non_negative, "a weight >= 0"),
     ("nav.l2", _non_negative, "a weight >= 0"),
     ("nav.l3", _non_negative, "a weight >= 0"),

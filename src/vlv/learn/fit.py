@@ -6,7 +6,9 @@
 
 `fit_learner` saves `<out_dir>/checkpoints/last.ckpt` every `ckpt_every` steps (ModelCheckpoint with
 save_last); calling it again on the same `out_dir` resumes from there and continues the global step.
-The final weights go to `<out_dir>/value.ckpt` (or `bc.ckpt`), written atomically.
+The final weights go to `<out_dir>/value.ckpt` (or `bc.ckpt`), written atomically. `snapshots`
+(`model.snapshots`) keeps a copy of the weights at chosen steps, `<out_dir>/snapshots/step_<N>.ckpt`,
+for learning curves: each loads like value.ckpt (`vlv.nav.probe`, `vlv.evaluate value_fn=...`).
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from __future__ import annotations
 import os
 import signal
 import threading
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -67,6 +69,7 @@ def fit_learner(
     logger: Any = None,
     ckpt_every: int = 500,
     resume: bool = True,
+    snapshots: Iterable[int] = (),
 ) -> Path:
     """Train for `steps` optimizer steps in total (resuming from `last.ckpt`); return the final checkpoint."""
     out_dir = Path(out_dir)
@@ -81,8 +84,10 @@ def fit_learner(
     saver = ModelCheckpoint(dirpath=str(ckpt_dir), save_last=True, save_top_k=0,
                             every_n_train_steps=max(1, int(ckpt_every)))
     interrupt = InterruptAtBatchEnd()
-    trainer = pl.Trainer(max_steps=int(steps), max_epochs=-1, logger=logger, callbacks=[saver, interrupt],
-                         enable_model_summary=False, default_root_dir=str(out_dir), **targs)
+    keep = KeepSnapshots(out_dir / "snapshots", snapshots)
+    trainer = pl.Trainer(max_steps=int(steps), max_epochs=-1, logger=logger,
+                         callbacks=[saver, interrupt, keep], enable_model_summary=False,
+                         default_root_dir=str(out_dir), **targs)
     # 2 shared cores and loader workers: more than one intra-op thread thrashes (VLV_TORCH_THREADS overrides)
     threads = torch.get_num_threads()
     torch.set_num_threads(max(1, min(threads, int(os.environ.get("VLV_TORCH_THREADS", 1)))))
@@ -98,10 +103,29 @@ def fit_learner(
         interrupt.restore()
         torch.set_num_threads(threads)
     name = "bc.ckpt" if getattr(learner, "learner_name", "") == "bc" else "value.ckpt"
-    tmp = out_dir / f".{name}.tmp"
-    trainer.save_checkpoint(str(tmp))
-    os.replace(tmp, out_dir / name)
+    _save_atomic(trainer, out_dir / name)
     return out_dir / name
+
+
+def _save_atomic(trainer: pl.Trainer, path: Path) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    trainer.save_checkpoint(str(tmp))
+    os.replace(tmp, path)
+
+
+class KeepSnapshots(Callback):
+    """Save the weights as `<folder>/step_<N>.ckpt` when the global step reaches each N of `steps`."""
+
+    def __init__(self, folder: Path, steps: Iterable[int]) -> None:
+        self.folder, self.steps = Path(folder), sorted({int(s) for s in steps})
+        if any(s <= 0 for s in self.steps):
+            raise ValueError(f"snapshot steps must be positive, got {self.steps}")
+
+    def on_train_batch_end(self, trainer: pl.Trainer, *args: Any, **kwargs: Any) -> None:
+        step = int(trainer.global_step)
+        if step in self.steps:
+            self.folder.mkdir(parents=True, exist_ok=True)
+            _save_atomic(trainer, self.folder / f"step_{step}.ckpt")
 
 
 class InterruptAtBatchEnd(Callback):

@@ -99,4 +99,4 @@ def train_value_learner(cfg: Any, data_dir: str | Path, labels_dir: str | Path |
     learner = build_learner(model, image_size=image_size)
     trainer_cfg = _plain(cfg, "trainer", {}) or {}
     return fit_learner(learner, loader, out, steps, trainer_cfg, logger=loggers if loggers else None,
-                       ckpt_every=int(model.get("ckpt_every", 500)))
+                       ckpt_every=int(model.get("ckpt_every", 500)), snapshots=model.get("snapshots") or ())

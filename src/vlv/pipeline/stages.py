@@ -221,7 +221,8 @@ class Pipeline:
             raise ValueError("model=none has no learner stage; remove 'learner' from `stages`")
         if name == "ppo":
             return self._ppo(model)
-        deps: dict[str, Any] = {"model": model, "seed": int(self.cfg.seed), "data": self.key("data")}
+        deps: dict[str, Any] = {"model": learner_key_model(model), "seed": int(self.cfg.seed),
+                                "data": self.key("data")}
         if name != "strong":
             deps["labels"] = self.key("labels")
         yt = None
@@ -296,6 +297,12 @@ class Pipeline:
         )
         log_summary(self.cfg, self.run_dir, metrics)
         return self.run_dir
+
+
+def learner_key_model(model: dict[str, Any]) -> dict[str, Any]:
+    """The model config as the learner's cache key sees it: `snapshots: []` (none asked for) is dropped,
+    so the key is the one it was before `model.snapshots` existed and earlier caches stay valid."""
+    return {k: v for k, v in model.items() if k != "snapshots" or v}
 
 
 def _ckpt(d: Path) -> Path:
