@@ -1,0 +1,4 @@
+- +experiment=vlv_syn_ablation
+- ablation=pano360
+- seed=0
+- scale.learner.steps=8000
