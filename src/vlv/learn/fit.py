@@ -27,6 +27,7 @@ from lightning.pytorch.callbacks import Callback, ModelCheckpoint
 from vlv.learn.dqn import DQNLearner
 from vlv.learn.policy_eval import MCLearner, TD0Learner
 from vlv.learn.strong import StrongLearner, StrongVLVLearner
+from vlv.threads import capped_threads
 
 LEARNERS: dict[str, type[pl.LightningModule]] = {
     "dqn": DQNLearner, "td0": TD0Learner, "mc": MCLearner,
@@ -88,9 +89,6 @@ def fit_learner(
     trainer = pl.Trainer(max_steps=int(steps), max_epochs=-1, logger=logger,
                          callbacks=[saver, interrupt, keep], enable_model_summary=False,
                          default_root_dir=str(out_dir), **targs)
-    # 2 shared cores and loader workers: more than one intra-op thread thrashes (VLV_TORCH_THREADS overrides)
-    threads = torch.get_num_threads()
-    torch.set_num_threads(max(1, min(threads, int(os.environ.get("VLV_TORCH_THREADS", 1)))))
     resume_from = str(last) if resume and last.is_file() else None
     if resume_from:  # fresh draws after the resume point rather than the first batches again
         step = int(torch.load(last, map_location="cpu", weights_only=False).get("global_step", 0))
@@ -98,10 +96,10 @@ def fit_learner(
             loader.reseed(step)
     interrupt.install()
     try:
-        trainer.fit(learner, train_dataloaders=train_dataloaders, ckpt_path=resume_from)
+        with capped_threads():  # 2 shared cores and loader workers (vlv.threads)
+            trainer.fit(learner, train_dataloaders=train_dataloaders, ckpt_path=resume_from)
     finally:
         interrupt.restore()
-        torch.set_num_threads(threads)
     name = "bc.ckpt" if getattr(learner, "learner_name", "") == "bc" else "value.ckpt"
     _save_atomic(trainer, out_dir / name)
     return out_dir / name

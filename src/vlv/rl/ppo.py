@@ -28,6 +28,7 @@ from tqdm import tqdm
 
 from vlv.rl.envs import make_vec_env, split_houses
 from vlv.rl.policy import policy_kwargs
+from vlv.threads import capped_threads
 
 log = logging.getLogger("vlv.rl")
 MODEL_FILE = "ppo.zip"
@@ -194,7 +195,8 @@ def train_ppo(
         )
         curves = NavCurves()
         callbacks: list[BaseCallback] = [curves] + ([FrameBar(frames)] if progress else [])
-        model.learn(total_timesteps=frames, callback=CallbackList(callbacks), log_interval=1)
+        with capped_threads():  # a second job or the env processes on the same cores (vlv.threads)
+            model.learn(total_timesteps=frames, callback=CallbackList(callbacks), log_interval=1)
         model.logger.close()
         for lg in loggers:
             lg.finalize("success")

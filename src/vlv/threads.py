@@ -1,0 +1,38 @@
+"""Torch's intra-op thread count while a learner trains.
+
+On a few shared cores, with loader workers or environment processes beside the learner (and often a second
+sweep job), more than one intra-op thread per process thrashes: two PPO jobs with torch's default of one
+thread per core ran 5-10x slower than with one each. `VLV_TORCH_THREADS` raises the cap (a GPU box, a job
+alone on many cores).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+import torch
+
+
+def thread_cap() -> int:
+    """The cap from `VLV_TORCH_THREADS` (default 1); an error naming it for a non-positive integer."""
+    raw = os.environ.get("VLV_TORCH_THREADS", "1")
+    try:
+        cap = int(raw)
+    except ValueError:
+        raise ValueError(f"VLV_TORCH_THREADS must be a positive integer, got {raw!r}") from None
+    if cap < 1:
+        raise ValueError(f"VLV_TORCH_THREADS must be a positive integer, got {raw!r}")
+    return cap
+
+
+@contextmanager
+def capped_threads() -> Iterator[int]:
+    """Run the block with at most `thread_cap()` intra-op threads; restores the previous count after."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(max(1, min(before, thread_cap())))
+    try:
+        yield torch.get_num_threads()
+    finally:
+        torch.set_num_threads(before)
