@@ -90,3 +90,29 @@ def test_empty_folder_is_a_clear_error(tmp_path: Path):
 
     with pytest.raises(FileNotFoundError, match="no metrics.json"):
         compare([tmp_path], tmp_path / "out")
+
+
+def test_rl_frames_resolved_from_the_saved_config(tmp_path: Path):
+    """Hydra saves the config unresolved: an RL row's `model.frames` is `${model.budget.${scale.name}}`."""
+    sweep = tmp_path / "sweep"
+    _write_run(sweep, "0", "rl_rgb_resnet_dense", 0, [0.2, 0.1, 0.0, 0.3])
+    cfg_path = sweep / "0" / ".hydra" / "config.yaml"
+    cfg = yaml.safe_load(cfg_path.read_text())
+    cfg["scale"] = {"name": "small", "interaction_frames": 4000}
+    budget = {"tiny": 64, "small": 50000}
+    cfg["model"] = {"name": "ppo", "budget": budget, "frames": "${model.budget.${scale.name}}"}
+    cfg["table"] = {"row": "RL (RGB ResNet)", "paper_frames": "20M (E_train)"}
+    cfg_path.write_text(yaml.safe_dump(cfg))
+    paths = compare([sweep], tmp_path / "out")
+    with paths["table_1__objectgoal_in_e_test"].open() as f:
+        rows = {r["Method"]: r for r in csv.DictReader(f)}
+    row = rows["RL (RGB ResNet), dense"]
+    assert row["# Active Frames"] == "50,000"  # the small budget, resolved through ${scale.name}
+    assert row["Paper's # Active Frames"] == "20M (E_train)"
+
+    cfg["model"]["frames"] = "${model.budget.${scale.nope}}"  # a broken interpolation names the key
+    cfg_path.write_text(yaml.safe_dump(cfg))
+    import pytest
+
+    with pytest.raises(ValueError, match="model.frames"):
+        compare([sweep], tmp_path / "out2")

@@ -60,6 +60,18 @@ def _table(config: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def _resolved(config: dict[str, Any], key: str, default: Any = None) -> Any:
+    """`key` of the saved (unresolved) config with its interpolations resolved, such as an RL row's
+    `model.frames: ${model.budget.${scale.name}}`; `default` when absent. An interpolation that cannot be
+    resolved is an error naming the key, never a silent 0."""
+    try:
+        cfg = OmegaConf.create(config)
+        value = OmegaConf.select(cfg, key, default=default, throw_on_resolution_failure=True)
+    except Exception as e:
+        raise ValueError(f"cannot resolve {key} in the saved config: {e}") from e
+    return OmegaConf.to_container(value, resolve=True) if OmegaConf.is_config(value) else value
+
+
 def load_run(metrics_path: Path) -> Run:
     """Read one run from its metrics.json and the Hydra files beside it."""
     run_dir = metrics_path.parent
@@ -71,11 +83,10 @@ def load_run(metrics_path: Path) -> Run:
     seed = int(config.get("seed", _override_value(overrides, "seed") or 0))
     model = config.get("model") or {}
     stages = config.get("stages") or []
-    scale = config.get("scale") or {}
     uses_interaction = "inverse" in stages and not (config.get("ablation") or {}).get("true_actions", False)
-    active = int(scale.get("interaction_frames", 0)) if uses_interaction else 0
+    active = int(_resolved(config, "scale.interaction_frames", 0)) if uses_interaction else 0
     if model.get("name") == "ppo":  # RL: every environment frame is active interaction
-        active += int(model.get("frames", 0))
+        active += int(_resolved(config, "model.frames", 0))
     return Run(
         path=run_dir,
         experiment=str(experiment),
