@@ -2,45 +2,42 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import pytest
 import torch
 
 from vlv.threads import capped_threads, thread_cap
 
 
-def test_cap_defaults_to_one_and_is_restored(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.delenv("VLV_TORCH_THREADS", raising=False)
+@pytest.fixture
+def threads() -> Iterator[None]:
+    """Leave torch's thread count as the test found it."""
     before = torch.get_num_threads()
-    torch.set_num_threads(2)
-    try:
-        with capped_threads() as n:
-            assert n == 1 and torch.get_num_threads() == 1
-        assert torch.get_num_threads() == 2
-    finally:
-        torch.set_num_threads(before)
+    yield
+    torch.set_num_threads(before)
 
 
-def test_cap_never_raises_the_count(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setenv("VLV_TORCH_THREADS", "64")
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        with capped_threads() as n:
-            assert n == 1
-    finally:
-        torch.set_num_threads(before)
+@pytest.mark.parametrize(("cap", "start", "inside"), [(None, 2, 1), ("1", 2, 1), ("64", 1, 1), ("2", 2, 2)])
+def test_cap_lowers_never_raises_and_is_restored(
+    monkeypatch: pytest.MonkeyPatch, threads: None, cap: str | None, start: int, inside: int
+) -> None:
+    if cap is None:
+        monkeypatch.delenv("VLV_TORCH_THREADS", raising=False)  # the default cap is 1
+    else:
+        monkeypatch.setenv("VLV_TORCH_THREADS", cap)
+    torch.set_num_threads(start)
+    with capped_threads() as n:
+        assert n == inside == torch.get_num_threads()
+    assert torch.get_num_threads() == start
 
 
-def test_cap_restored_after_an_error(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_cap_restored_after_an_error(monkeypatch: pytest.MonkeyPatch, threads: None) -> None:
     monkeypatch.setenv("VLV_TORCH_THREADS", "1")
-    before = torch.get_num_threads()
     torch.set_num_threads(2)
-    try:
-        with pytest.raises(RuntimeError), capped_threads():
-            raise RuntimeError("boom")
-        assert torch.get_num_threads() == 2
-    finally:
-        torch.set_num_threads(before)
+    with pytest.raises(RuntimeError), capped_threads():
+        raise RuntimeError("boom")
+    assert torch.get_num_threads() == 2
 
 
 @pytest.mark.parametrize("raw", ["0", "-2", "two", "1.5"])
