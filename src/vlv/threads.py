@@ -2,7 +2,7 @@
 
 On a few shared cores, with loader workers or environment processes beside the learner (and often a second
 sweep job), more than one intra-op thread per process thrashes: two PPO jobs with torch's default of one
-thread per core ran 5-10x slower than with one each. `VLV_TORCH_THREADS` raises the cap (a GPU box, a job
+thread per core ran about 7x slower than with one each. `VLV_TORCH_THREADS` raises the cap (a GPU box, a job
 alone on many cores).
 """
 

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from omegaconf import OmegaConf
+from omegaconf import DictConfig, OmegaConf
 
 
 @dataclass
@@ -44,13 +44,13 @@ def _override_value(overrides: list[str], key: str) -> str | None:
     return None
 
 
-def _table(config: dict[str, Any]) -> dict[str, Any]:
+def _table(config: dict[str, Any], cfg: DictConfig) -> dict[str, Any]:
     """The run's `table` block with interpolations such as `${ablation.name}` resolved against its config
-    (Hydra saves the config unresolved); a value that cannot be resolved is kept as written."""
+    (`cfg`, the saved config as OmegaConf: Hydra saves it unresolved); a value that cannot be resolved is
+    kept as written."""
     table = config.get("table") or {}
     if not isinstance(table, dict):
         return {}
-    cfg = OmegaConf.create(config)
     out = {}
     for key, value in table.items():
         try:
@@ -60,16 +60,14 @@ def _table(config: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _resolved(config: dict[str, Any], key: str, default: Any = None) -> Any:
+def _resolved(cfg: DictConfig, key: str, default: Any = None) -> Any:
     """`key` of the saved (unresolved) config with its interpolations resolved, such as an RL row's
     `model.frames: ${model.budget.${scale.name}}`; `default` when absent. An interpolation that cannot be
     resolved is an error naming the key, never a silent 0."""
     try:
-        cfg = OmegaConf.create(config)
-        value = OmegaConf.select(cfg, key, default=default, throw_on_resolution_failure=True)
+        return OmegaConf.select(cfg, key, default=default, throw_on_resolution_failure=True)
     except Exception as e:
         raise ValueError(f"cannot resolve {key} in the saved config: {e}") from e
-    return OmegaConf.to_container(value, resolve=True) if OmegaConf.is_config(value) else value
 
 
 def load_run(metrics_path: Path) -> Run:
@@ -84,9 +82,10 @@ def load_run(metrics_path: Path) -> Run:
     model = config.get("model") or {}
     stages = config.get("stages") or []
     uses_interaction = "inverse" in stages and not (config.get("ablation") or {}).get("true_actions", False)
-    active = int(_resolved(config, "scale.interaction_frames", 0)) if uses_interaction else 0
+    cfg = OmegaConf.create(config)  # once per run, for every interpolation read below
+    active = int(_resolved(cfg, "scale.interaction_frames", 0)) if uses_interaction else 0
     if model.get("name") == "ppo":  # RL: every environment frame is active interaction
-        active += int(_resolved(config, "model.frames", 0))
+        active += int(_resolved(cfg, "model.frames", 0))
     return Run(
         path=run_dir,
         experiment=str(experiment),
@@ -95,7 +94,7 @@ def load_run(metrics_path: Path) -> Run:
         learner=metrics.get("learner") or model.get("name"),
         metrics=metrics,
         overrides=list(overrides),
-        table=_table(config),
+        table=_table(config, cfg),
         active_frames=active,
     )
 
