@@ -18,7 +18,7 @@ defaults:
   - _self_
 
 seed: 0
-torch_threads: null       # torch.set_num_threads for this run (null: one per core); learners train with at most VLV_TORCH_THREADS (default 1)
+torch_threads: null       # N: every stage, learners included, uses N torch threads; null: one per core, learners VLV_TORCH_THREADS (default 1)
 experiment_name: default  # set by each conf/experiment file; groups runs in W&B and vlv.compare
 table: null               # Table 1 row label, the paper's active-frame figure and supervision, set by each experiment
 # Stages to run; vlv.train resolves and caches their inputs (world -> data -> labels -> learner -> eval).

@@ -7,7 +7,7 @@ from collections.abc import Iterator
 import pytest
 import torch
 
-from vlv.threads import capped_threads, thread_cap
+from vlv.threads import capped_threads, pinned_threads, thread_cap
 
 
 @pytest.fixture
@@ -45,3 +45,25 @@ def test_bad_value_names_the_variable(monkeypatch: pytest.MonkeyPatch, raw: str)
     monkeypatch.setenv("VLV_TORCH_THREADS", raw)
     with pytest.raises(ValueError, match="VLV_TORCH_THREADS"):
         thread_cap()
+
+
+def test_pinned_threads_sets_the_cap_and_restores(monkeypatch: pytest.MonkeyPatch, threads: None) -> None:
+    monkeypatch.delenv("VLV_TORCH_THREADS", raising=False)
+    torch.set_num_threads(1)
+    with pinned_threads(2):
+        assert torch.get_num_threads() == 2 and thread_cap() == 2
+        with capped_threads() as n:  # a learner inside the run keeps the pinned count
+            assert n == 2
+    assert torch.get_num_threads() == 1 and thread_cap() == 1
+    monkeypatch.setenv("VLV_TORCH_THREADS", "3")
+    with pinned_threads(2):
+        assert thread_cap() == 2
+    assert thread_cap() == 3  # the user's own setting comes back
+    with pinned_threads(None):
+        assert thread_cap() == 3 and torch.get_num_threads() == 1
+
+
+@pytest.mark.parametrize("bad", [0, -1, True, 1.5])
+def test_pinned_threads_rejects_bad_counts(bad: object) -> None:
+    with pytest.raises(ValueError, match="torch_threads"), pinned_threads(bad):  # type: ignore[arg-type]
+        pass

@@ -4,6 +4,9 @@ On a few shared cores, with loader workers or environment processes beside the l
 sweep job), more than one intra-op thread per process thrashes: two PPO jobs with torch's default of one
 thread per core ran about 7x slower than with one each. `VLV_TORCH_THREADS` raises the cap (a GPU box, a job
 alone on many cores).
+
+The run config's `torch_threads: N` (applied by `vlv.train` through `pinned_threads`) sets torch's count and
+this cap both to N for the whole run, so one key governs every stage, learners included.
 """
 
 from __future__ import annotations
@@ -36,3 +39,26 @@ def capped_threads() -> Iterator[int]:
         yield torch.get_num_threads()
     finally:
         torch.set_num_threads(before)
+
+
+@contextmanager
+def pinned_threads(n: int | None) -> Iterator[None]:
+    """Run the block with `n` torch threads for every stage, the learners' cap included (`VLV_TORCH_THREADS`
+    is set to `n`, so environment worker processes inherit it); both are restored after. `None` changes
+    nothing."""
+    if n is None:
+        yield
+        return
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ValueError(f"torch_threads must be null or a positive integer, got {n!r}")
+    before, env_before = torch.get_num_threads(), os.environ.get("VLV_TORCH_THREADS")
+    torch.set_num_threads(n)
+    os.environ["VLV_TORCH_THREADS"] = str(n)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
+        if env_before is None:
+            os.environ.pop("VLV_TORCH_THREADS", None)
+        else:
+            os.environ["VLV_TORCH_THREADS"] = env_before

@@ -16,6 +16,7 @@ import hydra
 from omegaconf import DictConfig, OmegaConf
 
 from vlv.config import validate
+from vlv.threads import pinned_threads
 
 log = logging.getLogger("vlv.train")
 
@@ -40,13 +41,11 @@ def train(cfg: DictConfig, run_dir: Path | None = None) -> dict[str, Any]:
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "resolved_config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
     seed_everything(int(cfg.seed), workers=True)
-    if cfg.get("torch_threads"):
-        import torch
-
-        torch.set_num_threads(int(cfg.torch_threads))
+    threads = cfg.get("torch_threads")
     pipeline = Pipeline(cfg, run_dir)
-    for stage in cfg.stages:
-        pipeline.get(str(stage))
+    with pinned_threads(None if threads is None else int(threads)):
+        for stage in cfg.stages:
+            pipeline.get(str(stage))
     metrics_path = run_dir / "metrics.json"
     metrics = json.loads(metrics_path.read_text()) if metrics_path.exists() else {}
     (run_dir / "artifacts.json").write_text(json.dumps(pipeline.artifact_paths(), indent=2))
