@@ -1,0 +1,3 @@
+- +experiment=vlv_syn_ablation
+- ablation=true_rewards
+- seed=2

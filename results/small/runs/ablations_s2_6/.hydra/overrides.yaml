@@ -1,0 +1,3 @@
+- +experiment=vlv_syn_ablation
+- ablation=no_video_noise
+- seed=2
