@@ -51,3 +51,23 @@ def test_experiment_runs_end_to_end(name: str, root: Path):
     modes = ("oracle_stop",) if cfg.eval.stop == "oracle" else ("oracle_stop", "policy_stop")
     _check_nav_metrics(metrics, int(cfg.eval.episodes), modes)
     assert (run_dir / "artifacts.json").is_file() and (run_dir / "resolved_config.yaml").is_file()
+
+
+def test_pretrained_trunk_run_end_to_end(root: Path):
+    """`pretrain=seg`: the pretrain stage runs, the learner depends on it and starts from its trunk."""
+    import torch
+
+    from vlv.pipeline.cache import stage_info
+
+    run_dir = root / "runs" / "vlv_syn_ablation_pretrain_seg"
+    cfg = compose_cfg(
+        ["+experiment=vlv_syn_ablation", "pretrain=seg", "scale=tiny", f"paths.root={root}",
+         f"paths.output_dir={run_dir}", "logger=csv", "eval.workers=1", "trainer.enable_progress_bar=false"]
+    )
+    metrics = train(cfg)
+    _check_nav_metrics(metrics, int(cfg.eval.episodes), ("oracle_stop",))
+    arts = json.loads((run_dir / "artifacts.json").read_text())
+    learner, pretrain = Path(arts["learner"]), Path(arts["pretrain"])
+    assert stage_info(learner)["deps"]["pretrain"] == stage_info(pretrain)["key"]
+    ckpt = torch.load(next(learner.glob("*.ckpt")), map_location="cpu", weights_only=False)
+    assert ckpt["hyper_parameters"]["pretrained_path"] == str(pretrain / "trunk.pt")

@@ -7,6 +7,7 @@ tours_per_house: 300
 walkthrough: {videos: 85, seconds: 600, width: 320, height: 240, render_every: 3}
 inverse: {steps: 20000, batch: 64, trunk_layers: 4, width: 64}   # the full ResNet-18
 detector: {images: 20000, steps: 20000, batch: 16, eval_images: 1000}
+pretrain: {images: 20000, steps: 20000, batch: 32, eval_images: 1000}   # trunk pretraining (pretrain=seg)
 learner: {steps: 300000, batch: 16}
 bc: {steps: 60000, batch: 16}      # 21-frame sequences per batch element
 test_episodes: 1075

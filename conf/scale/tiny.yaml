@@ -7,6 +7,7 @@ tours_per_house: 2
 walkthrough: {videos: 2, seconds: 24}
 inverse: {steps: 20, batch: 32}
 detector: {images: 48, steps: 20, batch: 16, eval_images: 16}
+pretrain: {images: 48, steps: 20, batch: 16, eval_images: 16}
 learner: {steps: 20, batch: 16}
 bc: {steps: 20, batch: 8}
 test_episodes: 3

@@ -2,7 +2,9 @@
 target classes, the simulator's segmentation ids of `vlv.sim.classes`).
 
 - `unet`: a small U-Net of our own made of torchvision `BasicBlock`s (fast on a CPU at 48-96 px);
-- `lraspp`: torchvision's `lraspp_mobilenet_v3_large` (random init, no download).
+- `lraspp`: torchvision's `lraspp_mobilenet_v3_large` (random init, no download);
+- `trunk`: the value learners' ResNet-18 trunk (`vlv.labels.trunk.ResNetTrunk`) with a small head, for
+  pretraining that trunk (`vlv.labels.pretrain`): its `trunk` weights then initialise a Q-network.
 """
 
 from __future__ import annotations
@@ -13,10 +15,11 @@ from torch.nn import functional as F
 from torchvision.models.resnet import BasicBlock
 from torchvision.models.segmentation import lraspp_mobilenet_v3_large
 
+from vlv.labels.trunk import ResNetTrunk
 from vlv.sim.classes import NUM_CLASSES
 
 NUM_SEG_CLASSES = NUM_CLASSES + 1  # background/other + the five targets
-ARCHS = ("unet", "lraspp")
+ARCHS = ("unet", "lraspp", "trunk")
 
 
 def _stage(in_ch: int, out_ch: int, stride: int) -> nn.Sequential:
@@ -72,8 +75,26 @@ class LRASPP(nn.Module):
         return self.net(x)["out"]
 
 
+class TrunkSegNet(nn.Module):
+    """`ResNetTrunk(layers=depth, width)` (stride 2**(depth+1)), a 3x3 conv with 64 channels and a 1x1
+    classifier; logits are upsampled (bilinear) to full resolution (B, classes, H, W). Coarse masks, but
+    the point is the trunk: it learns what the five classes and their rooms look like."""
+
+    def __init__(self, width: int = 16, depth: int = 3, num_classes: int = NUM_SEG_CLASSES) -> None:
+        super().__init__()
+        self.trunk = ResNetTrunk(layers=depth, width=width)
+        self.head = nn.Sequential(nn.Conv2d(self.trunk.out_channels, 64, 3, padding=1), nn.ReLU(inplace=True),
+                                  nn.Conv2d(64, num_classes, 1))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        y = self.head(self.trunk(x))
+        return F.interpolate(y, size=x.shape[-2:], mode="bilinear", align_corners=False)
+
+
 def build_segnet(arch: str = "unet", width: int = 16, depth: int = 3, stem_stride: int = 2) -> nn.Module:
-    """A segmentation network by name (`unet` or `lraspp`)."""
+    """A segmentation network by name (`unet`, `lraspp` or `trunk`)."""
+    if arch == "trunk":
+        return TrunkSegNet(width, depth)
     if arch == "unet":
         return SmallUNet(width, depth, stem_stride=stem_stride)
     if arch == "lraspp":

@@ -2,7 +2,8 @@
 
     interaction --> inverse --.
     walkthrough --> data -----+--> labels --> learner --> calibrate --> evaluate (run dir)
-                    detector -'                          episodes -'
+                    detector -'    pretrain -'           episodes -'
+(`pretrain` only with `pretrain=seg`: the learner's trunk starts from it.)
 Stage artifacts depend on `sim` and `scale` (not on `seed`), except the learner and what follows it, so
 every seed and every table row reuses one world, one data set, one inverse model and one detector.
 """
@@ -46,6 +47,7 @@ class Pipeline:
             "data": self._data,
             "inverse": self._inverse,
             "detector": self._detector,
+            "pretrain": self._pretrain,
             "labels": self._labels,
             "learner": self._learner,
             "calibrate": self._calibrate,
@@ -184,6 +186,38 @@ class Pipeline:
 
         return self.cached("detector", deps, build)
 
+    def _pretrain(self) -> Path:
+        """The learners' trunk pretrained on segmentation of E_train renders (`vlv.labels.pretrain`)."""
+        from vlv.labels.pretrain import pretrain_trunk, trunk_width
+
+        pcfg = _c(self.cfg, "pretrain") or {"name": "none"}
+        if pcfg["name"] == "none":
+            raise ValueError("stage 'pretrain' needs pretrain=seg (this run has pretrain=none)")
+        width = trunk_width(_c(self.cfg, "model") or {})
+        houses = _c(self.cfg, "scale.houses.train")
+        deps = {**self.world(), "pretrain": pcfg, "width": width, "houses": houses}
+
+        def build(out: Path) -> None:
+            pretrain_trunk(int(self.cfg.sim.world_seed), int(deps["houses"]), int(self.cfg.scale.image_size),
+                           width, pcfg, out, self.trainer_cfg(), logger=self.loggers("pretrain"))
+
+        return self.cached("pretrain", deps, build)
+
+    def pretrained_cfg(self, deps: dict[str, Any]) -> DictConfig:
+        """This run's config with `model.pretrained_path` set to the pretrain stage's trunk when
+        `pretrain` is not `none` (and the stage's key added to `deps`); otherwise the config itself."""
+        from vlv.labels.pretrain import TRUNK_NAME
+
+        if OmegaConf.select(self.cfg, "pretrain.name", default="none") == "none":
+            return self.cfg
+        if OmegaConf.select(self.cfg, "model.pretrained_path", default=None):
+            raise ValueError("pretrain=seg and model.pretrained_path are both set; the trunk can start from "
+                             "one of them only (use pretrain=none with a weights file)")
+        deps["pretrain"] = self.key("pretrain")
+        cfg = OmegaConf.create(OmegaConf.to_container(self.cfg, resolve=True))
+        cfg.model.pretrained_path = str(self.get("pretrain") / TRUNK_NAME)
+        return cfg
+
     def _labels(self) -> Path:
         from vlv.data.store import FrameStore
         from vlv.labels.coco import load_detector_dir
@@ -223,6 +257,7 @@ class Pipeline:
             return self._ppo(model)
         deps: dict[str, Any] = {"model": learner_key_model(model), "seed": int(self.cfg.seed),
                                 "data": self.key("data")}
+        cfg = self.pretrained_cfg(deps)
         if name != "strong":
             deps["labels"] = self.key("labels")
         yt = None
@@ -235,7 +270,7 @@ class Pipeline:
 
             labels = self.get("labels") if name != "strong" else None
             extra = {"vlv_data_dir": yt.get("data"), "vlv_labels_dir": yt.get("labels")} if yt else {}
-            train_value_learner(self.cfg, self.get("data"), labels, out, self.loggers("learner"), **extra)
+            train_value_learner(cfg, self.get("data"), labels, out, self.loggers("learner"), **extra)
 
         return self.cached("learner", deps, build)
 
@@ -248,6 +283,10 @@ class Pipeline:
             "houses": _c(self.cfg, "scale.houses"),
         }
         bc = None
+        pretrained = OmegaConf.select(self.cfg, "pretrain.name", default="none") != "none"
+        if pretrained and model.get("init") != "bc":
+            raise ValueError("pretrain=seg does not reach the RL encoders (model=ppo); use pretrain=none, "
+                             "or BC+RL, whose BC initialisation takes the pretrained trunk")
         if model.get("init") == "bc":
             bc = self.derived(model=model["bc"])
             deps["bc"] = bc.key("learner")

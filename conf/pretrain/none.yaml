@@ -1,0 +1,2 @@
+# Learners start from random weights (the default).
+name: none

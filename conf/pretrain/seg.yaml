@@ -1,0 +1,15 @@
+# Pretrain the learners' ResNet trunk on segmentation of E_train renders (vlv.labels.pretrain), our
+# stand-in for the paper's ImageNet weights; every learner on that trunk (dqn, td0, mc, strong, bc) starts
+# from it. The width follows the model (model.width; 64 for model.arch=paper).
+name: seg
+images: ${scale.pretrain.images}
+steps: ${scale.pretrain.steps}
+batch: ${scale.pretrain.batch}
+eval_images: ${scale.pretrain.eval_images}   # held-out E_test renders scored once, recorded in pretrain.json
+lr: 2.0e-3
+weight_decay: 1.0e-4
+class_weight_power: 0.5   # as the detector: cross-entropy weights ~ pixel frequency^-power ...
+class_weight_cap: 5.0     # ... at most this many times the background's
+look_at_prob: 0.7         # fraction of views aimed at a target instance
+renderer: ${sim.renderer}
+seed: 0                   # fixed, so every run seed shares one pretrained trunk (like ImageNet weights)

@@ -1,0 +1,88 @@
+"""Trunk pretraining (`pretrain=seg`): the trunk it saves is the one the learner starts from."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import torch
+from omegaconf import OmegaConf
+
+from vlv.labels.pretrain import TRUNK_NAME, pretrain_trunk, trunk_width
+from vlv.labels.segnet import NUM_SEG_CLASSES, build_segnet
+from vlv.labels.trunk import load_trunk_weights
+from vlv.learn.nets import QNet
+from vlv.pipeline.stages import Pipeline
+
+
+def test_trunk_segnet_has_the_qnet_trunk_and_full_size_logits():
+    net = build_segnet("trunk", width=8, depth=3)
+    out = net(torch.zeros(2, 3, 32, 32))
+    assert out.shape == (2, NUM_SEG_CLASSES, 32, 32)
+    q = QNet("small", width=8, image_size=32)
+    assert net.trunk.state_dict().keys() == q.trunk.state_dict().keys()
+
+
+def test_trunk_width_follows_the_model():
+    assert trunk_width({"arch": "small", "width": 24}) == 24
+    assert trunk_width({"arch": "paper", "width": 16}) == 64
+
+
+@pytest.mark.slow
+def test_pretrained_trunk_loads_into_a_qnet(tmp_path: Path):
+    cfg = {"images": 12, "steps": 3, "batch": 4, "eval_images": 0, "lr": 2e-3, "seed": 0}
+    path = pretrain_trunk(0, 1, 32, 8, cfg, tmp_path, {"enable_progress_bar": False})
+    assert path == tmp_path / TRUNK_NAME and path.is_file()
+    assert not list(tmp_path.glob("*.ckpt"))  # only the trunk is kept
+    info = json.loads((tmp_path / "pretrain.json").read_text())
+    assert info["width"] == 8 and info["images"] == 12 and info["layers"] == 3
+    saved = torch.load(path, weights_only=True)
+    fresh = QNet("small", width=8, image_size=32)
+    before = fresh.trunk.conv1.weight.detach().clone()
+    trained = QNet("small", width=8, image_size=32, pretrained_path=path)
+    assert torch.equal(trained.trunk.conv1.weight, saved["conv1.weight"])
+    assert not torch.equal(before, saved["conv1.weight"])
+    with pytest.raises(ValueError, match="width"):  # a trunk of another width names the mismatch
+        load_trunk_weights(QNet("small", width=16, image_size=32).trunk, path)
+
+
+def _pipeline(tiny_cfg, tmp_path: Path, *overrides: str) -> Pipeline:
+    cfg = tiny_cfg("+experiment=vlv_syn_ablation", *overrides)
+    OmegaConf.resolve(cfg)
+    return Pipeline(cfg, tmp_path / "run")
+
+
+def test_pretrain_none_leaves_the_learner_config_alone(tiny_cfg, tmp_path: Path):
+    p = _pipeline(tiny_cfg, tmp_path)
+    deps: dict = {}
+    assert p.pretrained_cfg(deps) is p.cfg and deps == {}
+    with pytest.raises(ValueError, match="needs pretrain=seg"):
+        p.get("pretrain")
+
+
+@pytest.mark.slow
+def test_pretrain_seg_points_the_learner_at_the_stage_trunk(tiny_cfg, tmp_path: Path):
+    p = _pipeline(tiny_cfg, tmp_path, "pretrain=seg", "scale.pretrain.images=8", "scale.pretrain.steps=2",
+                  "scale.pretrain.eval_images=0", "trainer.enable_progress_bar=false")
+    deps: dict = {}
+    cfg = p.pretrained_cfg(deps)
+    assert deps["pretrain"] == p.key("pretrain")
+    assert Path(cfg.model.pretrained_path) == p.get("pretrain") / TRUNK_NAME
+    assert p.cfg.model.pretrained_path is None  # the run's own config is not changed
+    # a different pretraining recipe is a different stage, so a different learner key
+    q = _pipeline(tiny_cfg, tmp_path, "pretrain=seg", "scale.pretrain.images=8", "scale.pretrain.steps=3",
+                  "scale.pretrain.eval_images=0", "trainer.enable_progress_bar=false")
+    d2: dict = {}
+    q.pretrained_cfg(d2)
+    assert d2["pretrain"] != deps["pretrain"]
+
+
+def test_pretrain_with_a_weights_file_or_rl_is_refused(tiny_cfg, tmp_path: Path):
+    p = _pipeline(tiny_cfg, tmp_path, "pretrain=seg", "model.pretrained_path=/x/resnet18.pth")
+    with pytest.raises(ValueError, match="both set"):
+        p.pretrained_cfg({})
+    cfg = tiny_cfg("+experiment=rl_depth_3cnn_dense", "pretrain=seg")
+    OmegaConf.resolve(cfg)
+    with pytest.raises(ValueError, match="RL encoders"):
+        Pipeline(cfg, tmp_path / "rl").get("learner")
