@@ -27,7 +27,8 @@ def _episode(i: int, spl: float, success: float, cls: str, diff: str) -> dict:
     }
 
 
-def _write_run(root: Path, name: str, experiment: str, seed: int, spls: list[float], ablation="none"):
+def _write_run(root: Path, name: str, experiment: str, seed: int, spls: list[float], ablation="none",
+               pretrain="none"):
     run = root / name
     (run / ".hydra").mkdir(parents=True)
     eps = [
@@ -42,6 +43,7 @@ def _write_run(root: Path, name: str, experiment: str, seed: int, spls: list[flo
         "table": {"row": "VLV ablation (${ablation.name})" if ablation != "none" else experiment.upper(),
                   "paper_frames": "40K (E_train)"},
         "stages": ["evaluate"],
+        "pretrain": {"name": pretrain},
     }
     (run / ".hydra" / "config.yaml").write_text(yaml.safe_dump(cfg))
     (run / ".hydra" / "overrides.yaml").write_text(
@@ -116,3 +118,25 @@ def test_rl_frames_resolved_from_the_saved_config(tmp_path: Path):
 
     with pytest.raises(ValueError, match="model.frames"):
         compare([sweep], tmp_path / "out2")
+
+
+def test_pretrained_runs_are_their_own_rows(tmp_path: Path):
+    """A `pretrain=seg` run of the same experiment, ablation and seed neither replaces nor pools with the
+    plain run: it gets rows of its own in Table 1 and Table S6."""
+    sweep = tmp_path / "sweep"
+    _write_run(sweep, "0", "vlv_yt", 0, [0.5, 0.5])
+    _write_run(sweep, "1", "vlv_yt", 0, [0.9, 0.9], pretrain="seg")
+    _write_run(sweep, "2", "vlv_syn_ablation", 0, [0.2, 0.2], ablation="base")
+    _write_run(sweep, "3", "vlv_syn_ablation", 0, [0.3, 0.3], ablation="base", pretrain="seg")
+    paths = compare([sweep], tmp_path / "out")
+    with paths["table_1__objectgoal_in_e_test"].open() as f:
+        rows = {r["Method"]: r for r in csv.DictReader(f)}
+    assert rows["Ours (VLV), V_yt"]["OS-SPL"].startswith("0.500")
+    assert rows["VLV_YT [pretrain=seg]"]["OS-SPL"].startswith("0.900")
+    assert not any("ablation" in m for m in rows)  # E_train ablation runs stay out of Table 1
+    with paths["table_s6__ablations__e_train__oracle_stop"].open() as f:
+        abl = {r["Ablation"]: r for r in csv.DictReader(f)}
+    base = next(k for k in abl if k.startswith("Base") and "pretrain" not in k)
+    assert abl[base]["OS-SPL"].startswith("0.200")
+    assert abl[base + " [pretrain=seg]"]["OS-SPL"].startswith("0.300")
+    assert abl["+ true rewards [pretrain=seg]"]["OS-SPL"] == "missing"

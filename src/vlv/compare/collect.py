@@ -11,6 +11,8 @@ from typing import Any
 import yaml
 from omegaconf import DictConfig, OmegaConf
 
+PRETRAIN_SUFFIX = "+pretrain_"  # experiment name of a run with `pretrain` other than none: NAME+pretrain_seg
+
 
 @dataclass
 class Run:
@@ -77,6 +79,7 @@ def load_run(metrics_path: Path) -> Run:
     overrides = _read_yaml(run_dir / ".hydra" / "overrides.yaml") or []
     config = _read_yaml(run_dir / ".hydra" / "config.yaml") or {}
     experiment = config.get("experiment_name") or _override_value(overrides, "experiment") or run_dir.name
+    pretrain = (config.get("pretrain") or {}).get("name") or "none"
     ablation = (config.get("ablation") or {}).get("name") or _override_value(overrides, "ablation") or "none"
     seed = int(config.get("seed", _override_value(overrides, "seed") or 0))
     model = config.get("model") or {}
@@ -86,6 +89,10 @@ def load_run(metrics_path: Path) -> Run:
     active = int(_resolved(cfg, "scale.interaction_frames", 0)) if uses_interaction else 0
     if model.get("name") == "ppo":  # RL: every environment frame is active interaction
         active += int(_resolved(cfg, "model.frames", 0))
+    table = _table(config, cfg)
+    if pretrain != "none":  # another initialisation is another row: never pooled with the plain one
+        experiment = f"{experiment}{PRETRAIN_SUFFIX}{pretrain}"
+        table["row"] = f"{table.get('row') or experiment} [pretrain={pretrain}]"
     return Run(
         path=run_dir,
         experiment=str(experiment),
@@ -94,7 +101,7 @@ def load_run(metrics_path: Path) -> Run:
         learner=metrics.get("learner") or model.get("name"),
         metrics=metrics,
         overrides=list(overrides),
-        table=_table(config, cfg),
+        table=table,
         active_frames=active,
     )
 

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from vlv.compare.collect import Run
+from vlv.compare.collect import PRETRAIN_SUFFIX, Run
 from vlv.evaluate.bootstrap import bootstrap_ci
 
 MODES = ("oracle_stop", "policy_stop")
@@ -152,7 +152,7 @@ def table1(aggs: list[Agg]) -> tuple[list[str], list[list[str]]]:
     known = {name for name, _ in TABLE1_ROWS}
     nav_rows = [a for a in aggs if a.experiment in known and a.ablation in ("none", "base")]
     rows = [_row(label, _find(nav_rows, name)) for name, label in TABLE1_ROWS]
-    extra = [a for a in aggs if a.experiment not in known and a.experiment != "vlv_syn_ablation"]
+    extra = [a for a in aggs if a.experiment not in known and not a.experiment.startswith("vlv_syn_ablation")]
     rows += [_row(a.label, a) for a in extra]
     return HEAD, rows
 
@@ -161,13 +161,18 @@ def ablation_table(aggs: list[Agg]) -> tuple[list[str], list[list[str]]]:
     """Table S6: oracle-stop SPL and success on E_train for each ablation."""
     head = ["Ablation", "Seeds", "OS-SPL", "OS-SR"]
     rows = []
-    for name, label in ABLATION_ROWS:
-        a = _find(aggs, "vlv_syn_ablation", name)
-        if a is None:
-            rows.append([label, "missing", "missing", "missing"])
-        else:
-            s = a.summary["oracle_stop"]
-            rows.append([label, ",".join(map(str, a.seeds)), s["spl"].fmt(), s["success"].fmt()])
+    # the plain rows, then (only where such runs exist) the same rows with each pretrained trunk
+    variants = [""] + sorted({a.experiment[len("vlv_syn_ablation"):] for a in aggs
+                              if a.experiment.startswith("vlv_syn_ablation" + PRETRAIN_SUFFIX)})
+    for variant in variants:
+        suffix = f" [pretrain={variant[len(PRETRAIN_SUFFIX):]}]" if variant else ""
+        for name, label in ABLATION_ROWS:
+            a = _find(aggs, "vlv_syn_ablation" + variant, name)
+            if a is None:
+                rows.append([label + suffix, "missing", "missing", "missing"])
+            else:
+                s = a.summary["oracle_stop"]
+                rows.append([label + suffix, ",".join(map(str, a.seeds)), s["spl"].fmt(), s["success"].fmt()])
     return head, rows
 
 
