@@ -128,11 +128,17 @@ def test_pretrained_runs_are_their_own_rows(tmp_path: Path):
     _write_run(sweep, "1", "vlv_yt", 0, [0.9, 0.9], pretrain="seg")
     _write_run(sweep, "2", "vlv_syn_ablation", 0, [0.2, 0.2], ablation="base")
     _write_run(sweep, "3", "vlv_syn_ablation", 0, [0.3, 0.3], ablation="base", pretrain="seg")
+    _write_run(sweep, "4", "vlv_yt", 0, [0.7, 0.7])  # a trunk from a weights file is a row of its own too
+    cfg_path = sweep / "4" / ".hydra" / "config.yaml"
+    cfg = yaml.safe_load(cfg_path.read_text())
+    cfg["model"] = {"pretrained_path": "/weights/resnet18.pth"}
+    cfg_path.write_text(yaml.safe_dump(cfg))
     paths = compare([sweep], tmp_path / "out")
     with paths["table_1__objectgoal_in_e_test"].open() as f:
         rows = {r["Method"]: r for r in csv.DictReader(f)}
     assert rows["Ours (VLV), V_yt"]["OS-SPL"].startswith("0.500")
     assert rows["VLV_YT [pretrain=seg]"]["OS-SPL"].startswith("0.900")
+    assert rows["VLV_YT [pretrain=file]"]["OS-SPL"].startswith("0.700")
     assert not any("ablation" in m for m in rows)  # E_train ablation runs stay out of Table 1
     with paths["table_s6__ablations__e_train__oracle_stop"].open() as f:
         abl = {r["Ablation"]: r for r in csv.DictReader(f)}

@@ -80,6 +80,8 @@ def load_run(metrics_path: Path) -> Run:
     config = _read_yaml(run_dir / ".hydra" / "config.yaml") or {}
     experiment = config.get("experiment_name") or _override_value(overrides, "experiment") or run_dir.name
     pretrain = (config.get("pretrain") or {}).get("name") or "none"
+    if pretrain == "none" and (config.get("model") or {}).get("pretrained_path"):
+        pretrain = "file"  # a trunk from a weights file (model.pretrained_path)
     ablation = (config.get("ablation") or {}).get("name") or _override_value(overrides, "ablation") or "none"
     seed = int(config.get("seed", _override_value(overrides, "seed") or 0))
     model = config.get("model") or {}
