@@ -7,7 +7,7 @@ tours_per_house: 12
 walkthrough: {videos: 85, seconds: 180}   # ~9.8K sampled frames of V_yt; 60 s tours left VLV level with Detection Seeker
 inverse: {steps: 800, batch: 64}       # ~93% held-out accuracy, ~6 min here
 detector: {images: 3000, steps: 1500, batch: 32, eval_images: 300}
-pretrain: {images: 10000, steps: 8000, batch: 32, eval_images: 300}    # trunk pretraining (pretrain=seg): ~7 min
+pretrain: {images: 10000, steps: 8000, batch: 32, eval_images: 300}    # trunk pretraining (pretrain=seg): 7-8 min on idle cores
 learner: {steps: 4000, batch: 32}
 bc: {steps: 1200, batch: 16}       # BC batches are 21-frame sequences (~10x the frames of a DQN batch): ~9 min here
 test_episodes: 150

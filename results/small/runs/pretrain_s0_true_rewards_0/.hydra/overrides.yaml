@@ -1,0 +1,4 @@
+- +experiment=vlv_syn_ablation
+- ablation=true_rewards
+- seed=0
+- pretrain=seg
