@@ -11,8 +11,6 @@ from typing import Any
 import yaml
 from omegaconf import DictConfig, OmegaConf
 
-PRETRAIN_SUFFIX = "+pretrain_"  # experiment name of a run with `pretrain` other than none: NAME+pretrain_seg
-
 
 @dataclass
 class Run:
@@ -27,6 +25,7 @@ class Run:
     overrides: list[str] = field(default_factory=list)
     table: dict[str, Any] = field(default_factory=dict)
     active_frames: int = 0
+    pretrain: str = "none"  # the trunk's start: none (random), seg (`pretrain=seg`), file (a weights file)
 
     @property
     def kind(self) -> str:
@@ -91,10 +90,6 @@ def load_run(metrics_path: Path) -> Run:
     active = int(_resolved(cfg, "scale.interaction_frames", 0)) if uses_interaction else 0
     if model.get("name") == "ppo":  # RL: every environment frame is active interaction
         active += int(_resolved(cfg, "model.frames", 0))
-    table = _table(config, cfg)
-    if pretrain != "none":  # another initialisation is another row: never pooled with the plain one
-        experiment = f"{experiment}{PRETRAIN_SUFFIX}{pretrain}"
-        table["row"] = f"{table.get('row') or experiment} [pretrain={pretrain}]"
     return Run(
         path=run_dir,
         experiment=str(experiment),
@@ -103,23 +98,24 @@ def load_run(metrics_path: Path) -> Run:
         learner=metrics.get("learner") or model.get("name"),
         metrics=metrics,
         overrides=list(overrides),
-        table=table,
+        table=_table(config, cfg),
         active_frames=active,
+        pretrain=str(pretrain),
     )
 
 
 def collect(dirs: list[Path]) -> list[Run]:
     """Every run with a metrics.json under the given folders, in a stable order. A run repeated with the
-    same experiment, ablation, learner and seed (a rerun) counts once: the newest metrics.json wins, so
-    a rerun never narrows an interval by counting the same episodes twice."""
-    newest: dict[tuple[str, str, str | None, int], tuple[float, Run]] = {}
+    same experiment, ablation, initialisation, learner and seed (a rerun) counts once: the newest
+    metrics.json wins, so a rerun never narrows an interval by counting the same episodes twice."""
+    newest: dict[tuple[str, str, str, str | None, int], tuple[float, Run]] = {}
     for d in dirs:
         d = Path(d)
         if not d.exists():
             raise FileNotFoundError(f"no such sweep folder: {d}")
         for p in sorted(d.rglob("metrics.json")):
             run = load_run(p)
-            key = (run.experiment, run.ablation, run.learner, run.seed)
+            key = (run.experiment, run.ablation, run.pretrain, run.learner, run.seed)
             mtime = p.stat().st_mtime
             if key not in newest or mtime >= newest[key][0]:
                 newest[key] = (mtime, run)

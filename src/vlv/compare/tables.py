@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from vlv.compare.collect import PRETRAIN_SUFFIX, Run
+from vlv.compare.collect import Run
 from vlv.evaluate.bootstrap import bootstrap_ci
 
 MODES = ("oracle_stop", "policy_stop")
@@ -70,11 +70,12 @@ class Cell:
 
 @dataclass
 class Agg:
-    """Pooled results of every seed of one (experiment, ablation)."""
+    """Pooled results of every seed of one (experiment, ablation, trunk initialisation)."""
 
     experiment: str
     ablation: str
     label: str
+    pretrain: str = "none"
     seeds: list[int] = field(default_factory=list)
     active_frames: int = 0
     table: dict[str, Any] = field(default_factory=dict)
@@ -99,16 +100,18 @@ def _cells(episodes: list[dict[str, Any]], seed: int = 0) -> dict[str, dict[str,
 
 
 def aggregate(runs: list[Run]) -> list[Agg]:
-    """Pool the per-episode results of all seeds of each (experiment, ablation)."""
-    groups: dict[tuple[str, str], list[Run]] = defaultdict(list)
+    """Pool the per-episode results of all seeds of each (experiment, ablation, initialisation): a run whose
+    trunk was pretrained is a row of its own (labelled `[pretrain=...]`), never pooled with the plain one."""
+    groups: dict[tuple[str, str, str], list[Run]] = defaultdict(list)
     for r in runs:
         if r.kind == "nav":
-            groups[(r.experiment, r.ablation)].append(r)
+            groups[(r.experiment, r.ablation, r.pretrain)].append(r)
     aggs = []
-    for (exp, abl), rs in sorted(groups.items()):
+    for (exp, abl, pre), rs in sorted(groups.items()):
         eps = [ep for r in rs for ep in r.metrics.get("per_episode", [])]
-        label = str(rs[0].table.get("row") or exp)
-        agg = Agg(exp, abl, label, sorted(r.seed for r in rs), max(r.active_frames for r in rs), rs[0].table)
+        label = str(rs[0].table.get("row") or exp) + (f" [pretrain={pre}]" if pre != "none" else "")
+        agg = Agg(exp, abl, label, pre, sorted(r.seed for r in rs), max(r.active_frames for r in rs),
+                  rs[0].table)
         agg.summary = _cells(eps)
         for d in DIFFICULTIES:
             agg.by_difficulty[d] = _cells([e for e in eps if e.get("difficulty") == d])
@@ -118,9 +121,13 @@ def aggregate(runs: list[Run]) -> list[Agg]:
     return aggs
 
 
-def _find(aggs: list[Agg], experiment: str, ablation: str | None = None) -> Agg | None:
+def _find(
+    aggs: list[Agg], experiment: str, ablation: str | None = None, pretrain: str = "none"
+) -> Agg | None:
     for a in aggs:
-        if a.experiment == experiment and (ablation is None or a.ablation == ablation):
+        if a.experiment != experiment or a.pretrain != pretrain:
+            continue
+        if ablation is None or a.ablation == ablation:
             return a
     return None
 
@@ -152,7 +159,8 @@ def table1(aggs: list[Agg]) -> tuple[list[str], list[list[str]]]:
     known = {name for name, _ in TABLE1_ROWS}
     nav_rows = [a for a in aggs if a.experiment in known and a.ablation in ("none", "base")]
     rows = [_row(label, _find(nav_rows, name)) for name, label in TABLE1_ROWS]
-    extra = [a for a in aggs if a.experiment not in known and not a.experiment.startswith("vlv_syn_ablation")]
+    extra = [a for a in aggs
+             if (a.experiment not in known or a.pretrain != "none") and a.experiment != "vlv_syn_ablation"]
     rows += [_row(a.label, a) for a in extra]
     return HEAD, rows
 
@@ -162,12 +170,11 @@ def ablation_table(aggs: list[Agg]) -> tuple[list[str], list[list[str]]]:
     head = ["Ablation", "Seeds", "OS-SPL", "OS-SR"]
     rows = []
     # the plain rows, then (only where such runs exist) the same rows with each pretrained trunk
-    variants = [""] + sorted({a.experiment[len("vlv_syn_ablation"):] for a in aggs
-                              if a.experiment.startswith("vlv_syn_ablation" + PRETRAIN_SUFFIX)})
-    for variant in variants:
-        suffix = f" [pretrain={variant[len(PRETRAIN_SUFFIX):]}]" if variant else ""
+    inits = ["none"] + sorted({a.pretrain for a in aggs if a.experiment == "vlv_syn_ablation"} - {"none"})
+    for pre in inits:
+        suffix = f" [pretrain={pre}]" if pre != "none" else ""
         for name, label in ABLATION_ROWS:
-            a = _find(aggs, "vlv_syn_ablation" + variant, name)
+            a = _find(aggs, "vlv_syn_ablation", name, pre)
             if a is None:
                 rows.append([label + suffix, "missing", "missing", "missing"])
             else:
