@@ -27,6 +27,14 @@ PIPELINE_VERSION = 1
 CONF_DIR = Path(__file__).resolve().parents[3] / "conf"
 
 
+def _replaced(cfg: DictConfig, **subtrees: Any) -> DictConfig:
+    """A resolved copy of `cfg` with the given top-level subtrees replaced."""
+    out = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
+    for key, value in subtrees.items():
+        out[key] = value
+    return out
+
+
 def _c(cfg: DictConfig, key: str) -> Any:
     """The resolved plain-Python value at `key` (None when absent)."""
     v = OmegaConf.select(cfg, key, default=None)
@@ -190,33 +198,36 @@ class Pipeline:
         """The learners' trunk pretrained on segmentation of E_train renders (`vlv.labels.pretrain`)."""
         from vlv.labels.pretrain import pretrain_trunk, trunk_width
 
-        pcfg = _c(self.cfg, "pretrain") or {"name": "none"}
-        if pcfg["name"] == "none":
+        if not self.pretrained():
             raise ValueError("stage 'pretrain' needs pretrain=seg (this run has pretrain=none)")
+        pcfg = _c(self.cfg, "pretrain")
         width = trunk_width(_c(self.cfg, "model") or {})
         houses = _c(self.cfg, "scale.houses.train")
         deps = {**self.world(), "pretrain": pcfg, "width": width, "houses": houses}
 
         def build(out: Path) -> None:
-            pretrain_trunk(int(self.cfg.sim.world_seed), int(deps["houses"]), int(self.cfg.scale.image_size),
+            pretrain_trunk(int(self.cfg.sim.world_seed), int(houses), int(self.cfg.scale.image_size),
                            width, pcfg, out, self.trainer_cfg(), logger=self.loggers("pretrain"))
 
         return self.cached("pretrain", deps, build)
+
+    def pretrained(self) -> bool:
+        """Whether this run's trunk learners start from the pretrain stage (`pretrain` is not `none`)."""
+        return OmegaConf.select(self.cfg, "pretrain.name", default="none") != "none"
 
     def pretrained_cfg(self, deps: dict[str, Any]) -> DictConfig:
         """This run's config with `model.pretrained_path` set to the pretrain stage's trunk when
         `pretrain` is not `none` (and the stage's key added to `deps`); otherwise the config itself."""
         from vlv.labels.pretrain import TRUNK_NAME
 
-        if OmegaConf.select(self.cfg, "pretrain.name", default="none") == "none":
+        if not self.pretrained():
             return self.cfg
         if OmegaConf.select(self.cfg, "model.pretrained_path", default=None):
             raise ValueError("pretrain=seg and model.pretrained_path are both set; the trunk can start from "
                              "one of them only (use pretrain=none with a weights file)")
         deps["pretrain"] = self.key("pretrain")
-        cfg = OmegaConf.create(OmegaConf.to_container(self.cfg, resolve=True))
-        cfg.model.pretrained_path = str(self.get("pretrain") / TRUNK_NAME)
-        return cfg
+        model = {**_c(self.cfg, "model"), "pretrained_path": str(self.get("pretrain") / TRUNK_NAME)}
+        return _replaced(self.cfg, model=model)
 
     def _labels(self) -> Path:
         from vlv.data.store import FrameStore
@@ -243,10 +254,7 @@ class Pipeline:
         """A pipeline over this run's config with some subtrees replaced (e.g. `model=` the BC config
         that initialises BC+RL, `dataset=` the yt source of strong_vlv); it shares the cache, so its
         stages are the very artifacts the corresponding table row builds."""
-        cfg = OmegaConf.create(OmegaConf.to_container(self.cfg, resolve=True))
-        for key, value in subtrees.items():
-            cfg[key] = value
-        return Pipeline(cfg, self.run_dir)
+        return Pipeline(_replaced(self.cfg, **subtrees), self.run_dir)
 
     def _learner(self) -> Path:
         model = _c(self.cfg, "model")
@@ -283,8 +291,7 @@ class Pipeline:
             "houses": _c(self.cfg, "scale.houses"),
         }
         bc = None
-        pretrained = OmegaConf.select(self.cfg, "pretrain.name", default="none") != "none"
-        if pretrained and model.get("init") != "bc":
+        if self.pretrained() and model.get("init") != "bc":
             raise ValueError("pretrain=seg does not reach the RL encoders (model=ppo); use pretrain=none, "
                              "or BC+RL, whose BC initialisation takes the pretrained trunk")
         if model.get("init") == "bc":
