@@ -9,7 +9,15 @@ import pytest
 import torch
 
 from vlv.nav.oracle_values import OracleValueFunction
-from vlv.nav.probe import best_direction, direction_probe, main, probe_poses, probe_views, rank_correlation
+from vlv.nav.probe import (
+    best_direction,
+    direction_probe,
+    main,
+    probe_poses,
+    probe_views,
+    rank_correlation,
+    render_probes,
+)
 from vlv.sim.fixtures import two_room_house
 from vlv.sim.world import World
 
@@ -62,6 +70,29 @@ def test_probe_known_answers(worlds) -> None:
     assert away["distance_rank_corr"] < -0.8
 
 
+def test_probe_split_by_sight(worlds) -> None:
+    poses = probe_poses(worlds, per_world=16, seed=3)
+    views, visible = render_probes(worlds, poses, progress=False)
+    assert np.array_equal(views, probe_views(worlds, poses, progress=False))
+    assert visible.shape == (len(poses), 12) and visible.dtype == bool
+    in_sight = visible.any(axis=1)
+    assert 0 < in_sight.sum() < len(poses)  # the fixture has poses with and without the toilet in view
+    # a constant picks view 0, so it shows the target exactly where view 0 does
+    const = direction_probe(Constant(), worlds, poses, views, progress=False, visible=visible)
+    assert const["n_visible"] == int(in_sight.sum())
+    assert const["shows_target"] == pytest.approx(visible[in_sight, 0].mean())
+    assert const["shows_target_chance"] == pytest.approx(visible[in_sight].mean(axis=1).mean())
+    err = np.array([min(p.best, 12 - p.best) for p in poses])
+    assert const["within_30_visible"] == pytest.approx(np.mean(err[in_sight] <= 1))
+    assert const["within_30_hidden"] == pytest.approx(np.mean(err[~in_sight] <= 1))
+    # the oracle looks at the target whenever it is in sight far more often than chance
+    oracle = direction_probe(OracleValueFunction(gamma=0.99), worlds, poses, views, progress=False,
+                             visible=visible)
+    assert oracle["shows_target"] > oracle["shows_target_chance"] + 0.2, oracle
+    with pytest.raises(ValueError, match="visible must have shape"):
+        direction_probe(Constant(), worlds, poses, views, progress=False, visible=visible[:, :6])
+
+
 def test_rank_correlation_known_answers() -> None:
     assert rank_correlation([1, 2, 3, 4], [10, 20, 30, 40]) == pytest.approx(1.0)
     assert rank_correlation([1, 2, 3, 4], [4, 3, 2, 1]) == pytest.approx(-1.0)
@@ -89,3 +120,4 @@ def test_cli_prints_one_json_line_per_value_function(capsys) -> None:
     assert [d["name"] for d in lines] == ["chance", "oracle"]
     assert lines[0]["within_30"] == pytest.approx(0.25)
     assert lines[1]["n"] >= 1 and lines[1]["within_60"] >= 0.75
+    assert lines[1]["n_visible"] <= lines[1]["n"] and "within_30_hidden" in lines[1]

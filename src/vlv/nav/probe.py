@@ -15,6 +15,11 @@ the true best direction (chance: 3/12 and 5/12), the mean angular error, the mea
 view's value minus the median of the 12), as JSON lines, and `distance_rank_corr`: the rank
 correlation between a pose's best value and minus its geodesic distance. The first numbers are the
 within-node choice; the last is what the policy uses when it compares views of different nodes.
+
+The same numbers are split by whether the target is in sight: `within_30_visible` over the poses
+where at least one of the 12 views shows the target (simulator segmentation, the tours' visibility
+rule), `within_30_hidden` over the rest, and `shows_target`, the fraction of in-sight poses whose
+best-scored view is one that shows it (`shows_target_chance`: the mean fraction of such views).
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ from vlv.nav.agents import value_batch
 from vlv.nav.high_level import NUM_VIEWS
 from vlv.sim.agent import Pose
 from vlv.sim.classes import NUM_CLASSES
+from vlv.sim.world import World
 
 YAWS = tuple(2 * math.pi * k / NUM_VIEWS for k in range(NUM_VIEWS))  # the node scan: view k at 30k degrees
 CHANCE = {"within_30": 3 / NUM_VIEWS, "within_60": 5 / NUM_VIEWS, "mean_error_deg": 90.0}
@@ -108,26 +114,42 @@ def rank_correlation(a: Sequence[float], b: Sequence[float]) -> float:
     return float(np.corrcoef(ra, rb)[0, 1])
 
 
+def render_probes(
+    worlds: Sequence[Any], poses: Sequence[ProbePose], progress: bool = True
+) -> tuple[np.ndarray, np.ndarray]:
+    """The 12 node views of every probe, uint8 (P, 12, H, W, 3), and whether each shows the probe's
+    target class, bool (P, 12): rendered once, scored by any number of value functions."""
+    rgbs, visible = [], []
+    for p in tqdm(poses, desc="probe views", disable=not progress, leave=False):
+        frames = [worlds[p.world].observe(Pose(p.x, p.y, a)) for a in YAWS]
+        rgbs.append(np.stack([f.rgb for f in frames]))
+        visible.append([bool(World.visible(f)[p.c]) for f in frames])
+    return np.stack(rgbs), np.asarray(visible, dtype=bool)
+
+
 def probe_views(worlds: Sequence[Any], poses: Sequence[ProbePose], progress: bool = True) -> np.ndarray:
-    """The 12 node views of every probe, uint8 (P, 12, H, W, 3): rendered once, scored by any number of
-    value functions."""
-    return np.stack([
-        np.stack([worlds[p.world].observe(Pose(p.x, p.y, a)).rgb for a in YAWS])
-        for p in tqdm(poses, desc="probe views", disable=not progress, leave=False)
-    ])
+    """The 12 node views of every probe, uint8 (P, 12, H, W, 3) (`render_probes` without visibility)."""
+    return render_probes(worlds, poses, progress)[0]
+
+
+def _frac(mask: np.ndarray) -> float | None:
+    return float(mask.mean()) if mask.size else None
 
 
 def direction_probe(
     value_fn: Any, worlds: Sequence[Any], poses: Sequence[ProbePose], views: np.ndarray | None = None,
-    progress: bool = True,
-) -> dict[str, float]:
+    progress: bool = True, visible: np.ndarray | None = None,
+) -> dict[str, float | None]:
     """Score `value_fn` on the probes: within_30 / within_60 (fractions), mean_error_deg, contrast,
-    distance_rank_corr, n. `views` are the probes' `probe_views` (rendered here when None)."""
+    distance_rank_corr, n. `views` are the probes' `probe_views` (rendered here when None).
+
+    With `visible` (bool (P, 12), from `render_probes`) it adds n_visible, within_30_visible,
+    within_30_hidden, shows_target and shows_target_chance (None where a subset is empty)."""
     if not poses:
         raise ValueError("direction_probe: no probe poses (no class within range in these worlds?)")
     if views is None:
         views = probe_views(worlds, poses, progress)
-    errors, contrast, best_values = [], [], []
+    errors, contrast, best_values, best_views = [], [], [], []
     for p, rgbs in tqdm(zip(poses, views, strict=True), total=len(poses), desc="direction probe",
                         disable=not progress, leave=False):
         if hasattr(value_fn, "bind"):
@@ -138,9 +160,10 @@ def direction_probe(
         errors.append(min(d, NUM_VIEWS - d))
         contrast.append(float(values.max() - np.median(values)))
         best_values.append(float(values.max()))
+        best_views.append(k)
     e = np.asarray(errors)
     step = 360.0 / NUM_VIEWS
-    return {
+    out: dict[str, float | None] = {
         "n": int(len(e)),
         "within_30": float(np.mean(e <= 30.0 / step)),
         "within_60": float(np.mean(e <= 60.0 / step)),
@@ -148,6 +171,20 @@ def direction_probe(
         "contrast": float(np.mean(contrast)),
         "distance_rank_corr": rank_correlation(best_values, [-p.dist for p in poses]),
     }
+    if visible is not None:
+        visible = np.asarray(visible, dtype=bool)
+        if visible.shape != (len(poses), NUM_VIEWS):
+            raise ValueError(f"visible must have shape ({len(poses)}, {NUM_VIEWS}), got {visible.shape}")
+        in_sight = visible.any(axis=1)                                     # (P,)
+        shows = visible[np.arange(len(poses)), np.asarray(best_views)]     # (P,) best view shows target
+        out.update({
+            "n_visible": int(in_sight.sum()),
+            "within_30_visible": _frac(e[in_sight] <= 30.0 / step),
+            "within_30_hidden": _frac(e[~in_sight] <= 30.0 / step),
+            "shows_target": _frac(shows[in_sight]),
+            "shows_target_chance": _frac(visible[in_sight].mean(axis=1)) if in_sight.any() else None,
+        })
+    return out
 
 
 def _load(spec: str) -> Any:
@@ -180,15 +217,15 @@ def main(argv: list[str] | None = None) -> int:
     value_fns = [(name, _load(path)) for name, path in specs]  # fail on a bad path before rendering
 
     from vlv.sim.splits import make_split
-    from vlv.sim.world import World
 
     worlds = [World(h, args.img_size) for h in make_split(args.world_seed, args.split, args.houses)]
     try:
         poses = probe_poses(worlds, args.per_house, args.seed)
-        views = probe_views(worlds, poses)
+        views, visible = render_probes(worlds, poses)
         print(json.dumps({"name": "chance", **CHANCE}))
         for name, vf in value_fns:
-            print(json.dumps({"name": name, **direction_probe(vf, worlds, poses, views)}), flush=True)
+            scores = direction_probe(vf, worlds, poses, views, visible=visible)
+            print(json.dumps({"name": name, **scores}), flush=True)
     finally:
         for w in worlds:
             w.close()
