@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from vlv.learn import chain, load_value_function
-from vlv.learn.datamodule import make_loader
+from vlv.learn.datamodule import make_loader, with_returns
 from vlv.learn.dqn import DQNLearner, double_dqn_target, vanilla_dqn_target
 from vlv.learn.fit import fit_learner
 
@@ -114,6 +114,40 @@ def test_no_snapshots_leave_the_learner_cache_key_as_it_was():
     model = {"name": "dqn", "lr": 1e-4, "steps": 4000}
     assert stage_key(learner_key_model({**model, "snapshots": []})) == stage_key(model)
     assert stage_key(learner_key_model({**model, "snapshots": [2000]})) != stage_key(model)
+    assert stage_key(learner_key_model({**model, "return_bound": False})) == stage_key(model)
+    assert stage_key(learner_key_model({**model, "return_bound": True})) != stage_key(model)
+
+
+def _chain_q(tmp_path, gamma: float, return_bound: bool, **sync) -> np.ndarray:
+    """Q(s, a, goal) of the N-1 non-goal chain states after 250 steps on 60 behaviour videos."""
+    torch.manual_seed(0)
+    data = with_returns(chain.videos(60, seed=0), gamma)
+    learner = DQNLearner(image_size=8, width=4, gamma=gamma, lr=3e-3, return_bound=return_bound, **sync)
+    fit_learner(learner, make_loader(data, 64, 250, seed=0), tmp_path, 250, QUIET, logger=False)
+    vf = load_value_function(tmp_path / "value.ckpt")
+    return vf.q_values(torch.from_numpy(chain.all_images()))[: chain.N - 1, :, chain.GOAL_CLASS].numpy()
+
+
+def test_return_bound_keeps_q_star_and_carries_rewards_back_without_target_syncs(tmp_path):
+    gamma = 0.9
+    q_star = chain.q_star(gamma)[: chain.N - 1]
+    # with target updates: the same fixed point as plain Double DQN
+    bound = _chain_q(tmp_path / "a", gamma, True, tau=0.1)
+    assert np.abs(bound - q_star).max() < 0.08, f"{bound}\n{q_star}"
+    # with no target update after step 0, plain DQN learns one backup: only the step into the goal
+    plain_frozen = _chain_q(tmp_path / "b", gamma, False, target_sync=10**6)
+    bound_frozen = _chain_q(tmp_path / "c", gamma, True, target_sync=10**6)
+    fwd = chain.FORWARD
+    assert plain_frozen[:3, fwd].max() < 0.15, plain_frozen                     # Q*: 0.73, 0.81, 0.9
+    assert (bound_frozen[:3, fwd] > 0.4).all(), bound_frozen                    # the tours' returns got there
+    assert (bound_frozen <= q_star + 0.05).all(), f"{bound_frozen}\n{q_star}"   # a lower bound, never above
+
+
+def test_return_bound_needs_returns_in_the_batch():
+    learner = DQNLearner(image_size=8, width=4, return_bound=True)
+    batch = next(iter(make_loader(chain.videos(4, seed=0), 4, 1)))
+    with pytest.raises(ValueError, match="return_bound needs batch key 'return'"):
+        learner.q_loss(batch)
 
 
 def test_value_function_api_and_errors(tmp_path):

@@ -10,6 +10,11 @@ and is clipped to [0, 1] as the paper does (rewards are 0/1, so values lie in [0
 
 There is no terminal flag: a reward frame's target is already >= 1 and clips to 1, so Q* = gamma^k
 where k is the number of steps from I' to the nearest reward frame.
+
+`return_bound=True` adds the video's own discounted return G_t (`mc_returns`, the batch's `return`) as a
+lower bound on the target, y_c = max(y_c, G_t,c) (optimality tightening, He et al. 2017). The tour's
+continuation after a_t is one way to go on from I', so G_t <= Q*(I_t, a_t) and the fixed point stays
+Q*; what changes is speed: a reward k frames ahead reaches I_t at once instead of after k target syncs.
 """
 
 from __future__ import annotations
@@ -43,8 +48,8 @@ class DQNLearner(ValueLearner):
 
     learner_name = "dqn"
 
-    def __init__(self, double: bool = True, **kwargs) -> None:
-        super().__init__(double=double, **kwargs)
+    def __init__(self, double: bool = True, return_bound: bool = False, **kwargs) -> None:
+        super().__init__(double=double, return_bound=return_bound, **kwargs)
 
     def q_loss(self, batch: Mapping[str, torch.Tensor], prefix: str = "train") -> torch.Tensor:
         """The TD loss of one batch of quadruples (also used by `StrongVLVLearner`)."""
@@ -60,6 +65,11 @@ class DQNLearner(ValueLearner):
                 y = double_dqn_target(q_next_online, q_next_target, reward, gamma)
             else:
                 y = vanilla_dqn_target(q_next_target, reward, gamma)
+            if self.hparams.get("return_bound", False):
+                if "return" not in batch:
+                    raise ValueError("model.return_bound needs batch key 'return' (wrap the dataset "
+                                     "with with_returns)")
+                y = torch.maximum(y, batch["return"].float().to(self.device))   # (B, C)
         loss = regression_loss(q_taken, y, self.hparams.loss)
         b = obs.shape[0]
         self.log(f"{prefix}/loss", loss, prog_bar=True, batch_size=b)

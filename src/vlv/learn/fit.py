@@ -35,7 +35,8 @@ LEARNERS: dict[str, type[pl.LightningModule]] = {
 }
 # Model-config keys handed to the learner's constructor (the rest: name, batch_size, steps, ...).
 LEARNER_KEYS = ("arch", "width", "views", "lr", "gamma", "target_sync", "tau", "loss", "channels_last",
-                "pretrained_path", "double", "vlv_weight", "bc_horizon", "hidden", "with_stop")
+                "pretrained_path", "double", "return_bound", "vlv_weight", "bc_horizon", "hidden",
+                "with_stop")
 
 
 def learner_class(name: str) -> type[pl.LightningModule]:

@@ -5,6 +5,7 @@
 | model      | data                                                                          |
 | ---------- | ----------------------------------------------------------------------------- |
 | dqn, td0   | `QuadrupleDataset(store, labels)` (pseudo-labelled actions and rewards)        |
+| dqn        | with `return_bound: true`, the same with Monte Carlo returns (`with_returns`)  |
 | mc         | the same with Monte Carlo returns (`with_returns`)                             |
 | strong     | `StoreStrongDataset(store)`: frames with their ground-truth `dist_next`        |
 | strong_vlv | both of the above, one batch of each per step (`joint_loader`)                 |
@@ -79,11 +80,11 @@ def train_value_learner(cfg: Any, data_dir: str | Path, labels_dir: str | Path |
     steps = int(model.get("steps", 1000))
     workers = int(model.get("num_workers", 0))
     seed = int(_plain(cfg, "seed", 0))
-    if name in ("dqn", "td0"):
-        loader = make_loader(_quadruples(data_dir, labels, views), batch, steps, workers, seed)
-    elif name == "mc":
+    if name == "mc" or (name == "dqn" and bool(model.get("return_bound", False))):
         ds = with_returns(_quadruples(data_dir, labels, views), float(model.get("gamma", 0.99)))
         loader = make_loader(ds, batch, steps, workers, seed)
+    elif name in ("dqn", "td0"):
+        loader = make_loader(_quadruples(data_dir, labels, views), batch, steps, workers, seed)
     elif name == "strong":
         loader = make_loader(StoreStrongDataset(data_dir, views), batch, steps, workers, seed)
     elif name == "strong_vlv":

@@ -346,9 +346,10 @@ class Pipeline:
 
 
 def learner_key_model(model: dict[str, Any]) -> dict[str, Any]:
-    """The model config as the learner's cache key sees it: `snapshots: []` (none asked for) is dropped,
-    so the key is the one it was before `model.snapshots` existed and earlier caches stay valid."""
-    return {k: v for k, v in model.items() if k != "snapshots" or v}
+    """The model config as the learner's cache key sees it: `snapshots: []` (none asked for) and
+    `return_bound: false` are dropped, so the key is the one it was before those options existed and
+    earlier caches stay valid."""
+    return {k: v for k, v in model.items() if k not in ("snapshots", "return_bound") or v}
 
 
 def _ckpt(d: Path) -> Path:
