@@ -4,8 +4,10 @@
     walkthrough --> data -----+--> labels --> learner --> calibrate --> evaluate (run dir)
                     detector -'    pretrain -'           episodes -'
 (`pretrain` only with `pretrain=seg`: the learner's trunk starts from it.)
-Stage artifacts depend on `sim` and `scale` (not on `seed`), except the learner and what follows it, so
-every seed and every table row reuses one world, one data set, one inverse model and one detector.
+The world and the data depend on `sim` and `scale`, not on `seed`, so every seed and every table row
+reuses one world and one data set. The inverse model and the detector take `seed` (their configs set
+`seed: ${seed}`), so each seed has its own, shared by every row of that seed; the labels, the learner
+and what follows depend on them.
 """
 
 from __future__ import annotations
