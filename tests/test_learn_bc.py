@@ -52,7 +52,9 @@ def test_bc_trains_and_rollouts_reach_the_goal(tmp_path):
     cfg = {"name": "bc", "width": 4, "hidden": 32, "lr": 3e-3, "bc_horizon": 6}
     learner = build_learner(cfg, image_size=8)
     assert isinstance(learner, BCLearner)
-    ckpt = fit_learner(learner, make_loader(seqs, 16, 120), tmp_path, 120, QUIET, logger=False)
+    # 300 steps: at 120 the greedy first step from state 3 was on the edge between FORWARD and the
+    # demonstrators' 20% of RIGHT, and fell either way with the installed packages' numerics
+    ckpt = fit_learner(learner, make_loader(seqs, 16, 300), tmp_path, 300, QUIET, logger=False)
     assert ckpt.name == "bc.ckpt"
     policy = load_bc_policy(ckpt)
     policy.reset(Episode(0, 0, "train", (0.0, 0.0, 0.0), chain.GOAL_CLASS, 2.0, 1.0, "easy"))
