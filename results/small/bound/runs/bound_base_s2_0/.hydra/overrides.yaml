@@ -1,0 +1,4 @@
+- +experiment=vlv_syn_ablation
+- ablation=base
+- model.return_bound=True
+- seed=2

@@ -1,0 +1,4 @@
+- +experiment=vlv_syn_ablation
+- ablation=true_rewards
+- model.return_bound=True
+- seed=1
