@@ -1,0 +1,4 @@
+- +experiment=vlv_syn_ablation
+- ablation=dcoco_score
+- model.return_bound=True
+- seed=1
