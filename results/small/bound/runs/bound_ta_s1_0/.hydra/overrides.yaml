@@ -1,0 +1,4 @@
+- +experiment=vlv_syn_ablation
+- ablation=true_actions
+- model.return_bound=True
+- seed=1

@@ -1,0 +1,4 @@
+- +experiment=vlv_syn_ablation
+- ablation=true_detections
+- model.return_bound=True
+- seed=1
