@@ -65,7 +65,7 @@ class DQNLearner(ValueLearner):
                 y = double_dqn_target(q_next_online, q_next_target, reward, gamma)
             else:
                 y = vanilla_dqn_target(q_next_target, reward, gamma)
-            if self.hparams.get("return_bound", False):
+            if self.hparams.return_bound:
                 if "return" not in batch:
                     raise ValueError("model.return_bound needs batch key 'return' (wrap the dataset "
                                      "with with_returns)")

@@ -182,7 +182,7 @@ def direction_probe(
             "within_30_visible": _frac(e[in_sight] <= 30.0 / step),
             "within_30_hidden": _frac(e[~in_sight] <= 30.0 / step),
             "shows_target": _frac(shows[in_sight]),
-            "shows_target_chance": _frac(visible[in_sight].mean(axis=1)) if in_sight.any() else None,
+            "shows_target_chance": _frac(visible[in_sight].mean(axis=1)),
         })
     return out
 
