@@ -10,6 +10,7 @@ import numpy as np
 import yaml
 
 from vlv.compare.__main__ import compare
+from vlv.compare.tables import TABLE1_ROWS
 from vlv.evaluate.bootstrap import bootstrap_ci
 
 
@@ -28,7 +29,7 @@ def _episode(i: int, spl: float, success: float, cls: str, diff: str) -> dict:
 
 
 def _write_run(root: Path, name: str, experiment: str, seed: int, spls: list[float], ablation="none",
-               pretrain="none"):
+               pretrain="none", overrides: tuple[str, ...] = (), **config):
     run = root / name
     (run / ".hydra").mkdir(parents=True)
     eps = [
@@ -44,10 +45,11 @@ def _write_run(root: Path, name: str, experiment: str, seed: int, spls: list[flo
                   "paper_frames": "40K (E_train)"},
         "stages": ["evaluate"],
         "pretrain": {"name": pretrain},
+        **config,
     }
     (run / ".hydra" / "config.yaml").write_text(yaml.safe_dump(cfg))
     (run / ".hydra" / "overrides.yaml").write_text(
-        yaml.safe_dump([f"+experiment={experiment}", f"seed={seed}"])
+        yaml.safe_dump([f"+experiment={experiment}", f"seed={seed}", *overrides])
     )
 
 
@@ -146,3 +148,38 @@ def test_pretrained_runs_are_their_own_rows(tmp_path: Path):
     assert abl[base]["OS-SPL"].startswith("0.200")
     assert abl[base + " [pretrain=seg]"]["OS-SPL"].startswith("0.300")
     assert abl["+ true rewards [pretrain=seg]"]["OS-SPL"] == "missing"
+
+
+def test_runs_with_other_options_are_their_own_rows(tmp_path: Path):
+    """A learner option set on the command line (`model.return_bound=true`) makes a row of its own in
+    Table 1 and Table S6, pooled over its seeds. Overrides that only say where or how a run ran
+    (`hydra.*`, `trainer.*`, worker counts), or that repeat the value the plain runs have, do not split
+    a row."""
+    sweep = tmp_path / "sweep"
+    how = ("hydra.sweep.dir=multirun/x", "trainer.accelerator=cpu", "eval.workers=1", "+sweep=ablations")
+    plain, bound = {"return_bound": False, "target_sync": 1000}, {"return_bound": True, "target_sync": 1000}
+    scale = {"walkthrough": {"seconds": 180}}
+    _write_run(sweep, "0", "vlv_yt", 0, [0.5, 0.5], model=plain, scale=scale)
+    _write_run(sweep, "1", "vlv_yt", 1, [0.3, 0.3], model=plain, scale=scale,      # pools with seed 0
+               overrides=(*how, "scale.walkthrough.seconds=180"))
+    _write_run(sweep, "2", "vlv_yt", 0, [0.9, 0.9], model=bound, scale=scale,
+               overrides=("model.return_bound=true",))
+    _write_run(sweep, "3", "vlv_yt", 1, [0.7, 0.7], model=bound, scale=scale,
+               overrides=("model.return_bound=true", *how))
+    _write_run(sweep, "4", "vlv_syn_ablation", 0, [0.2, 0.2], ablation="true_rewards", model=plain)
+    _write_run(sweep, "5", "vlv_syn_ablation", 0, [0.6, 0.6], ablation="true_rewards",
+               model={**plain, "target_sync": 250, "tau": 0.0},
+               overrides=("model.target_sync=250", "+model.tau=0.0"))
+    paths = compare([sweep], tmp_path / "out")
+    with paths["table_1__objectgoal_in_e_test"].open() as f:
+        rows = {r["Method"]: r for r in csv.DictReader(f)}
+    assert rows["Ours (VLV), V_yt"]["OS-SPL"].startswith("0.400")
+    assert rows["Ours (VLV), V_yt"]["Seeds"] == "0,1"
+    assert rows["VLV_YT [model.return_bound=true]"]["OS-SPL"].startswith("0.800")
+    assert rows["VLV_YT [model.return_bound=true]"]["Seeds"] == "0,1"
+    assert len(rows) == len(TABLE1_ROWS) + 1
+    with paths["table_s6__ablations__e_train__oracle_stop"].open() as f:
+        abl = {r["Ablation"]: r for r in csv.DictReader(f)}
+    assert abl["+ true rewards"]["OS-SPL"].startswith("0.200")
+    assert abl["+ true rewards [model.target_sync=250, model.tau=0.0]"]["OS-SPL"].startswith("0.600")
+    assert abl["+ true actions [model.target_sync=250, model.tau=0.0]"]["OS-SPL"] == "missing"

@@ -4,6 +4,7 @@ run's `.hydra/config.yaml` / `.hydra/overrides.yaml` (nothing else)."""
 from __future__ import annotations
 
 import json
+from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -26,6 +27,16 @@ class Run:
     table: dict[str, Any] = field(default_factory=dict)
     active_frames: int = 0
     pretrain: str = "none"  # the trunk's start: none (random), seg (`pretrain=seg`), file (a weights file)
+    options: str = ""  # the run's result-changing overrides (`_set_options`), e.g. "model.tau=0.01"
+    config: Any = None  # the saved config (OmegaConf, unresolved), to read option values from
+
+    @property
+    def variant(self) -> str:
+        """What sets this run apart from its experiment and ablation as written: the trunk's start and
+        the options; "" for a plain run. Runs pool only with runs of the same variant."""
+        parts = ([f"pretrain={self.pretrain}"] if self.pretrain != "none" else []) + (
+            [self.options] if self.options else [])
+        return ", ".join(parts)
 
     @property
     def kind(self) -> str:
@@ -43,6 +54,52 @@ def _override_value(overrides: list[str], key: str) -> str | None:
         if k == key:
             return v
     return None
+
+
+# Overrides that say which row and seed a run is, or where and how it ran, rather than what it computed.
+_NOT_OPTIONS = ("experiment", "ablation", "seed", "sweep", "pretrain", "model.pretrained_path")
+_NOT_OPTION_PREFIXES = ("hydra", "paths", "logger", "trainer")
+
+
+def _option_overrides(overrides: list[str]) -> dict[str, str]:
+    """{key: override} of the overrides that can change a run's result. Left out: the row and seed keys,
+    the trunk's start (its own tag), and where and how a run ran (`hydra.*`, `paths.*`, `logger`,
+    `trainer.*`, worker counts)."""
+    keep = {}
+    for o in overrides:
+        key = o.lstrip("+~").partition("=")[0]
+        if key in _NOT_OPTIONS or key.split(".")[0] in _NOT_OPTION_PREFIXES:
+            continue
+        if key.rsplit(".", 1)[-1] in ("workers", "num_workers", "progress"):
+            continue
+        keep[key] = o.lstrip("+")
+    return keep
+
+
+def _value(run: Run, key: str) -> Any:
+    try:
+        return OmegaConf.to_container(OmegaConf.create({"v": OmegaConf.select(
+            run.config, key, default=None, throw_on_resolution_failure=True)}), resolve=True)["v"]
+    except Exception:
+        return None
+
+
+def _set_options(runs: list[Run]) -> None:
+    """Fill in each run's `options`: its option overrides, sorted and comma-joined, less those that leave
+    the value where a run of the same experiment and ablation without that override has it (a
+    `scale.walkthrough.seconds=180` that repeats the default does not split a row). So a sweep over
+    `model.return_bound=true,false` gives two rows, never one pooled row."""
+    by_row: dict[tuple[str, str], list[Run]] = defaultdict(list)
+    for r in runs:
+        by_row[(r.experiment, r.ablation)].append(r)
+    for group in by_row.values():
+        for r in group:
+            keep = []
+            for key, override in _option_overrides(r.overrides).items():
+                plain = [_value(o, key) for o in group if key not in _option_overrides(o.overrides)]
+                if not plain or _value(r, key) not in plain:
+                    keep.append(override)
+            r.options = ", ".join(sorted(keep))
 
 
 def _table(config: dict[str, Any], cfg: DictConfig) -> dict[str, Any]:
@@ -101,22 +158,24 @@ def load_run(metrics_path: Path) -> Run:
         table=_table(config, cfg),
         active_frames=active,
         pretrain=str(pretrain),
+        config=cfg,
     )
 
 
 def collect(dirs: list[Path]) -> list[Run]:
     """Every run with a metrics.json under the given folders, in a stable order. A run repeated with the
-    same experiment, ablation, initialisation, learner and seed (a rerun) counts once: the newest
+    same experiment, ablation, variant (`Run.variant`), learner and seed (a rerun) counts once: the newest
     metrics.json wins, so a rerun never narrows an interval by counting the same episodes twice."""
-    newest: dict[tuple[str, str, str, str | None, int], tuple[float, Run]] = {}
+    runs: list[tuple[float, Run]] = []
     for d in dirs:
         d = Path(d)
         if not d.exists():
             raise FileNotFoundError(f"no such sweep folder: {d}")
-        for p in sorted(d.rglob("metrics.json")):
-            run = load_run(p)
-            key = (run.experiment, run.ablation, run.pretrain, run.learner, run.seed)
-            mtime = p.stat().st_mtime
-            if key not in newest or mtime >= newest[key][0]:
-                newest[key] = (mtime, run)
+        runs += [(p.stat().st_mtime, load_run(p)) for p in sorted(d.rglob("metrics.json"))]
+    _set_options([r for _, r in runs])
+    newest: dict[tuple[str, str, str, str | None, int], tuple[float, Run]] = {}
+    for mtime, run in runs:
+        key = (run.experiment, run.ablation, run.variant, run.learner, run.seed)
+        if key not in newest or mtime >= newest[key][0]:
+            newest[key] = (mtime, run)
     return sorted((r for _, r in newest.values()), key=lambda r: str(r.path))

@@ -70,12 +70,12 @@ class Cell:
 
 @dataclass
 class Agg:
-    """Pooled results of every seed of one (experiment, ablation, trunk initialisation)."""
+    """Pooled results of every seed of one (experiment, ablation, variant: trunk start and options)."""
 
     experiment: str
     ablation: str
     label: str
-    pretrain: str = "none"
+    variant: str = ""
     seeds: list[int] = field(default_factory=list)
     active_frames: int = 0
     table: dict[str, Any] = field(default_factory=dict)
@@ -100,17 +100,18 @@ def _cells(episodes: list[dict[str, Any]], seed: int = 0) -> dict[str, dict[str,
 
 
 def aggregate(runs: list[Run]) -> list[Agg]:
-    """Pool the per-episode results of all seeds of each (experiment, ablation, initialisation): a run whose
-    trunk was pretrained is a row of its own (labelled `[pretrain=...]`), never pooled with the plain one."""
+    """Pool the per-episode results of all seeds of each (experiment, ablation, variant): a run whose trunk
+    was pretrained or that set other options (`Run.variant`) is a row of its own, labelled
+    `[pretrain=seg]`, `[model.return_bound=true]` and so on, never pooled with the plain one."""
     groups: dict[tuple[str, str, str], list[Run]] = defaultdict(list)
     for r in runs:
         if r.kind == "nav":
-            groups[(r.experiment, r.ablation, r.pretrain)].append(r)
+            groups[(r.experiment, r.ablation, r.variant)].append(r)
     aggs = []
-    for (exp, abl, pre), rs in sorted(groups.items()):
+    for (exp, abl, var), rs in sorted(groups.items()):
         eps = [ep for r in rs for ep in r.metrics.get("per_episode", [])]
-        label = str(rs[0].table.get("row") or exp) + (f" [pretrain={pre}]" if pre != "none" else "")
-        agg = Agg(exp, abl, label, pre, sorted(r.seed for r in rs), max(r.active_frames for r in rs),
+        label = str(rs[0].table.get("row") or exp) + (f" [{var}]" if var else "")
+        agg = Agg(exp, abl, label, var, sorted(r.seed for r in rs), max(r.active_frames for r in rs),
                   rs[0].table)
         agg.summary = _cells(eps)
         for d in DIFFICULTIES:
@@ -121,11 +122,9 @@ def aggregate(runs: list[Run]) -> list[Agg]:
     return aggs
 
 
-def _find(
-    aggs: list[Agg], experiment: str, ablation: str | None = None, pretrain: str = "none"
-) -> Agg | None:
+def _find(aggs: list[Agg], experiment: str, ablation: str | None = None, variant: str = "") -> Agg | None:
     for a in aggs:
-        if a.experiment != experiment or a.pretrain != pretrain:
+        if a.experiment != experiment or a.variant != variant:
             continue
         if ablation is None or a.ablation == ablation:
             return a
@@ -160,7 +159,7 @@ def table1(aggs: list[Agg]) -> tuple[list[str], list[list[str]]]:
     nav_rows = [a for a in aggs if a.experiment in known and a.ablation in ("none", "base")]
     rows = [_row(label, _find(nav_rows, name)) for name, label in TABLE1_ROWS]
     extra = [a for a in aggs
-             if (a.experiment not in known or a.pretrain != "none") and a.experiment != "vlv_syn_ablation"]
+             if (a.experiment not in known or a.variant) and a.experiment != "vlv_syn_ablation"]
     rows += [_row(a.label, a) for a in extra]
     return HEAD, rows
 
@@ -169,12 +168,12 @@ def ablation_table(aggs: list[Agg]) -> tuple[list[str], list[list[str]]]:
     """Table S6: oracle-stop SPL and success on E_train for each ablation."""
     head = ["Ablation", "Seeds", "OS-SPL", "OS-SR"]
     rows = []
-    # the plain rows, then (only where such runs exist) the same rows with each pretrained trunk
-    inits = ["none"] + sorted({a.pretrain for a in aggs if a.experiment == "vlv_syn_ablation"} - {"none"})
-    for pre in inits:
-        suffix = f" [pretrain={pre}]" if pre != "none" else ""
+    # the plain rows, then (only where such runs exist) the same rows for each variant
+    variants = [""] + sorted({a.variant for a in aggs if a.experiment == "vlv_syn_ablation"} - {""})
+    for var in variants:
+        suffix = f" [{var}]" if var else ""
         for name, label in ABLATION_ROWS:
-            a = _find(aggs, "vlv_syn_ablation", name, pre)
+            a = _find(aggs, "vlv_syn_ablation", name, var)
             if a is None:
                 rows.append([label + suffix, "missing", "missing", "missing"])
             else:
