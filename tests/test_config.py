@@ -72,6 +72,7 @@ def test_ablation_base_uses_the_papers_weights():
         ("eval.step_policy=argmax", "eval.step_policy"),
         ("model.snapshots=[0,100]", "model.snapshots"),
         ("model.return_bound=3", "model.return_bound"),
+        ("model.n_step=0", "model.n_step"),
     ],
 )
 def test_bad_values_name_the_key(override: str, key: str):

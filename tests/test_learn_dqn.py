@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from vlv.learn import chain, load_value_function
-from vlv.learn.datamodule import make_loader, with_returns
+from vlv.learn.datamodule import make_loader, nstep_parts, with_nstep, with_returns
 from vlv.learn.dqn import DQNLearner, double_dqn_target, vanilla_dqn_target
 from vlv.learn.fit import fit_learner
 
@@ -116,6 +116,8 @@ def test_no_snapshots_leave_the_learner_cache_key_as_it_was():
     assert stage_key(learner_key_model({**model, "snapshots": [2000]})) != stage_key(model)
     assert stage_key(learner_key_model({**model, "return_bound": False})) == stage_key(model)
     assert stage_key(learner_key_model({**model, "return_bound": True})) != stage_key(model)
+    assert stage_key(learner_key_model({**model, "n_step": 1})) == stage_key(model)
+    assert stage_key(learner_key_model({**model, "n_step": 5})) != stage_key(model)
 
 
 def _chain_q(tmp_path, gamma: float, return_bound: bool, **sync) -> np.ndarray:
@@ -179,3 +181,71 @@ def _pano_data():
     rng = np.random.default_rng(0)
     frames = [rng.integers(0, 256, (5, 4, 8, 8, 3), dtype=np.uint8)]    # (T, V, H, W, 3) like the store
     return VideoQuadruples(frames, [np.array([0, 1, 2, 0])], [np.zeros((5, 5), np.float32)])
+
+
+def test_nstep_parts_worked_by_hand():
+    gamma = 0.5
+    r = np.zeros((6, 5), np.float32)
+    r[3, 0] = 1.0                                    # class 0 rewarded at frame 3, class 1 never
+    partial, discount, ahead = nstep_parts(r, 2, gamma)
+    assert ahead.tolist() == [2, 2, 2, 2, 1]         # the video's end cuts the last window short
+    assert partial[:, 0].tolist() == [0.0, 0.5, 1.0, 0.0, 0.0]    # gamma^(k-1) for the first reward k
+    assert discount[:, 0].tolist() == [0.25, 0.0, 0.0, 0.25, 0.5]  # 0 once rewarded, else gamma^ahead
+    assert partial[:, 1].tolist() == [0.0] * 5 and discount[:, 1].tolist() == [0.25] * 4 + [0.5]
+    p1, d1, a1 = nstep_parts(r, 1, gamma)            # n = 1: the one-step target's own parts
+    assert np.array_equal(p1, r[1:]) and np.allclose(d1, gamma * (1 - r[1:])) and (a1 == 1).all()
+    with pytest.raises(ValueError, match="n >= 1"):
+        nstep_parts(r, 0, gamma)
+
+
+def test_nstep_parts_unroll_the_clipped_one_step_backup():
+    """clip(partial + discount * Q(I_t+ahead)) equals the one-step clipped backup applied `ahead` times."""
+    rng = np.random.default_rng(0)
+    gamma, n = 0.9, 4
+    r = (rng.random((40, 5)) < 0.15).astype(np.float32)
+    q = rng.random((40, 5))
+    partial, discount, ahead = nstep_parts(r, n, gamma)
+    for t in range(39):
+        y = q[t + ahead[t]]
+        for j in range(ahead[t], 0, -1):
+            y = np.clip(r[t + j] + gamma * y, 0.0, 1.0)
+        assert np.allclose(np.clip(partial[t] + discount[t] * q[t + ahead[t]], 0, 1), y), t
+
+
+def _chain_q_nstep(tmp_path, gamma: float, n_step: int, **sync) -> np.ndarray:
+    torch.manual_seed(0)
+    data = with_nstep(chain.videos(60, seed=0), n_step, gamma)
+    learner = DQNLearner(image_size=8, width=4, gamma=gamma, lr=3e-3, n_step=n_step, **sync)
+    fit_learner(learner, make_loader(data, 64, 250, seed=0), tmp_path, 250, QUIET, logger=False)
+    vf = load_value_function(tmp_path / "value.ckpt")
+    return vf.q_values(torch.from_numpy(chain.all_images()))[: chain.N - 1, :, chain.GOAL_CLASS].numpy()
+
+
+def test_nstep_carries_rewards_n_frames_per_target_sync(tmp_path):
+    gamma = 0.9
+    q_star = chain.q_star(gamma)[: chain.N - 1]
+    fwd = chain.FORWARD
+    # with no target update after step 0, one-step DQN learns only the step into the goal (see above);
+    # a 3-step target reaches states 1 and 2 through the tours' own next frames, never state 0
+    frozen = _chain_q_nstep(tmp_path / "a", gamma, 3, target_sync=10**6)
+    assert frozen[3, fwd] > 0.9 and frozen[2, fwd] > 0.6 and frozen[1, fwd] > 0.2, frozen
+    assert frozen[0, fwd] < 0.15, frozen                             # the goal is 4 frames away
+    assert (frozen <= q_star + 0.05).all(), f"{frozen}\n{q_star}"   # the tours' windows: at most Q*
+    # with target updates: every state's value, rising toward the goal, below Q* by the tours' detours
+    # inside the window (the off-policy bias of n > 1)
+    synced = _chain_q_nstep(tmp_path / "b", gamma, 3, tau=0.1)
+    assert (np.diff(synced[:, fwd]) > 0).all(), synced
+    assert np.abs(synced[:, fwd] - q_star[:, fwd]).max() < 0.2, f"{synced}\n{q_star}"
+    assert (synced <= q_star + 0.05).all(), f"{synced}\n{q_star}"
+
+
+def test_nstep_needs_its_batch_keys_and_a_valid_n():
+    learner = DQNLearner(image_size=8, width=4, n_step=3)
+    batch = next(iter(make_loader(chain.videos(4, seed=0), 4, 1)))
+    with pytest.raises(ValueError, match="n_step > 1 needs batch key 'nstep_obs'"):
+        learner.q_loss(batch)
+    with pytest.raises(ValueError, match="n_step must be >= 1"):
+        DQNLearner(image_size=8, width=4, n_step=0)
+    both = with_returns(with_nstep(chain.videos(4, seed=0), 3, 0.9), 0.9)   # n-step and the return bound
+    item = both[0]
+    assert {"nstep_obs", "nstep_reward", "nstep_discount", "return"} <= set(item)

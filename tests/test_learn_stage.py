@@ -67,16 +67,22 @@ def test_stage_trains_each_learner(store_and_labels, tmp_path, name, views):
         assert vf.all_values(torch.zeros(2, 3 * views, 16, 16, dtype=torch.uint8)).shape == (2, 5)
 
 
-def test_stage_gives_dqn_returns_when_bounded(store_and_labels, tmp_path):
+@pytest.mark.parametrize("options", [{"return_bound": True}, {"n_step": 3},
+                                     {"n_step": 3, "return_bound": True}])
+def test_stage_gives_dqn_returns_and_nstep_targets(store_and_labels, tmp_path, options):
+    """The stage hands the bound its Monte Carlo returns and n-step targets their frames and parts
+    (the learner raises when a batch lacks them)."""
     store, labels = store_and_labels
     cfg = OmegaConf.create({
         "seed": 0, "scale": {"image_size": 16},
         "model": {"name": "dqn", "width": 4, "gamma": 0.9, "batch_size": 4, "steps": 2, "target_sync": 2,
-                  "return_bound": True, "num_workers": 0},
+                  "num_workers": 0, **options},
         "trainer": {"accelerator": "cpu", "enable_progress_bar": False, "log_every_n_steps": 1},
     })
     ckpt = train_value_learner(cfg, store, labels, tmp_path)
-    assert torch.load(ckpt, weights_only=False)["hyper_parameters"]["return_bound"] is True
+    hp = torch.load(ckpt, weights_only=False)["hyper_parameters"]
+    assert hp["return_bound"] is options.get("return_bound", False)
+    assert hp["n_step"] == options.get("n_step", 1)
 
 
 def test_stage_needs_labels_for_q_learning(store_and_labels, tmp_path):

@@ -12,6 +12,7 @@ tau: 0.0                  # > 0: Polyak averaging of the target net every step i
 loss: mse                 # mse (paper) | huber
 double: true              # false: vanilla DQN max target
 return_bound: false       # true: target max(y, G_t), the tour's own return as a lower bound (same Q*, faster)
+n_step: 1                 # > 1: bootstrap n frames along the video (rewards travel n frames per sync)
 channels_last: false      # true on a GPU (with trainer.precision=16-mixed)
 pretrained_path: null     # local ResNet-18 state dict (torch.load, weights_only); null: random init
 ckpt_every: 500           # steps between checkpoints/last.ckpt (resume continues the step count)

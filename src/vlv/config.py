@@ -90,6 +90,7 @@ RULES: list[tuple[str, Callable[[Any], bool], str]] = [
     ("model.snapshots", lambda v: isinstance(v, list) and all(_positive_int(s) for s in v),
      "a list of positive step numbers"),
     ("model.return_bound", lambda v: isinstance(v, bool), "true or false"),
+    ("model.n_step", _positive_int, "a positive integer (1: the paper's one-step target)"),
     ("pretrain.name", _one_of("none", "seg"), "'none' or 'seg'"),
     ("pretrain.images", _positive_int, "a positive integer"),
     ("pretrain.steps", _positive_int, "a positive integer"),

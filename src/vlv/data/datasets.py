@@ -206,6 +206,10 @@ class QuadrupleDataset(Dataset):
     def _img(self, f: np.ndarray, t: int) -> torch.Tensor:
         return _chw(f[t, 0] if self.views == "front" else f[t])
 
+    def frame(self, v: int, t: int) -> torch.Tensor:
+        """Frame t of video v as items give `obs` (for n-step targets, `vlv.learn.datamodule.with_nstep`)."""
+        return self._img(self.reader.frames(v), t)
+
     def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
         v, t = self.index.locate(index)
         f = self.reader.frames(v)

@@ -137,11 +137,88 @@ def with_returns(dataset: Dataset, gamma: float) -> Dataset:
     """The dataset with Monte Carlo returns in its items (what the `mc` learner trains on)."""
     if isinstance(dataset, VideoQuadruples):
         return WithReturns(dataset, dataset.locate, dataset.video_rewards, gamma)
+    if isinstance(dataset, WithNStep):                       # n-step items, with returns as well
+        return WithReturns(dataset, dataset.locate, dataset.rewards_of, gamma)
     index, rewards = getattr(dataset, "index", None), getattr(dataset, "reward", None)
     if index is None or not hasattr(index, "locate") or rewards is None:
         raise ValueError(f"cannot compute Monte Carlo returns for {type(dataset).__name__}: it needs "
                          "per-video rewards and an index that locates (video, t)")
     return WithReturns(dataset, index.locate, rewards.__getitem__, gamma)
+
+
+def nstep_parts(rewards: np.ndarray, n: int, gamma: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The n-step target of every transition t -> t+1 of one video, in parts, with the clipped backup.
+
+    rewards: (T, C) reward of each frame. Returns `partial` (T-1, C), `discount` (T-1, C) and `ahead`
+    (T-1,) int, so that y_t = clip(partial_t + discount_t * Q(I_{t+ahead_t}), 0, 1) unrolls the 1-step
+    target y = clip(r_t+1 + gamma * Q(I_t+1), 0, 1) `ahead = min(n, T-1-t)` times (a video's end cuts it
+    short). With 0/1 rewards the unrolled clip is exact: a first reward frame k <= ahead steps on gives
+    y = gamma^(k-1) (and discount 0); none gives y = gamma^ahead * Q(I_{t+ahead}). Rewards in (0, 1)
+    are summed, discounted, before the clip (no reward of 1 in the window).
+    """
+    r = np.asarray(rewards, dtype=np.float64)
+    if r.ndim != 2 or r.shape[0] < 2:
+        raise ValueError(f"rewards must be (T >= 2, C), got shape {r.shape}")
+    if n < 1:
+        raise ValueError(f"n-step targets need n >= 1, got {n}")
+    t_len, c = r.shape[0] - 1, r.shape[1]
+    partial, discount = np.zeros((t_len, c)), np.ones((t_len, c))
+    ahead = np.minimum(n, t_len - np.arange(t_len))
+    done = np.zeros((t_len, c), dtype=bool)                  # a reward of 1 reached: the rest is clipped
+    for j in range(1, n + 1):                                 # frame t + j of every transition t at once
+        live = (ahead >= j)[:, None] & ~done                  # (T-1, C)
+        rj = np.zeros((t_len, c))
+        idx = np.arange(t_len) + j
+        ok = idx <= t_len
+        rj[ok] = r[idx[ok]]
+        partial = np.where(live, partial + discount * rj, partial)
+        hit = live & (rj >= 1.0)
+        partial = np.where(hit, np.minimum(partial, 1.0), partial)
+        done |= hit
+        discount = np.where(live & ~hit, discount * gamma, np.where(done, 0.0, discount))
+    return partial.astype(np.float32), discount.astype(np.float32), ahead.astype(np.int64)
+
+
+class WithNStep(Dataset):
+    """Adds the n-step target's parts to the items of a quadruple dataset: `nstep_obs` (the frame
+    `ahead` steps after the transition's first frame), `nstep_reward` (5,) and `nstep_discount` (5,) (see
+    `nstep_parts`). `frame_of(video, t)` gives frame t as the dataset's `obs` is given."""
+
+    def __init__(self, base: Dataset, locate: Callable[[int], tuple[int, int]],
+                 rewards_of: Callable[[int], Any], frame_of: Callable[[int, int], torch.Tensor],
+                 n: int, gamma: float) -> None:
+        if n < 1:
+            raise ValueError(f"model.n_step must be >= 1, got {n}")
+        self.base, self.locate, self.rewards_of, self.frame_of = base, locate, rewards_of, frame_of
+        self.n, self.gamma = int(n), float(gamma)
+        self._cache: dict[int, tuple[torch.Tensor, torch.Tensor, np.ndarray]] = {}
+
+    def __len__(self) -> int:
+        return len(self.base)  # type: ignore[arg-type]
+
+    def __getitem__(self, j: int) -> dict[str, torch.Tensor]:
+        item = dict(self.base[j])
+        v, t = self.locate(j)
+        if v not in self._cache:
+            partial, discount, ahead = nstep_parts(np.asarray(self.rewards_of(v)), self.n, self.gamma)
+            self._cache[v] = (torch.from_numpy(partial), torch.from_numpy(discount), ahead)
+        partial, discount, ahead = self._cache[v]
+        item["nstep_obs"] = self.frame_of(v, t + int(ahead[t]))
+        item["nstep_reward"], item["nstep_discount"] = partial[t], discount[t]
+        return item
+
+
+def with_nstep(dataset: Dataset, n: int, gamma: float) -> Dataset:
+    """The dataset with n-step targets' parts in its items (`model.n_step` of the dqn learner)."""
+    if isinstance(dataset, VideoQuadruples):
+        return WithNStep(dataset, dataset.locate, dataset.video_rewards,
+                         lambda v, t: dataset.frames[v][t], n, gamma)
+    index, rewards = getattr(dataset, "index", None), getattr(dataset, "reward", None)
+    frame = getattr(dataset, "frame", None)
+    if index is None or not hasattr(index, "locate") or rewards is None or frame is None:
+        raise ValueError(f"cannot build n-step targets for {type(dataset).__name__}: it needs per-video "
+                         "rewards, an index that locates (video, t) and frame(video, t)")
+    return WithNStep(dataset, index.locate, rewards.__getitem__, frame, n, gamma)
 
 
 class StoreStrongDataset(Dataset):

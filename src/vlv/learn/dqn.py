@@ -15,6 +15,12 @@ where k is the number of steps from I' to the nearest reward frame.
 lower bound on the target, y_c = max(y_c, G_t,c) (optimality tightening, He et al. 2017). The tour's
 continuation after a_t is one way to go on from I', so G_t <= Q*(I_t, a_t) and the fixed point stays
 Q*; what changes is speed: a reward k frames ahead reaches I_t at once instead of after k target syncs.
+
+`n_step=n > 1` unrolls the target along the video n frames (Sutton 1988; Rainbow, Hessel et al. 2018):
+y_c = clip(partial_c + discount_c * Q_target(I_t+n, argmax_a' Q_online(I_t+n, a', c), c), 0, 1), where
+`nstep_parts` gives partial = gamma^(k-1), discount = 0 when the first reward frame is k <= n steps on,
+and partial = 0, discount = gamma^n otherwise. A reward travels n frames per target sync instead of one;
+the price is the tour's own actions inside the window (off-policy bias, none for n = 1).
 """
 
 from __future__ import annotations
@@ -27,18 +33,22 @@ from vlv.learn.base import ValueLearner, regression_loss, taken
 
 
 def double_dqn_target(
-    q_next_online: torch.Tensor, q_next_target: torch.Tensor, reward: torch.Tensor, gamma: float
+    q_next_online: torch.Tensor, q_next_target: torch.Tensor, reward: torch.Tensor,
+    gamma: float | torch.Tensor,
 ) -> torch.Tensor:
     """y = clip(r + gamma * Q_target(I', argmax_a' Q_online(I', a')), 0, 1), per class.
 
-    q_next_online, q_next_target: (B, A, C); reward: (B, C) -> y: (B, C).
+    q_next_online, q_next_target: (B, A, C); reward: (B, C); gamma: a float or (B, C) (n-step
+    discounts) -> y: (B, C).
     """
     a_star = q_next_online.argmax(dim=1, keepdim=True)          # (B, 1, C): online net chooses
     q_next = q_next_target.gather(1, a_star).squeeze(1)          # (B, C):    target net evaluates
     return (reward + gamma * q_next).clamp(0.0, 1.0)
 
 
-def vanilla_dqn_target(q_next_target: torch.Tensor, reward: torch.Tensor, gamma: float) -> torch.Tensor:
+def vanilla_dqn_target(
+    q_next_target: torch.Tensor, reward: torch.Tensor, gamma: float | torch.Tensor
+) -> torch.Tensor:
     """y = clip(r + gamma * max_a' Q_target(I', a'), 0, 1), per class (DQN, Mnih et al. 2015)."""
     return (reward + gamma * q_next_target.amax(dim=1)).clamp(0.0, 1.0)
 
@@ -48,18 +58,30 @@ class DQNLearner(ValueLearner):
 
     learner_name = "dqn"
 
-    def __init__(self, double: bool = True, return_bound: bool = False, **kwargs) -> None:
-        super().__init__(double=double, return_bound=return_bound, **kwargs)
+    def __init__(self, double: bool = True, return_bound: bool = False, n_step: int = 1, **kwargs) -> None:
+        if int(n_step) < 1:
+            raise ValueError(f"model.n_step must be >= 1, got {n_step}")
+        super().__init__(double=double, return_bound=return_bound, n_step=int(n_step), **kwargs)
 
     def q_loss(self, batch: Mapping[str, torch.Tensor], prefix: str = "train") -> torch.Tensor:
         """The TD loss of one batch of quadruples (also used by `StrongVLVLearner`)."""
-        obs, action, next_obs = batch["obs"], batch["action"], batch["next_obs"]
-        reward = batch["reward"].float().to(self.device)            # (B, C)
+        obs, action = batch["obs"], batch["action"]
         q = self.net(obs)                                           # (B, A, C)
         q_taken = taken(q, action)                                  # (B, C)
         with torch.no_grad():
+            if self.hparams.n_step > 1:                             # bootstrap n frames on
+                for key in ("nstep_obs", "nstep_reward", "nstep_discount"):
+                    if key not in batch:
+                        raise ValueError(f"model.n_step > 1 needs batch key {key!r} (wrap the dataset "
+                                         "with with_nstep)")
+                next_obs = batch["nstep_obs"]
+                reward = batch["nstep_reward"].float().to(self.device)              # (B, C)
+                gamma = batch["nstep_discount"].float().to(self.device)             # (B, C)
+            else:
+                next_obs = batch["next_obs"]
+                reward = batch["reward"].float().to(self.device)                    # (B, C)
+                gamma = float(self.hparams.gamma)
             q_next_target = self.target_net(next_obs)               # (B, A, C)
-            gamma = float(self.hparams.gamma)
             if self.hparams.double:
                 q_next_online = self.net(next_obs)                  # (B, A, C)
                 y = double_dqn_target(q_next_online, q_next_target, reward, gamma)

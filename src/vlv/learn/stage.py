@@ -6,6 +6,7 @@
 | ---------- | ----------------------------------------------------------------------------- |
 | dqn, td0   | `QuadrupleDataset(store, labels)` (pseudo-labelled actions and rewards)        |
 | dqn        | with `return_bound: true`, the same with Monte Carlo returns (`with_returns`)  |
+| dqn        | with `n_step: n > 1`, the same with n-step targets' parts (`with_nstep`)       |
 | mc         | the same with Monte Carlo returns (`with_returns`)                             |
 | strong     | `StoreStrongDataset(store)`: frames with their ground-truth `dist_next`        |
 | strong_vlv | both of the above, one batch of each per step (`joint_loader`)                 |
@@ -22,7 +23,7 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-from vlv.learn.datamodule import StoreStrongDataset, make_loader, with_returns
+from vlv.learn.datamodule import StoreStrongDataset, make_loader, with_nstep, with_returns
 from vlv.learn.fit import build_learner, fit_learner
 from vlv.learn.strong import joint_loader
 
@@ -80,8 +81,17 @@ def train_value_learner(cfg: Any, data_dir: str | Path, labels_dir: str | Path |
     steps = int(model.get("steps", 1000))
     workers = int(model.get("num_workers", 0))
     seed = int(_plain(cfg, "seed", 0))
-    if name == "mc" or (name == "dqn" and bool(model.get("return_bound", False))):
-        ds = with_returns(_quadruples(data_dir, labels, views), float(model.get("gamma", 0.99)))
+    gamma = float(model.get("gamma", 0.99))
+    n_step = int(model.get("n_step", 1))
+    if name == "dqn" and (n_step > 1 or bool(model.get("return_bound", False))):
+        ds = _quadruples(data_dir, labels, views)
+        if n_step > 1:
+            ds = with_nstep(ds, n_step, gamma)
+        if model.get("return_bound", False):
+            ds = with_returns(ds, gamma)
+        loader = make_loader(ds, batch, steps, workers, seed)
+    elif name == "mc":
+        ds = with_returns(_quadruples(data_dir, labels, views), gamma)
         loader = make_loader(ds, batch, steps, workers, seed)
     elif name in ("dqn", "td0"):
         loader = make_loader(_quadruples(data_dir, labels, views), batch, steps, workers, seed)

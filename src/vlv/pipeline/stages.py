@@ -348,10 +348,11 @@ class Pipeline:
 
 
 def learner_key_model(model: dict[str, Any]) -> dict[str, Any]:
-    """The model config as the learner's cache key sees it: `snapshots: []` (none asked for) and
-    `return_bound: false` are dropped, so the key is the one it was before those options existed and
-    earlier caches stay valid."""
-    return {k: v for k, v in model.items() if k not in ("snapshots", "return_bound") or v}
+    """The model config as the learner's cache key sees it: `snapshots: []` (none asked for),
+    `return_bound: false` and `n_step: 1` are dropped, so the key is the one it was before those options
+    existed and earlier caches stay valid."""
+    return {k: v for k, v in model.items()
+            if not (k in ("snapshots", "return_bound") and not v) and not (k == "n_step" and v == 1)}
 
 
 def _ckpt(d: Path) -> Path:
