@@ -120,11 +120,13 @@ def test_no_snapshots_leave_the_learner_cache_key_as_it_was():
     assert stage_key(learner_key_model({**model, "n_step": 5})) != stage_key(model)
 
 
-def _chain_q(tmp_path, gamma: float, return_bound: bool, **sync) -> np.ndarray:
+def _chain_q(tmp_path, gamma: float, return_bound: bool = False, n_step: int = 1, **sync) -> np.ndarray:
     """Q(s, a, goal) of the N-1 non-goal chain states after 250 steps on 60 behaviour videos."""
     torch.manual_seed(0)
-    data = with_returns(chain.videos(60, seed=0), gamma)
-    learner = DQNLearner(image_size=8, width=4, gamma=gamma, lr=3e-3, return_bound=return_bound, **sync)
+    data = chain.videos(60, seed=0)
+    data = with_returns(with_nstep(data, n_step, gamma) if n_step > 1 else data, gamma)
+    learner = DQNLearner(image_size=8, width=4, gamma=gamma, lr=3e-3, return_bound=return_bound,
+                         n_step=n_step, **sync)
     fit_learner(learner, make_loader(data, 64, 250, seed=0), tmp_path, 250, QUIET, logger=False)
     vf = load_value_function(tmp_path / "value.ckpt")
     return vf.q_values(torch.from_numpy(chain.all_images()))[: chain.N - 1, :, chain.GOAL_CLASS].numpy()
@@ -212,28 +214,19 @@ def test_nstep_parts_unroll_the_clipped_one_step_backup():
         assert np.allclose(np.clip(partial[t] + discount[t] * q[t + ahead[t]], 0, 1), y), t
 
 
-def _chain_q_nstep(tmp_path, gamma: float, n_step: int, **sync) -> np.ndarray:
-    torch.manual_seed(0)
-    data = with_nstep(chain.videos(60, seed=0), n_step, gamma)
-    learner = DQNLearner(image_size=8, width=4, gamma=gamma, lr=3e-3, n_step=n_step, **sync)
-    fit_learner(learner, make_loader(data, 64, 250, seed=0), tmp_path, 250, QUIET, logger=False)
-    vf = load_value_function(tmp_path / "value.ckpt")
-    return vf.q_values(torch.from_numpy(chain.all_images()))[: chain.N - 1, :, chain.GOAL_CLASS].numpy()
-
-
 def test_nstep_carries_rewards_n_frames_per_target_sync(tmp_path):
     gamma = 0.9
     q_star = chain.q_star(gamma)[: chain.N - 1]
     fwd = chain.FORWARD
     # with no target update after step 0, one-step DQN learns only the step into the goal (see above);
     # a 3-step target reaches states 1 and 2 through the tours' own next frames, never state 0
-    frozen = _chain_q_nstep(tmp_path / "a", gamma, 3, target_sync=10**6)
+    frozen = _chain_q(tmp_path / "a", gamma, n_step=3, target_sync=10**6)
     assert frozen[3, fwd] > 0.9 and frozen[2, fwd] > 0.6 and frozen[1, fwd] > 0.2, frozen
     assert frozen[0, fwd] < 0.15, frozen                             # the goal is 4 frames away
     assert (frozen <= q_star + 0.05).all(), f"{frozen}\n{q_star}"   # the tours' windows: at most Q*
     # with target updates: every state's value, rising toward the goal, below Q* by the tours' detours
     # inside the window (the off-policy bias of n > 1)
-    synced = _chain_q_nstep(tmp_path / "b", gamma, 3, tau=0.1)
+    synced = _chain_q(tmp_path / "b", gamma, n_step=3, tau=0.1)
     assert (np.diff(synced[:, fwd]) > 0).all(), synced
     assert np.abs(synced[:, fwd] - q_star[:, fwd]).max() < 0.2, f"{synced}\n{q_star}"
     assert (synced <= q_star + 0.05).all(), f"{synced}\n{q_star}"

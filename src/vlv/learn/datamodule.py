@@ -108,18 +108,21 @@ class VideoQuadruples(Dataset):
         return item
 
 
-class WithReturns(Dataset):
-    """Adds `return` (5,) (the Monte Carlo return, `mc_returns`) to the items of a quadruple dataset.
-
-    `locate(j) -> (video, t)` finds item j's transition and `rewards_of(video) -> (T, 5)` that video's
-    rewards. `with_returns(dataset, gamma)` fills both in for `VideoQuadruples` and for
-    `vlv.data.datasets.QuadrupleDataset` (its `index.locate` and `reward` arrays).
-    """
+class _PerVideo(Dataset):
+    """The items of a quadruple dataset with something added that is computed once per video from its
+    rewards (`_compute`, cached) and added to each item (`_add`). `locate(j) -> (video, t)` finds item
+    j's transition and `rewards_of(video) -> (T, 5)` that video's rewards."""
 
     def __init__(self, base: Dataset, locate: Callable[[int], tuple[int, int]],
-                 rewards_of: Callable[[int], Any], gamma: float) -> None:
-        self.base, self.locate, self.rewards_of, self.gamma = base, locate, rewards_of, float(gamma)
-        self._cache: dict[int, torch.Tensor] = {}
+                 rewards_of: Callable[[int], Any]) -> None:
+        self.base, self.locate, self.rewards_of = base, locate, rewards_of
+        self._cache: dict[int, Any] = {}
+
+    def _compute(self, rewards: np.ndarray) -> Any:
+        raise NotImplementedError
+
+    def _add(self, item: dict[str, torch.Tensor], v: int, t: int, per_video: Any) -> None:
+        raise NotImplementedError
 
     def __len__(self) -> int:
         return len(self.base)  # type: ignore[arg-type]
@@ -128,16 +131,35 @@ class WithReturns(Dataset):
         item = dict(self.base[j])
         v, t = self.locate(j)
         if v not in self._cache:
-            self._cache[v] = torch.from_numpy(mc_returns(np.asarray(self.rewards_of(v)), self.gamma))
-        item["return"] = self._cache[v][t]
+            self._cache[v] = self._compute(np.asarray(self.rewards_of(v)))
+        self._add(item, v, t, self._cache[v])
         return item
+
+
+class WithReturns(_PerVideo):
+    """Adds `return` (5,) (the Monte Carlo return, `mc_returns`) to the items of a quadruple dataset.
+
+    `with_returns(dataset, gamma)` fills in `locate` and `rewards_of` for `VideoQuadruples` and for
+    `vlv.data.datasets.QuadrupleDataset` (its `index.locate` and `reward` arrays).
+    """
+
+    def __init__(self, base: Dataset, locate: Callable[[int], tuple[int, int]],
+                 rewards_of: Callable[[int], Any], gamma: float) -> None:
+        super().__init__(base, locate, rewards_of)
+        self.gamma = float(gamma)
+
+    def _compute(self, rewards: np.ndarray) -> torch.Tensor:
+        return torch.from_numpy(mc_returns(rewards, self.gamma))
+
+    def _add(self, item: dict[str, torch.Tensor], v: int, t: int, per_video: torch.Tensor) -> None:
+        item["return"] = per_video[t]
 
 
 def with_returns(dataset: Dataset, gamma: float) -> Dataset:
     """The dataset with Monte Carlo returns in its items (what the `mc` learner trains on)."""
     if isinstance(dataset, VideoQuadruples):
         return WithReturns(dataset, dataset.locate, dataset.video_rewards, gamma)
-    if isinstance(dataset, WithNStep):                       # n-step items, with returns as well
+    if isinstance(dataset, _PerVideo):                       # e.g. n-step items, with returns as well
         return WithReturns(dataset, dataset.locate, dataset.rewards_of, gamma)
     index, rewards = getattr(dataset, "index", None), getattr(dataset, "reward", None)
     if index is None or not hasattr(index, "locate") or rewards is None:
@@ -179,7 +201,7 @@ def nstep_parts(rewards: np.ndarray, n: int, gamma: float) -> tuple[np.ndarray, 
     return partial.astype(np.float32), discount.astype(np.float32), ahead.astype(np.int64)
 
 
-class WithNStep(Dataset):
+class WithNStep(_PerVideo):
     """Adds the n-step target's parts to the items of a quadruple dataset: `nstep_obs` (the frame
     `ahead` steps after the transition's first frame), `nstep_reward` (5,) and `nstep_discount` (5,) (see
     `nstep_parts`). `frame_of(video, t)` gives frame t as the dataset's `obs` is given."""
@@ -189,23 +211,17 @@ class WithNStep(Dataset):
                  n: int, gamma: float) -> None:
         if n < 1:
             raise ValueError(f"model.n_step must be >= 1, got {n}")
-        self.base, self.locate, self.rewards_of, self.frame_of = base, locate, rewards_of, frame_of
-        self.n, self.gamma = int(n), float(gamma)
-        self._cache: dict[int, tuple[torch.Tensor, torch.Tensor, np.ndarray]] = {}
+        super().__init__(base, locate, rewards_of)
+        self.frame_of, self.n, self.gamma = frame_of, int(n), float(gamma)
 
-    def __len__(self) -> int:
-        return len(self.base)  # type: ignore[arg-type]
+    def _compute(self, rewards: np.ndarray) -> tuple[torch.Tensor, torch.Tensor, np.ndarray]:
+        partial, discount, ahead = nstep_parts(rewards, self.n, self.gamma)
+        return torch.from_numpy(partial), torch.from_numpy(discount), ahead
 
-    def __getitem__(self, j: int) -> dict[str, torch.Tensor]:
-        item = dict(self.base[j])
-        v, t = self.locate(j)
-        if v not in self._cache:
-            partial, discount, ahead = nstep_parts(np.asarray(self.rewards_of(v)), self.n, self.gamma)
-            self._cache[v] = (torch.from_numpy(partial), torch.from_numpy(discount), ahead)
-        partial, discount, ahead = self._cache[v]
+    def _add(self, item: dict[str, torch.Tensor], v: int, t: int, per_video: Any) -> None:
+        partial, discount, ahead = per_video
         item["nstep_obs"] = self.frame_of(v, t + int(ahead[t]))
         item["nstep_reward"], item["nstep_discount"] = partial[t], discount[t]
-        return item
 
 
 def with_nstep(dataset: Dataset, n: int, gamma: float) -> Dataset:
