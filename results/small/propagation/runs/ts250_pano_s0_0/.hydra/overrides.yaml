@@ -1,0 +1,4 @@
+- +experiment=vlv_syn_ablation
+- ablation=pano360
+- model.target_sync=250
+- seed=0

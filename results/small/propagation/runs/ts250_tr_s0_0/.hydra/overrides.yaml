@@ -1,0 +1,4 @@
+- +experiment=vlv_syn_ablation
+- ablation=true_rewards
+- model.target_sync=250
+- seed=0
