@@ -1,0 +1,4 @@
+- +experiment=vlv_syn_ablation
+- ablation=dcoco_score
+- model.n_step=20
+- seed=0
