@@ -1,0 +1,4 @@
+- +experiment=vlv_syn_ablation
+- ablation=pano360
+- model.n_step=20
+- seed=2
