@@ -93,10 +93,12 @@ def _set_options(runs: list[Run]) -> None:
     for r in runs:
         by_row[(r.experiment, r.ablation)].append(r)
     for group in by_row.values():
-        for r in group:
+        options = [_option_overrides(r.overrides) for r in group]          # parsed once per run
+        for r, own in zip(group, options, strict=True):
             keep = []
-            for key, override in _option_overrides(r.overrides).items():
-                plain = [_value(o, key) for o in group if key not in _option_overrides(o.overrides)]
+            for key, override in own.items():
+                plain = [_value(o, key) for o, theirs in zip(group, options, strict=True)
+                         if key not in theirs]
                 if not plain or _value(r, key) not in plain:
                     keep.append(override)
             r.options = ", ".join(sorted(keep))

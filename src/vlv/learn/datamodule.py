@@ -91,6 +91,10 @@ class VideoQuadruples(Dataset):
         """(video, t) of item j."""
         return self.index[j]
 
+    def frame(self, v: int, t: int) -> torch.Tensor:
+        """Frame t of video v as items give `obs` (for n-step targets, `with_nstep`)."""
+        return self.frames[v][t]
+
     def video_rewards(self, v: int) -> np.ndarray:
         """(T, 5) rewards of video v."""
         return self.rewards[v].numpy()
@@ -155,17 +159,26 @@ class WithReturns(_PerVideo):
         item["return"] = per_video[t]
 
 
-def with_returns(dataset: Dataset, gamma: float) -> Dataset:
-    """The dataset with Monte Carlo returns in its items (what the `mc` learner trains on)."""
+def _locate_and_rewards(
+    dataset: Dataset, what: str
+) -> tuple[Callable[[int], tuple[int, int]], Callable[[int], Any]]:
+    """`locate(j) -> (video, t)` and `rewards_of(video) -> (T, 5)` of a quadruple dataset: a
+    `VideoQuadruples`, a `_PerVideo` wrapper of one, or a `vlv.data.datasets.QuadrupleDataset` (its
+    `index.locate` and `reward` arrays). `what` names the use in the error for any other dataset."""
     if isinstance(dataset, VideoQuadruples):
-        return WithReturns(dataset, dataset.locate, dataset.video_rewards, gamma)
+        return dataset.locate, dataset.video_rewards
     if isinstance(dataset, _PerVideo):                       # e.g. n-step items, with returns as well
-        return WithReturns(dataset, dataset.locate, dataset.rewards_of, gamma)
+        return dataset.locate, dataset.rewards_of
     index, rewards = getattr(dataset, "index", None), getattr(dataset, "reward", None)
     if index is None or not hasattr(index, "locate") or rewards is None:
-        raise ValueError(f"cannot compute Monte Carlo returns for {type(dataset).__name__}: it needs "
-                         "per-video rewards and an index that locates (video, t)")
-    return WithReturns(dataset, index.locate, rewards.__getitem__, gamma)
+        raise ValueError(f"cannot {what} for {type(dataset).__name__}: it needs per-video rewards and an "
+                         "index that locates (video, t)")
+    return index.locate, rewards.__getitem__
+
+
+def with_returns(dataset: Dataset, gamma: float) -> Dataset:
+    """The dataset with Monte Carlo returns in its items (what the `mc` learner trains on)."""
+    return WithReturns(dataset, *_locate_and_rewards(dataset, "compute Monte Carlo returns"), gamma)
 
 
 def nstep_parts(rewards: np.ndarray, n: int, gamma: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -187,12 +200,10 @@ def nstep_parts(rewards: np.ndarray, n: int, gamma: float) -> tuple[np.ndarray, 
     partial, discount = np.zeros((t_len, c)), np.ones((t_len, c))
     ahead = np.minimum(n, t_len - np.arange(t_len))
     done = np.zeros((t_len, c), dtype=bool)                  # a reward of 1 reached: the rest is clipped
+    padded = np.concatenate([r, np.zeros((n, c))])            # past the video's end: no reward
     for j in range(1, n + 1):                                 # frame t + j of every transition t at once
         live = (ahead >= j)[:, None] & ~done                  # (T-1, C)
-        rj = np.zeros((t_len, c))
-        idx = np.arange(t_len) + j
-        ok = idx <= t_len
-        rj[ok] = r[idx[ok]]
+        rj = padded[j : j + t_len]                            # (T-1, C)
         partial = np.where(live, partial + discount * rj, partial)
         hit = live & (rj >= 1.0)
         partial = np.where(hit, np.minimum(partial, 1.0), partial)
@@ -226,15 +237,11 @@ class WithNStep(_PerVideo):
 
 def with_nstep(dataset: Dataset, n: int, gamma: float) -> Dataset:
     """The dataset with n-step targets' parts in its items (`model.n_step` of the dqn learner)."""
-    if isinstance(dataset, VideoQuadruples):
-        return WithNStep(dataset, dataset.locate, dataset.video_rewards,
-                         lambda v, t: dataset.frames[v][t], n, gamma)
-    index, rewards = getattr(dataset, "index", None), getattr(dataset, "reward", None)
-    frame = getattr(dataset, "frame", None)
-    if index is None or not hasattr(index, "locate") or rewards is None or frame is None:
-        raise ValueError(f"cannot build n-step targets for {type(dataset).__name__}: it needs per-video "
-                         "rewards, an index that locates (video, t) and frame(video, t)")
-    return WithNStep(dataset, index.locate, rewards.__getitem__, frame, n, gamma)
+    locate, rewards_of = _locate_and_rewards(dataset, "build n-step targets")
+    if (frame := getattr(dataset, "frame", None)) is None:   # VideoQuadruples and QuadrupleDataset have it
+        raise ValueError(f"cannot build n-step targets for {type(dataset).__name__}: it needs "
+                         "frame(video, t)")
+    return WithNStep(dataset, locate, rewards_of, frame, n, gamma)
 
 
 class StoreStrongDataset(Dataset):

@@ -82,12 +82,12 @@ def train_value_learner(cfg: Any, data_dir: str | Path, labels_dir: str | Path |
     workers = int(model.get("num_workers", 0))
     seed = int(_plain(cfg, "seed", 0))
     gamma = float(model.get("gamma", 0.99))
-    n_step = int(model.get("n_step", 1))
-    if name == "dqn" and (n_step > 1 or bool(model.get("return_bound", False))):
+    n_step, bound = int(model.get("n_step", 1)), bool(model.get("return_bound", False))
+    if name == "dqn" and (n_step > 1 or bound):
         ds = _quadruples(data_dir, labels, views)
         if n_step > 1:
             ds = with_nstep(ds, n_step, gamma)
-        if model.get("return_bound", False):
+        if bound:
             ds = with_returns(ds, gamma)
         loader = make_loader(ds, batch, steps, workers, seed)
     elif name == "mc":
