@@ -183,3 +183,26 @@ def test_runs_with_other_options_are_their_own_rows(tmp_path: Path):
     assert abl["+ true rewards"]["OS-SPL"].startswith("0.200")
     assert abl["+ true rewards [model.target_sync=250, model.tau=0.0]"]["OS-SPL"].startswith("0.600")
     assert abl["+ true actions [model.target_sync=250, model.tau=0.0]"]["OS-SPL"] == "missing"
+
+
+def test_ablation_table_by_difficulty_and_against_the_base_at_the_same_seeds(tmp_path: Path):
+    """Table S6 has the paper's columns (SPL and success by difficulty, then overall), the OS-SPL of each
+    seed, and the change against the base over the seeds the ablation ran, not the base's pooled mean."""
+    sweep = tmp_path / "sweep"
+    _write_run(sweep, "0", "vlv_syn_ablation", 0, [0.1, 0.1, 0.1, 0.1], ablation="base")
+    _write_run(sweep, "1", "vlv_syn_ablation", 1, [0.5, 0.5, 0.5, 0.5], ablation="base")
+    _write_run(sweep, "2", "vlv_syn_ablation", 0, [0.4, 0.2, 0.0, 0.2], ablation="true_rewards")
+    _write_run(sweep, "3", "vlv_syn_ablation", 2, [0.3, 0.3, 0.3, 0.3], ablation="pano360")
+    paths = compare([sweep], tmp_path / "out")
+    with paths["table_s6__ablations__e_train__oracle_stop"].open() as f:
+        abl = {r["Ablation"]: r for r in csv.DictReader(f)}
+    tr = abl["+ true rewards"]
+    assert tr["easy SPL"].startswith("0.300") and tr["hard SPL"].startswith("0.100")
+    assert tr["medium SPL"] == "-"                        # no medium episodes: nothing invented
+    assert tr["easy SR"].startswith("1.000") and tr["hard SR"].startswith("0.500")
+    assert tr["OS-SPL"].startswith("0.200") and tr["OS-SPL per seed"] == "0.200"
+    assert tr["vs base"] == "+100%"                       # against seed 0's base (0.1), not pooled 0.3
+    base = next(r for k, r in abl.items() if k.startswith("Base"))
+    assert base["OS-SPL per seed"] == "0.100 / 0.500" and base["vs base"] == "-"
+    assert abl["+ 360-degree videos"]["vs base"] == "-"   # the base has no seed 2
+    assert abl["+ true actions"]["vs base"] == "missing"

@@ -82,6 +82,7 @@ class Agg:
     summary: dict[str, dict[str, Cell]] = field(default_factory=dict)
     by_difficulty: dict[str, dict[str, dict[str, Cell]]] = field(default_factory=dict)
     by_class: dict[str, dict[str, dict[str, Cell]]] = field(default_factory=dict)
+    seed_os_spl: dict[int, list[float]] = field(default_factory=dict)  # oracle-stop SPL per episode, by seed
 
 
 def _cells(episodes: list[dict[str, Any]], seed: int = 0) -> dict[str, dict[str, Cell]]:
@@ -114,6 +115,9 @@ def aggregate(runs: list[Run]) -> list[Agg]:
         agg = Agg(exp, abl, label, var, sorted(r.seed for r in rs), max(r.active_frames for r in rs),
                   rs[0].table)
         agg.summary = _cells(eps)
+        for r in rs:
+            vals = (episode_value(e, "oracle_stop", "spl") for e in r.metrics.get("per_episode", []))
+            agg.seed_os_spl.setdefault(r.seed, []).extend(v for v in vals if v is not None)
         for d in DIFFICULTIES:
             agg.by_difficulty[d] = _cells([e for e in eps if e.get("difficulty") == d])
         for c in sorted({str(e.get("class")) for e in eps}):
@@ -164,21 +168,41 @@ def table1(aggs: list[Agg]) -> tuple[list[str], list[list[str]]]:
     return HEAD, rows
 
 
+def vs_base(agg: Agg, base: Agg | None) -> str:
+    """OS-SPL relative to the base of the same variant *at the same seeds* ("+15%"), or "-" when the base
+    lacks one of them: pooled means over different seeds would mix seed noise into the change."""
+    if base is None or agg is base or not set(agg.seed_os_spl) <= set(base.seed_os_spl):
+        return "-"
+    mine = [v for s in agg.seed_os_spl for v in agg.seed_os_spl[s]]
+    theirs = [v for s in agg.seed_os_spl for v in base.seed_os_spl[s]]
+    if not mine or not theirs or float(np.mean(theirs)) == 0.0:
+        return "-"
+    return f"{float(np.mean(mine)) / float(np.mean(theirs)) - 1.0:+.0%}"
+
+
 def ablation_table(aggs: list[Agg]) -> tuple[list[str], list[list[str]]]:
-    """Table S6: oracle-stop SPL and success on E_train for each ablation."""
-    head = ["Ablation", "Seeds", "OS-SPL", "OS-SR"]
+    """Table S6 in the paper's layout: oracle-stop SPL and success on E_train by difficulty and overall for
+    each ablation, with the per-seed OS-SPL and the change against the base at the same seeds."""
+    head = (["Ablation", "Seeds"] + [f"{d} SPL" for d in DIFFICULTIES] + ["OS-SPL"]
+            + [f"{d} SR" for d in DIFFICULTIES] + ["OS-SR", "OS-SPL per seed", "vs base"])
     rows = []
     # the plain rows, then (only where such runs exist) the same rows for each variant
     variants = [""] + sorted({a.variant for a in aggs if a.experiment == "vlv_syn_ablation"} - {""})
     for var in variants:
         suffix = f" [{var}]" if var else ""
+        base = _find(aggs, "vlv_syn_ablation", "base", var)
         for name, label in ABLATION_ROWS:
             a = _find(aggs, "vlv_syn_ablation", name, var)
             if a is None:
-                rows.append([label + suffix, "missing", "missing", "missing"])
-            else:
-                s = a.summary["oracle_stop"]
-                rows.append([label + suffix, ",".join(map(str, a.seeds)), s["spl"].fmt(), s["success"].fmt()])
+                rows.append([label + suffix] + ["missing"] * (len(head) - 1))
+                continue
+            cells = [a.by_difficulty.get(d, {}).get("oracle_stop", {}) for d in DIFFICULTIES]
+            s = a.summary["oracle_stop"]
+            per_seed = " / ".join(f"{np.mean(v):.3f}" if v else "-" for _, v in sorted(a.seed_os_spl.items()))
+            rows.append([label + suffix, ",".join(map(str, a.seeds))]
+                        + [c.get("spl", Cell()).fmt() for c in cells] + [s["spl"].fmt()]
+                        + [c.get("success", Cell()).fmt() for c in cells] + [s["success"].fmt()]
+                        + [per_seed, vs_base(a, base)])
     return head, rows
 
 
