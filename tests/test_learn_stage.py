@@ -69,13 +69,15 @@ def test_stage_trains_each_learner(store_and_labels, tmp_path, name, views):
 
 @pytest.mark.parametrize("options", [{"return_bound": True}, {"n_step": 3},
                                      {"n_step": 3, "return_bound": True}])
-def test_stage_gives_dqn_returns_and_nstep_targets(store_and_labels, tmp_path, options):
+@pytest.mark.parametrize("name", ["dqn", "strong_vlv"])
+def test_stage_gives_dqn_returns_and_nstep_targets(store_and_labels, tmp_path, options, name):
     """The stage hands the bound its Monte Carlo returns and n-step targets their frames and parts
-    (the learner raises when a batch lacks them)."""
+    (the learner raises when a batch lacks them), for Double DQN alone and for its stream in
+    Strong Supervision + VLV."""
     store, labels = store_and_labels
     cfg = OmegaConf.create({
         "seed": 0, "scale": {"image_size": 16},
-        "model": {"name": "dqn", "width": 4, "gamma": 0.9, "batch_size": 4, "steps": 2, "target_sync": 2,
+        "model": {"name": name, "width": 4, "gamma": 0.9, "batch_size": 4, "steps": 2, "target_sync": 2,
                   "num_workers": 0, **options},
         "trainer": {"accelerator": "cpu", "enable_progress_bar": False, "log_every_n_steps": 1},
     })

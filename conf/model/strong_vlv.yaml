@@ -11,6 +11,8 @@ target_sync: 1000         # hard copy of the online net every N steps (used when
 tau: 0.0                  # > 0: Polyak averaging of the target net every step instead
 loss: mse                 # mse (paper) | huber
 double: true              # false: vanilla DQN max target
+return_bound: false       # the Q-learning stream's options, as in dqn.yaml
+n_step: 1                 # > 1: its targets bootstrap n frames along the video
 channels_last: false      # true on a GPU (with trainer.precision=16-mixed)
 pretrained_path: null     # local ResNet-18 state dict (torch.load, weights_only); null: random init
 ckpt_every: 500           # steps between checkpoints/last.ckpt (resume continues the step count)

@@ -9,7 +9,8 @@
 | dqn        | with `n_step: n > 1`, the same with n-step targets' parts (`with_nstep`)       |
 | mc         | the same with Monte Carlo returns (`with_returns`)                             |
 | strong     | `StoreStrongDataset(store)`: frames with their ground-truth `dist_next`        |
-| strong_vlv | both of the above, one batch of each per step (`joint_loader`)                 |
+| strong_vlv | both of the above, one batch of each per step (`joint_loader`); its quadruples |
+|            | get the n-step parts and returns as dqn's do                                  |
 | bc         | `BCSequences` from the labels' actions and rewards                             |
 
 and writes `<out>/value.ckpt` (or `<out>/bc.ckpt`), resuming from `<out>/checkpoints/last.ckpt`.
@@ -83,25 +84,28 @@ def train_value_learner(cfg: Any, data_dir: str | Path, labels_dir: str | Path |
     seed = int(_plain(cfg, "seed", 0))
     gamma = float(model.get("gamma", 0.99))
     n_step, bound = int(model.get("n_step", 1)), bool(model.get("return_bound", False))
-    if name == "dqn" and (n_step > 1 or bound):
-        ds = _quadruples(data_dir, labels, views)
+
+    def q_data(store: Path, labels_at: Path | None) -> Any:
+        """Quadruples for a Double-DQN loss, with the n-step parts and the return bound when asked for."""
+        ds = _quadruples(store, labels_at, views)
         if n_step > 1:
             ds = with_nstep(ds, n_step, gamma)
-        if bound:
-            ds = with_returns(ds, gamma)
-        loader = make_loader(ds, batch, steps, workers, seed)
+        return with_returns(ds, gamma) if bound else ds
+
+    if name == "dqn":
+        loader = make_loader(q_data(data_dir, labels), batch, steps, workers, seed)
     elif name == "mc":
         ds = with_returns(_quadruples(data_dir, labels, views), gamma)
         loader = make_loader(ds, batch, steps, workers, seed)
-    elif name in ("dqn", "td0"):
+    elif name == "td0":
         loader = make_loader(_quadruples(data_dir, labels, views), batch, steps, workers, seed)
     elif name == "strong":
         loader = make_loader(StoreStrongDataset(data_dir, views), batch, steps, workers, seed)
     elif name == "strong_vlv":
         strong = make_loader(StoreStrongDataset(data_dir, views), batch, steps, workers, seed)
-        q_data = Path(vlv_data_dir) if vlv_data_dir is not None else data_dir
+        q_store = Path(vlv_data_dir) if vlv_data_dir is not None else data_dir
         q_labels = Path(vlv_labels_dir) if vlv_labels_dir is not None else labels
-        vlv = make_loader(_quadruples(q_data, q_labels, views), batch, steps, workers, seed + 1)
+        vlv = make_loader(q_data(q_store, q_labels), batch, steps, workers, seed + 1)
         loader = joint_loader(strong, vlv)
     elif name == "bc":
         loader = make_loader(_bc_sequences(data_dir, labels, model), batch, steps, workers, seed)
