@@ -1,0 +1,4 @@
+- +experiment=vlv_syn_ablation
+- model.n_step=20
+- ablation=dcoco_score
+- seed=2

@@ -1,0 +1,4 @@
+- +experiment=vlv_syn_ablation
+- model.n_step=20
+- ablation=true_detections
+- seed=2
