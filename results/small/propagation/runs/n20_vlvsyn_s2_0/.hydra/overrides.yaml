@@ -1,0 +1,3 @@
+- +experiment=vlv_syn
+- model.n_step=20
+- seed=2
