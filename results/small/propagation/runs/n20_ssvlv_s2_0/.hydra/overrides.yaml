@@ -1,0 +1,3 @@
+- +experiment=strong_sup_vlv
+- model.n_step=20
+- seed=2
