@@ -1,0 +1,3 @@
+- +experiment=vlv_yt
+- model.n_step=5
+- seed=2
