@@ -37,6 +37,18 @@ def test_every_sweep_composes(name: str):
     assert swept and all(e in EXPERIMENTS for e in swept)
 
 
+@pytest.mark.parametrize("name", ["vlv_yt", "vlv_syn", "strong_sup_vlv", "vlv_syn_ablation"])
+def test_q_learning_rows_take_nstep_targets(name: str):
+    """`model.n_step=20` (the README's n-step tables) composes and validates for every Q-learning row,
+    while a row whose model does not Q-learn refuses it (Hydra's error, not a silent no-op)."""
+    cfg = compose_cfg([f"+experiment={name}", "model.n_step=20", "model.return_bound=true", "scale=tiny"])
+    OmegaConf.resolve(cfg)
+    validate(cfg)
+    assert cfg.model.n_step == 20 and cfg.model.return_bound is True
+    with pytest.raises(ConfigCompositionException, match="n_step"):
+        compose_cfg(["+experiment=detection_seeker", "model.n_step=20"])
+
+
 @pytest.mark.parametrize("ablation", ABLATIONS)
 def test_ablations_change_what_they_name(ablation: str):
     cfg = compose_cfg(["+experiment=vlv_syn_ablation", f"ablation={ablation}", "scale=tiny"])

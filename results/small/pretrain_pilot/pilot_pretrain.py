@@ -58,7 +58,7 @@ for step in range(steps):
                     for c in range(6)]
             trunk.train()
             head.train()
-        took = time.time() - t0
-        print(f"step {step} loss {loss.item():.3f} val IoU {np.round(ious, 3).tolist()} t={took:.0f}s", flush=True)
+        iou, took = np.round(ious, 3).tolist(), time.time() - t0
+        print(f"step {step} loss {loss.item():.3f} val IoU {iou} t={took:.0f}s", flush=True)
 torch.save(trunk.state_dict(), "/tmp/pt/trunk16.pt")
 print("saved", time.time() - t0)
