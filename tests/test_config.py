@@ -39,12 +39,15 @@ def test_every_sweep_composes(name: str):
 
 @pytest.mark.parametrize("name", ["vlv_yt", "vlv_syn", "strong_sup_vlv", "vlv_syn_ablation"])
 def test_q_learning_rows_take_nstep_targets(name: str):
-    """`model.n_step=20` (the README's n-step tables) composes and validates for every Q-learning row,
-    while a row whose model does not Q-learn refuses it (Hydra's error, not a silent no-op)."""
+    """`model.n_step=20` (the README's n-step tables) composes and validates for every Q-learning row; a
+    row whose model does not Q-learn refuses it (Hydra's error, not a silent no-op; the test below)."""
     cfg = compose_cfg([f"+experiment={name}", "model.n_step=20", "model.return_bound=true", "scale=tiny"])
     OmegaConf.resolve(cfg)
     validate(cfg)
     assert cfg.model.n_step == 20 and cfg.model.return_bound is True
+
+
+def test_rows_that_do_not_q_learn_refuse_nstep():
     with pytest.raises(ConfigCompositionException, match="n_step"):
         compose_cfg(["+experiment=detection_seeker", "model.n_step=20"])
 

@@ -173,8 +173,8 @@ def vs_base(agg: Agg, base: Agg | None) -> str:
     lacks one of them: pooled means over different seeds would mix seed noise into the change."""
     if base is None or agg is base or not set(agg.seed_os_spl) <= set(base.seed_os_spl):
         return "-"
-    mine = [v for s in agg.seed_os_spl for v in agg.seed_os_spl[s]]
-    theirs = [v for s in agg.seed_os_spl for v in base.seed_os_spl[s]]
+    mine = [v for vals in agg.seed_os_spl.values() for v in vals]
+    theirs = [v for s in agg.seed_os_spl for v in base.seed_os_spl[s]]    # the base at those seeds
     if not mine or not theirs or float(np.mean(theirs)) == 0.0:
         return "-"
     return f"{float(np.mean(mine)) / float(np.mean(theirs)) - 1.0:+.0%}"
