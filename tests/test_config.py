@@ -88,6 +88,7 @@ def test_ablation_base_uses_the_papers_weights():
         ("model.snapshots=[0,100]", "model.snapshots"),
         ("model.return_bound=3", "model.return_bound"),
         ("model.n_step=0", "model.n_step"),
+        ("sim.one_finish=1.5", "sim.one_finish"),
     ],
 )
 def test_bad_values_name_the_key(override: str, key: str):
@@ -123,3 +124,18 @@ def test_trainer_scales_out_through_config():
         ["+experiment=vlv_yt", "trainer.devices=4", "trainer.strategy=ddp", "trainer.precision=16-mixed"]
     )
     assert (cfg.trainer.devices, cfg.trainer.strategy, cfg.trainer.accelerator) == (4, "ddp", "auto")
+
+
+def test_one_finish_enters_the_world_key_only_when_set(tmp_path: Path):
+    from vlv.data.store import config_hash
+    from vlv.pipeline.stages import Pipeline
+
+    def world(*extra: str) -> dict:
+        cfg = compose_cfg(["+experiment=vlv_syn_ablation", "scale=tiny", f"paths.output_dir={tmp_path}", *extra])
+        validate(cfg)
+        return Pipeline(cfg, tmp_path).world()
+
+    plain, one = world(), world("sim.one_finish=1.0")
+    assert "one_finish" not in plain["sim"] and one["sim"]["one_finish"] == 1.0   # default: key as before
+    assert {k: v for k, v in one["sim"].items() if k != "one_finish"} == plain["sim"]
+    assert config_hash(plain) != config_hash(one)

@@ -252,3 +252,21 @@ def test_generate_cli_prints_json_and_writes_maps(tmp_path, capsys) -> None:
     line = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert line == out and line["houses"] == 2 and line["mean_s"] < 1.0 and line["boxes_mean"] > 50
     assert sorted(p.name for p in tmp_path.iterdir()) == ["house_4.png", "house_5.png"]
+
+
+def test_one_finish_keeps_the_layout_and_gives_every_room_the_same_floor_and_walls() -> None:
+    for seed in (3, 11):
+        plain, one = generate_house(seed), generate_house(seed, one_finish=1.0)
+        assert generate_house(seed, one_finish=0.0) == plain           # the default stream is unchanged
+        assert [(r.kind, r.rect) for r in one.rooms] == [(r.kind, r.rect) for r in plain.rooms]
+        assert [(o.category, o.footprint) for o in one.objects] == [(o.category, o.footprint) for o in plain.objects]
+        assert len({(r.floor_rgba, r.floor_texture) for r in one.rooms}) == 1
+        assert len({(r.wall_rgba, r.wall_texture) for r in one.rooms}) == 1
+        assert len({b.rgba for b in one.floors}) == 1
+        assert len({(r.wall_rgba, r.wall_texture) for r in plain.rooms}) > 1   # a finish per room
+    uniform = [len({r.wall_rgba for r in generate_house(s, one_finish=0.5).rooms}) == 1 for s in range(30)]
+    assert 5 < sum(uniform) < 25                                       # about half the houses
+    assert make_split(0, "test", 1, one_finish=1.0, progress=False)[0] == generate_house(
+        split_seeds(0, "test")[0], one_finish=1.0)
+    with pytest.raises(ValueError, match="one_finish must be a probability"):
+        generate_house(0, one_finish=1.5)

@@ -4,4 +4,6 @@ renderer: tiny            # tiny (TinyRenderer, CPU) | egl (pybullet EGL plugin,
 image_size: ${scale.image_size}
 grid_resolution: 0.05     # metres per occupancy cell
 rooms: [5, 12]            # rooms per house (min, max)
+one_finish: 0.0           # probability a house has one floor and one wall finish in every room
+                          # (walls and floors then alias across rooms; layouts and furniture stay)
 splits: {train: 15, test: 5, video: 85}   # house counts per split (scale decides how many are used)

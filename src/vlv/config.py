@@ -58,6 +58,7 @@ RULES: list[tuple[str, Callable[[Any], bool], str]] = [
     ("torch_threads", lambda v: v is None or _positive_int(v), "null or a positive integer"),
     ("sim.renderer", _one_of("tiny", "egl"), "'tiny' or 'egl'"),
     ("sim.grid_resolution", _positive, "a positive number of metres"),
+    ("sim.one_finish", _probability, "a probability in [0, 1]"),
     ("scale.image_size", _positive_int, "a positive integer (pixels)"),
     ("scale.houses.train", _positive_int, "a positive integer"),
     ("scale.houses.test", _positive_int, "a positive integer"),

@@ -24,6 +24,7 @@ from vlv.data.store import FrameStore, config_hash
 from vlv.data.tours import generate_syn
 from vlv.data.videographer import Videographer
 from vlv.data.walkthrough import generate_walkthrough
+from vlv.sim.splits import sim_key
 
 CONF_DIR = Path(__file__).resolve().parents[3] / "conf"
 KEYS: dict[str, set[str]] = {
@@ -136,7 +137,8 @@ def build_dataset(
     world_seed = int(sim.get("world_seed", 0))
     renderer = str(sim.get("renderer", "tiny"))
     grid_res = float(sim.get("grid_resolution", 0.05))
-    common = {"workers": int(ds.get("workers", 2)), "renderer": renderer, "grid_resolution": grid_res}
+    common = {"workers": int(ds.get("workers", 2)), "renderer": renderer, "grid_resolution": grid_res,
+              "n_rooms": tuple(sim.get("rooms", (5, 12))), "one_finish": float(sim.get("one_finish", 0.0))}
     if name == "interaction":
         return generate_interaction(
             out_dir,
@@ -188,7 +190,7 @@ def build_dataset(
     src = video_dir if video_dir is not None else ds.get("video_dir")
     if src is None:
         wt = dataset_config("walkthrough", scale)
-        key = config_hash({"walkthrough": wt, "sim": sim})[:12]
+        key = config_hash({"walkthrough": wt, "sim": sim_key(sim)})[:12]
         src = build_dataset(wt, scale, sim, Path(out_dir).resolve().parent / f"walkthrough_{key}")
     return ingest_videos(
         src,

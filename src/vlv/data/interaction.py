@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from vlv.data.parallel import load_houses, run_jobs
+from vlv.data.parallel import house_params, load_houses, run_jobs
 from vlv.data.store import FrameStore, VideoInfo, config_hash, write_video_files
 from vlv.sim.agent import Pose
 from vlv.sim.classes import NUM_CLASSES, NUM_MOVE_ACTIONS
@@ -125,6 +125,8 @@ def generate_interaction(
     grid_resolution: float = 0.05,
     split: str = "train",
     houses: Sequence[House] | None = None,
+    n_rooms: tuple[int, int] = (5, 12),
+    one_finish: float = 0.0,
 ) -> FrameStore:
     """Random-action interaction frames in the `split` houses (see module doc); returns the store.
 
@@ -139,7 +141,7 @@ def generate_interaction(
     if n_frames < 2:
         raise ValueError(f"n_frames must be at least 2, got {n_frames}")
     lo, hi = (int(v) for v in episode_len)
-    houses = list(houses) if houses is not None else load_houses(world_seed, split, n_houses)
+    houses = list(houses) if houses is not None else load_houses(world_seed, split, n_houses, n_rooms, one_finish)
     if len(houses) < n_houses:
         raise ValueError(f"interaction needs {n_houses} houses, got {len(houses)}")
     houses = houses[:n_houses]
@@ -154,6 +156,7 @@ def generate_interaction(
         "grid_resolution": grid_resolution,
         "split": split,
     }
+    params.update(house_params(n_rooms, one_finish))   # only options that differ from the defaults
     store = FrameStore.create(
         out_dir,
         source=SOURCE,

@@ -103,10 +103,23 @@ def run_jobs(
         bar.close()
 
 
-def load_houses(world_seed: int, split: str, n: int) -> list[Any]:
-    """The first `n` houses of `split` for `world_seed` (vlv.sim.splits)."""
+def load_houses(world_seed: int, split: str, n: int, n_rooms: tuple[int, int] = (5, 12),
+                one_finish: float = 0.0) -> list[Any]:
+    """The first `n` houses of `split` for `world_seed` (vlv.sim.splits; `n_rooms` and `one_finish`
+    as in `vlv.sim.generate.generate_house`)."""
     from vlv.sim.splits import make_split
 
     if n <= 0:
         raise ValueError(f"number of houses must be positive, got {n} for split {split!r}")
-    return list(make_split(world_seed, split, n))
+    return list(make_split(world_seed, split, n, tuple(n_rooms), one_finish=one_finish))
+
+
+def house_params(n_rooms: tuple[int, int] = (5, 12), one_finish: float = 0.0) -> dict[str, Any]:
+    """The generator options that differ from the defaults, for a data set's recorded parameters
+    (empty for the defaults, so that data sets made before these options keep their hashes)."""
+    out: dict[str, Any] = {}
+    if tuple(n_rooms) != (5, 12):
+        out["n_rooms"] = list(n_rooms)
+    if float(one_finish) != 0.0:
+        out["one_finish"] = float(one_finish)
+    return out

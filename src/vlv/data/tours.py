@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from vlv.data.parallel import load_houses, run_jobs
+from vlv.data.parallel import house_params, load_houses, run_jobs
 from vlv.data.planner import run_tour
 from vlv.data.store import FrameStore, config_hash, write_video_files
 from vlv.sim.agent import Pose
@@ -149,6 +149,8 @@ def generate_syn(
     grid_resolution: float = 0.05,
     split: str = "video",
     houses: Sequence[House] | None = None,
+    n_rooms: tuple[int, int] = (5, 12),
+    one_finish: float = 0.0,
 ) -> FrameStore:
     """Render V_syn (see module doc) into a 4-view frame store at `out_dir` and return it.
 
@@ -160,7 +162,7 @@ def generate_syn(
         raise ValueError(f"tours_per_house must be at least 1, got {tours_per_house}")
     if not 0 <= min_geodesic <= max_geodesic:
         raise ValueError(f"need 0 <= min_geodesic <= max_geodesic, got {min_geodesic}, {max_geodesic}")
-    houses = list(houses) if houses is not None else load_houses(world_seed, split, n_houses)
+    houses = list(houses) if houses is not None else load_houses(world_seed, split, n_houses, n_rooms, one_finish)
     if len(houses) < n_houses:
         raise ValueError(f"syn needs {n_houses} houses, got {len(houses)}")
     houses = houses[:n_houses]
@@ -178,6 +180,7 @@ def generate_syn(
         "grid_resolution": grid_resolution,
         "split": split,
     }
+    params.update(house_params(n_rooms, one_finish))   # only options that differ from the defaults
     store = FrameStore.create(
         out_dir,
         source=SOURCE,

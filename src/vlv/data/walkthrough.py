@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from vlv.data.fileio import atomic_write, config_hash, file_sha256
-from vlv.data.parallel import load_houses, run_jobs
+from vlv.data.parallel import house_params, load_houses, run_jobs
 from vlv.data.videofile import Mp4Writer
 from vlv.data.videographer import Videographer, camera_track
 from vlv.sim.agent import Pose
@@ -129,6 +129,8 @@ def generate_walkthrough(
     split: str = "video",
     videographer: Videographer | None = None,
     houses: Sequence[House] | None = None,
+    n_rooms: tuple[int, int] = (5, 12),
+    one_finish: float = 0.0,
 ) -> Path:
     """Write the walkthrough corpus (see module doc) to `out_dir`; returns `out_dir`."""
     if n_videos < 1 or seconds <= 0:
@@ -138,7 +140,7 @@ def generate_walkthrough(
     if height > width or height <= 0:
         raise ValueError(f"need 0 < height <= width, got {width}x{height}")
     vg = videographer or Videographer()
-    houses = list(houses) if houses is not None else load_houses(world_seed, split, n_houses)
+    houses = list(houses) if houses is not None else load_houses(world_seed, split, n_houses, n_rooms, one_finish)
     if len(houses) < n_houses:
         raise ValueError(f"walkthrough needs {n_houses} houses, got {len(houses)}")
     houses = houses[:n_houses]
@@ -158,6 +160,7 @@ def generate_walkthrough(
         "split": split,
         "videographer": asdict(vg),
     }
+    params.update(house_params(n_rooms, one_finish))   # only options that differ from the defaults
     per_house: dict[int, list[tuple[int, str]]] = {}
     for k in range(n_videos):
         house = houses[k % len(houses)]

@@ -17,7 +17,7 @@ class HouseWorlds:
     """Picklable `house_seed -> World` factory for worker processes.
 
     Houses given in `houses` (e.g. hand-made fixtures) are used as they are; any other seed is
-    generated with `vlv.sim.generate.generate_house(seed, n_rooms)`.
+    generated with `vlv.sim.generate.generate_house(seed, n_rooms, one_finish=one_finish)`.
     """
 
     img_size: int = 64
@@ -25,6 +25,7 @@ class HouseWorlds:
     grid_resolution: float = 0.05
     houses: dict[int, House] = field(default_factory=dict)
     n_rooms: tuple[int, int] = (5, 12)
+    one_finish: float = 0.0
 
     def __call__(self, house_seed: int) -> Any:
         from vlv.sim.world import World
@@ -33,7 +34,7 @@ class HouseWorlds:
         if house is None:
             from vlv.sim.generate import generate_house
 
-            house = generate_house(int(house_seed), tuple(self.n_rooms))
+            house = generate_house(int(house_seed), tuple(self.n_rooms), one_finish=self.one_finish)
         return World(house, self.img_size, self.renderer, self.grid_resolution)
 
 

@@ -33,7 +33,8 @@ def split_houses(cfg: DictConfig, split: str) -> list[Any]:
     from vlv.sim.splits import make_split
 
     n = int(_plain(cfg, f"scale.houses.{split}"))
-    return make_split(int(cfg.sim.world_seed), split, n, tuple(_plain(cfg, "sim.rooms", [5, 12])))
+    return make_split(int(cfg.sim.world_seed), split, n, tuple(_plain(cfg, "sim.rooms", [5, 12])),
+                      one_finish=float(_plain(cfg, "sim.one_finish", 0.0) or 0.0))
 
 
 def split_episodes(cfg: DictConfig, split: str, n: int, seed: int) -> tuple[list[Any], HouseWorlds]:
@@ -55,6 +56,7 @@ def house_worlds(cfg: DictConfig, houses: list[Any]) -> HouseWorlds:
         float(_plain(cfg, "sim.grid_resolution", 0.05)),
         {h.seed: h for h in houses},
         tuple(_plain(cfg, "sim.rooms", [5, 12])),
+        float(_plain(cfg, "sim.one_finish", 0.0) or 0.0),
     )
 
 

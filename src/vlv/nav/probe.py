@@ -206,6 +206,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--per-house", type=int, default=12, help="probe poses per house")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--world-seed", type=int, default=0)
+    ap.add_argument("--one-finish", type=float, default=0.0, help="sim.one_finish of the runs probed")
     ap.add_argument("--img-size", type=int, default=64)
     args = ap.parse_args(argv)
     specs = []
@@ -218,7 +219,8 @@ def main(argv: list[str] | None = None) -> int:
 
     from vlv.sim.splits import make_split
 
-    worlds = [World(h, args.img_size) for h in make_split(args.world_seed, args.split, args.houses)]
+    worlds = [World(h, args.img_size) for h in make_split(args.world_seed, args.split, args.houses,
+                                                              one_finish=args.one_finish)]
     try:
         poses = probe_poses(worlds, args.per_house, args.seed)
         views, visible = render_probes(worlds, poses)

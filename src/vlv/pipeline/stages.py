@@ -83,7 +83,12 @@ class Pipeline:
         return cached_stage(self.cache_dir, stage, {"version": PIPELINE_VERSION, **deps}, build, log.info)
 
     def world(self) -> dict[str, Any]:
-        return {"sim": _c(self.cfg, "sim"), "image_size": _c(self.cfg, "scale.image_size")}
+        from vlv.sim.splits import sim_key
+
+        return {"sim": sim_key(_c(self.cfg, "sim")), "image_size": _c(self.cfg, "scale.image_size")}
+
+    def one_finish(self) -> float:
+        return float(_c(self.cfg, "sim.one_finish") or 0.0)
 
     def loggers(self, stage: str) -> list[Any]:
         from vlv.tracking import make_loggers
@@ -183,6 +188,7 @@ class Pipeline:
                     out,
                     self.trainer_cfg(),
                     logger=self.loggers("detector"),
+                    one_finish=self.one_finish(),
                 )
             save_detector_spec(dcfg, out)
             report = evaluate_detector(
@@ -190,6 +196,7 @@ class Pipeline:
                 int(self.cfg.sim.world_seed),
                 int(dcfg["eval_images"]),
                 image_size=int(self.cfg.scale.image_size),
+                one_finish=self.one_finish(),
             )
             (out / "detector_eval.json").write_text(json.dumps(report, indent=2, default=float))
             log.info("detector on E_test: %s", {k: v for k, v in report.items() if not isinstance(v, dict)})
@@ -209,7 +216,8 @@ class Pipeline:
 
         def build(out: Path) -> None:
             pretrain_trunk(int(self.cfg.sim.world_seed), int(houses), int(self.cfg.scale.image_size),
-                           width, pcfg, out, self.trainer_cfg(), logger=self.loggers("pretrain"))
+                           width, pcfg, out, self.trainer_cfg(), logger=self.loggers("pretrain"),
+                           one_finish=self.one_finish())
 
         return self.cached("pretrain", deps, build)
 

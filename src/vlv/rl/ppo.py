@@ -261,6 +261,7 @@ def stage_env_kwargs(cfg: DictConfig) -> list[dict[str, Any]]:
         "renderer": str(_plain(cfg, "sim.renderer", "tiny")),
         "grid_resolution": float(_plain(cfg, "sim.grid_resolution", 0.05)),
         "n_rooms": tuple(_plain(cfg, "sim.rooms", [5, 12])),
+        "one_finish": float(_plain(cfg, "sim.one_finish", 0.0) or 0.0),
     }
     return [{**base, "house_seeds": hs} for hs in split_houses(stage_house_seeds(cfg), n_envs)]
 

@@ -32,10 +32,10 @@ REWARDS = ("sparse", "dense")
 SPLITS = ("train", "test", "video")
 
 
-def _generate(seed: int, n_rooms: tuple[int, int]) -> House:
+def _generate(seed: int, n_rooms: tuple[int, int], one_finish: float = 0.0) -> House:
     from vlv.sim.generate import generate_house
 
-    return generate_house(int(seed), tuple(n_rooms))
+    return generate_house(int(seed), tuple(n_rooms), one_finish=one_finish)
 
 
 def resolve_house_seeds(house_seeds: Sequence[int] | None, split: str | None, world_seed: int,
@@ -64,7 +64,7 @@ class ObjectNavEnv(gym.Env):
     """Semantic visual navigation (ObjectGoal) in procedural pybullet houses.
 
     Houses come from `houses` (House objects), `house_seeds`, or `split` + `world_seed` +
-    `n_houses` (generated with `generate_house(seed, n_rooms)`, as `make_split` does).
+    `n_houses` (generated with `generate_house(seed, n_rooms, one_finish=...)`, as `make_split` does).
     With `episodes` (list[Episode]) resets go through them in order (or `options={"episode": ep}`);
     otherwise each reset samples a house, a target class present in it and a start 1-15 m from it
     with the env's `np_random`. Worlds are built lazily, the last one is kept.
@@ -79,7 +79,7 @@ class ObjectNavEnv(gym.Env):
                  success_reward: float = 2.5, slack: float = -0.01, allow_stop: bool = True,
                  episodes: Sequence[Episode] | None = None, renderer: str = "tiny",
                  grid_resolution: float = 0.05, n_rooms: tuple[int, int] = (5, 12),
-                 render_mode: str | None = None) -> None:
+                 render_mode: str | None = None, one_finish: float = 0.0) -> None:
         if not isinstance(img_size, (int, np.integer)) or img_size <= 0:
             raise ValueError(f"img_size must be a positive integer, got {img_size!r}")
         if max_steps <= 0:
@@ -106,6 +106,7 @@ class ObjectNavEnv(gym.Env):
         self.allow_stop = bool(allow_stop)
         self.renderer, self.grid_resolution, self.render_mode = renderer, grid_resolution, render_mode
         self.n_rooms = (int(n_rooms[0]), int(n_rooms[1]))
+        self.one_finish = float(one_finish)
         self.episodes = list(episodes) if episodes is not None else None
         self._next_episode = 0
         s = self.img_size
@@ -134,7 +135,7 @@ class ObjectNavEnv(gym.Env):
             return self._houses[seed]
         if self._houses and seed not in self.house_seeds:
             raise ValueError(f"episode house seed {seed} is not among this env's houses {self.house_seeds}")
-        return _generate(seed, self.n_rooms)
+        return _generate(seed, self.n_rooms, self.one_finish)
 
     def _use_world(self, seed: int) -> World:
         if self._world_seed != seed or self._world is None:

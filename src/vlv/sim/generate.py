@@ -6,6 +6,10 @@ nightstands in every bedroom; a couch facing a TV stand, a coffee table and a ru
 a dining table with chairs in the dining room, or in the kitchen when the house has none; counters
 on both sides of the stove and a fridge in kitchens; desks with chairs in offices (sometimes a couch).
 Each room type also gets some optional context objects with its own probabilities.
+
+`one_finish` is the probability that a house has one floor and one wall finish in every room
+(materials.uniform_finish) instead of a finish per room. The choice and the finish come from a random
+stream of their own, so layouts and furniture are those of the same seed with `one_finish=0`.
 """
 
 from __future__ import annotations
@@ -18,7 +22,7 @@ from vlv.sim.classes import TARGET_CLASSES
 from vlv.sim.floorplan import build_floors, build_openings, build_walls, make_plan
 from vlv.sim.furniture import sample_size
 from vlv.sim.house import House, Room, SceneObject
-from vlv.sim.materials import object_colour, sample_room_materials
+from vlv.sim.materials import object_colour, sample_room_materials, uniform_finish
 from vlv.sim.placement import OPPOSITE, SIDES, Member, RoomFurnisher, side_of
 
 __all__ = ["generate_house", "furnish_room"]
@@ -258,12 +262,16 @@ def furnish_room(f: RoomFurnisher, kinds: list[str]) -> None:
         _hallway(f)
     else:
         raise ValueError(f"unknown room type {f.kind!r}")
+
+
 def generate_house(seed: int, n_rooms: tuple[int, int] = (5, 12),
-                   require: tuple[str, ...] = TARGET_CLASSES, max_tries: int = 20) -> House:
-    """A procedural house determined by `seed` alone.
+                   require: tuple[str, ...] = TARGET_CLASSES, max_tries: int = 20,
+                   one_finish: float = 0.0) -> House:
+    """A procedural house determined by `seed` (and `one_finish`) alone.
 
     It has n_rooms[0] to n_rooms[1] rooms (drawn uniformly) and at least one instance of every class
     in `require`; layouts that miss one are redrawn (up to `max_tries`) from the same random stream.
+    With probability `one_finish` every room has the same floor and wall finish.
     """
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
@@ -273,12 +281,18 @@ def generate_house(seed: int, n_rooms: tuple[int, int] = (5, 12),
     unknown = [c for c in require if c not in TARGET_CLASSES]
     if unknown:
         raise ValueError(f"require holds unknown classes {unknown}; expected a subset of {TARGET_CLASSES}")
+    if isinstance(one_finish, bool) or not 0.0 <= float(one_finish) <= 1.0:
+        raise ValueError(f"one_finish must be a probability in [0, 1], got {one_finish!r}")
+    finish_rng = np.random.default_rng(np.random.SeedSequence([int(seed), 1]))   # own stream
+    uniform = float(one_finish) > 0.0 and finish_rng.uniform() < float(one_finish)
     rng = np.random.default_rng(np.random.SeedSequence(int(seed)))
     n = int(rng.integers(n_rooms[0], n_rooms[1] + 1))
     height = round(float(rng.uniform(2.5, 2.8)), 3)
     for _ in range(max_tries):
         plan, doors = make_plan(rng, n)
-        mats = sample_room_materials(rng, plan.kinds)
+        mats = sample_room_materials(rng, plan.kinds)     # drawn either way: the stream stays the same
+        if uniform:
+            mats = uniform_finish(np.random.default_rng(np.random.SeedSequence([int(seed), 2])), plan.kinds)
         rooms = [Room(k, plan.interior(i), m[1], m[4], m[2], m[5])
                  for i, (k, m) in enumerate(zip(plan.kinds, mats, strict=True))]
         walls = build_walls(plan, doors, [m[4] for m in mats], [m[5] for m in mats], height,

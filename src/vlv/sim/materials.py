@@ -147,6 +147,19 @@ def sample_room_materials(rng: np.random.Generator, kinds: Sequence[str]
     return out
 
 
+def uniform_finish(rng: np.random.Generator, kinds: Sequence[str]) -> list[tuple[str, RGBA, str, str, RGBA, str]]:
+    """One floor and one wall finish for every room (a house done up throughout in one style).
+
+    Both are drawn from the living-room priors, so a view of a wall or a floor alone no longer says
+    which room it is in: only the furniture does.
+    """
+    ffam = _choose(rng, FLOOR_PRIORS["living_room"])
+    frgba = _sample_range(rng, *FLOOR_FAMILIES[ffam][1:])
+    wfam = _choose(rng, WALL_PRIORS["living_room"])
+    wrgba = _sample_range(rng, *WALL_FAMILIES[wfam][1:])
+    return [(ffam, frgba, FLOOR_FAMILIES[ffam][0], wfam, wrgba, WALL_FAMILIES[wfam][0]) for _ in kinds]
+
+
 # ---------------------------------------------------------------------------- textures
 def _smooth_noise(rng: np.random.Generator, size: int, cells: int) -> np.ndarray:
     """Periodic value noise in [0, 1]: a random `cells` x `cells` lattice, bilinearly upsampled."""

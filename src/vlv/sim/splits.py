@@ -18,6 +18,14 @@ SPLITS: dict[str, int] = {"train": 15, "test": 5, "video": 85}
 _CODES = {"train": 1, "test": 2, "video": 3}
 
 
+def sim_key(sim: dict | None) -> dict | None:
+    """The `sim` config as it enters cache keys: `one_finish: 0` (the default) is left out, so the
+    keys of worlds made before that option are unchanged."""
+    if not sim or sim.get("one_finish", 0.0):
+        return sim
+    return {k: v for k, v in sim.items() if k != "one_finish"}
+
+
 def _check_split(world_seed: int, split: str) -> None:
     if isinstance(world_seed, bool) or not isinstance(world_seed, (int, np.integer)) or world_seed < 0:
         raise ValueError(f"world_seed must be a non-negative integer, got {world_seed!r}")
@@ -41,8 +49,11 @@ def split_seeds(world_seed: int, split: str) -> list[int]:
 
 
 def make_split(world_seed: int, split: str, n: int | None = None, n_rooms: tuple[int, int] = (5, 12),
-               progress: bool = True) -> list[House]:
-    """The first `n` houses (all when None) of `split` under `world_seed`, with a progress bar."""
+               progress: bool = True, one_finish: float = 0.0) -> list[House]:
+    """The first `n` houses (all when None) of `split` under `world_seed`, with a progress bar.
+
+    `n_rooms` and `one_finish` go to `generate_house` (the config's `sim.rooms`, `sim.one_finish`).
+    """
     _check_split(world_seed, split)
     total = SPLITS[split]
     if n is None:
@@ -50,5 +61,5 @@ def make_split(world_seed: int, split: str, n: int | None = None, n_rooms: tuple
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 0 <= n <= total:
         raise ValueError(f"n must be an integer in [0, {total}] for split {split!r}, got {n!r}")
     seeds = split_seeds(world_seed, split)[:n]
-    return [generate_house(s, tuple(n_rooms))
+    return [generate_house(s, tuple(n_rooms), one_finish=one_finish)
             for s in tqdm(seeds, desc=f"houses {split}", disable=not progress, leave=False)]
