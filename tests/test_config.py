@@ -131,7 +131,8 @@ def test_one_finish_enters_the_world_key_only_when_set(tmp_path: Path):
     from vlv.pipeline.stages import Pipeline
 
     def world(*extra: str) -> dict:
-        cfg = compose_cfg(["+experiment=vlv_syn_ablation", "scale=tiny", f"paths.output_dir={tmp_path}", *extra])
+        cfg = compose_cfg(["+experiment=vlv_syn_ablation", "scale=tiny", f"paths.output_dir={tmp_path}",
+                           *extra])
         validate(cfg)
         return Pipeline(cfg, tmp_path).world()
 

@@ -57,6 +57,21 @@ def test_build_syn_on_generated_houses(tmp_path):
     assert all(v.length >= 2 for v in st.videos)
 
 
+def test_one_finish_changes_the_look_of_the_tours_not_their_paths(tmp_path):
+    over = ["dataset=syn", "scale=tiny", "dataset.n_houses=1", "dataset.tours_per_house=1",
+            "dataset.workers=1", "scale.image_size=24"]
+    stores = {}
+    for p in (0.0, 1.0):
+        cfg = compose_cfg([*over, f"sim.one_finish={p}"])
+        stores[p] = build_dataset(cfg.dataset, cfg.scale, cfg.sim, tmp_path / f"syn_{p}")
+    plain, one = stores[0.0], stores[1.0]
+    assert "one_finish" not in plain.info["params"] and one.info["params"]["one_finish"] == 1.0
+    (name,) = [v.name for v in plain.videos]
+    assert [v.name for v in one.videos] == [name]
+    np.testing.assert_array_equal(plain.meta(name, ["pose"])["pose"], one.meta(name, ["pose"])["pose"])
+    assert not np.array_equal(plain.frames(name), one.frames(name))     # same route, other walls and floors
+
+
 def test_build_yt_from_folder_and_errors(tmp_path):
     write_pattern_video(tmp_path / "videos" / "a.mp4", seconds=4, fps=30, size=(64, 48))
     cfg = compose_cfg(["dataset=yt", "scale=tiny"])

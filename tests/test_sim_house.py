@@ -259,7 +259,8 @@ def test_one_finish_keeps_the_layout_and_gives_every_room_the_same_floor_and_wal
         plain, one = generate_house(seed), generate_house(seed, one_finish=1.0)
         assert generate_house(seed, one_finish=0.0) == plain           # the default stream is unchanged
         assert [(r.kind, r.rect) for r in one.rooms] == [(r.kind, r.rect) for r in plain.rooms]
-        assert [(o.category, o.footprint) for o in one.objects] == [(o.category, o.footprint) for o in plain.objects]
+        assert [(o.category, o.footprint) for o in one.objects] == [
+            (o.category, o.footprint) for o in plain.objects]
         assert len({(r.floor_rgba, r.floor_texture) for r in one.rooms}) == 1
         assert len({(r.wall_rgba, r.wall_texture) for r in one.rooms}) == 1
         assert len({b.rgba for b in one.floors}) == 1

@@ -141,7 +141,9 @@ def generate_interaction(
     if n_frames < 2:
         raise ValueError(f"n_frames must be at least 2, got {n_frames}")
     lo, hi = (int(v) for v in episode_len)
-    houses = list(houses) if houses is not None else load_houses(world_seed, split, n_houses, n_rooms, one_finish)
+    if houses is None:
+        houses = load_houses(world_seed, split, n_houses, n_rooms, one_finish)
+    houses = list(houses)
     if len(houses) < n_houses:
         raise ValueError(f"interaction needs {n_houses} houses, got {len(houses)}")
     houses = houses[:n_houses]

@@ -162,7 +162,9 @@ def generate_syn(
         raise ValueError(f"tours_per_house must be at least 1, got {tours_per_house}")
     if not 0 <= min_geodesic <= max_geodesic:
         raise ValueError(f"need 0 <= min_geodesic <= max_geodesic, got {min_geodesic}, {max_geodesic}")
-    houses = list(houses) if houses is not None else load_houses(world_seed, split, n_houses, n_rooms, one_finish)
+    if houses is None:
+        houses = load_houses(world_seed, split, n_houses, n_rooms, one_finish)
+    houses = list(houses)
     if len(houses) < n_houses:
         raise ValueError(f"syn needs {n_houses} houses, got {len(houses)}")
     houses = houses[:n_houses]

@@ -140,7 +140,9 @@ def generate_walkthrough(
     if height > width or height <= 0:
         raise ValueError(f"need 0 < height <= width, got {width}x{height}")
     vg = videographer or Videographer()
-    houses = list(houses) if houses is not None else load_houses(world_seed, split, n_houses, n_rooms, one_finish)
+    if houses is None:
+        houses = load_houses(world_seed, split, n_houses, n_rooms, one_finish)
+    houses = list(houses)
     if len(houses) < n_houses:
         raise ValueError(f"walkthrough needs {n_houses} houses, got {len(houses)}")
     houses = houses[:n_houses]

@@ -147,7 +147,8 @@ def sample_room_materials(rng: np.random.Generator, kinds: Sequence[str]
     return out
 
 
-def uniform_finish(rng: np.random.Generator, kinds: Sequence[str]) -> list[tuple[str, RGBA, str, str, RGBA, str]]:
+def uniform_finish(rng: np.random.Generator, kinds: Sequence[str]
+                   ) -> list[tuple[str, RGBA, str, str, RGBA, str]]:
     """One floor and one wall finish for every room (a house done up throughout in one style).
 
     Both are drawn from the living-room priors, so a view of a wall or a floor alone no longer says

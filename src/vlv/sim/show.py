@@ -4,7 +4,8 @@ For each house writes `house_<k>_<seed>_map.png` (top-down map: sim-gen's
 `vlv.sim.topdown.save_topdown` when present, else a minimal drawing here) and
 `house_<k>_<seed>_views.png`, a contact sheet of RGB, depth and segmentation frames from one pose
 per room (up to 8 rooms), each facing the direction that shows the most kinds of furniture.
-`seeds=3,8` draws those house seeds instead of a split, `fixture=1` the hand-made test house.
+`seeds=3,8` draws those house seeds instead of a split, `fixture=1` the hand-made test house,
+`one_finish=1` the same houses with one floor and one wall finish throughout (`sim.one_finish`).
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from vlv.sim.house import House  # noqa: E402
 from vlv.sim.world import World  # noqa: E402
 
 DEFAULTS = {"split": "test", "n": "5", "out": "show", "world_seed": "0", "size": "128", "fixture": "0",
-            "seeds": ""}
+            "seeds": "", "one_finish": "0"}
 MAX_VIEWS = 8
 _N_SEG = SEG_CONTEXT_OFFSET + len(CONTEXT_CLASSES)
 
@@ -178,7 +179,8 @@ def houses_for(args: dict[str, str]) -> list[House]:
         from vlv.sim.splits import split_seeds
 
         seeds = list(split_seeds(int(args["world_seed"]), args["split"]))[: int(args["n"])]
-    return [generate_house(s) for s in tqdm(seeds, desc="generate houses")]
+    one = float(args["one_finish"])
+    return [generate_house(s, one_finish=one) for s in tqdm(seeds, desc="generate houses")]
 
 
 def main(argv: list[str] | None = None) -> None:
