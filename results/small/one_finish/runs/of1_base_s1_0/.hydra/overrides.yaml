@@ -1,0 +1,4 @@
+- +experiment=vlv_syn_ablation
+- ablation=base
+- sim.one_finish=1.0
+- seed=1
