@@ -270,6 +270,7 @@ def train_detector(
     trainer_cfg: Mapping[str, Any] | None = None,
     logger: Any = None,
     one_finish: float = 0.0,
+    n_rooms: tuple[int, int] = (5, 12),
 ) -> Path:
     """Render `n_images` views of the first `n_houses` E_train houses (biased to look at objects) with
     their true masks and train our detector on them; returns the checkpoint path."""
@@ -278,6 +279,6 @@ def train_detector(
     images, labels = render_detector_set(
         world_seed, "train", n_houses, n_images, image_size,
         seed=int(cfg.get("seed", 0)), look_at_prob=float(cfg.get("look_at_prob", 0.7)),
-        renderer=str(cfg.get("renderer", "tiny")), one_finish=one_finish,
+        renderer=str(cfg.get("renderer", "tiny")), one_finish=one_finish, n_rooms=n_rooms,
     )
     return fit_detector(images, labels, cfg, out_dir, trainer_cfg, logger)

@@ -38,6 +38,7 @@ def pretrain_trunk(
     trainer_cfg: Mapping[str, Any] | None = None,
     logger: Any = None,
     one_finish: float = 0.0,
+    n_rooms: tuple[int, int] = (5, 12),
 ) -> Path:
     """Render `cfg.images` E_train views with true masks, train trunk + head on them, and write
     `<out_dir>/trunk.pt` (the trunk's state dict, atomically) and `pretrain.json`; returns the trunk path."""
@@ -48,7 +49,7 @@ def pretrain_trunk(
     images, labels = render_detector_set(
         world_seed, "train", n_houses, int(cfg["images"]), image_size,
         seed=int(cfg.get("seed", 0)), look_at_prob=float(cfg.get("look_at_prob", 0.7)),
-        renderer=str(cfg.get("renderer", "tiny")), one_finish=one_finish,
+        renderer=str(cfg.get("renderer", "tiny")), one_finish=one_finish, n_rooms=n_rooms,
     )
     fit_cfg = {**cfg, "arch": "trunk", "width": int(width), "depth": TRUNK_LAYERS}
     ckpt = fit_detector(images, labels, fit_cfg, out_dir, trainer_cfg, logger)
@@ -62,7 +63,7 @@ def pretrain_trunk(
     n_eval = int(cfg.get("eval_images", 0))
     if n_eval:  # the head's masks on held-out E_test renders: a check that the trunk learned the classes
         info["eval_e_test"] = evaluate_detector(det, world_seed, n_eval, image_size=image_size,
-                                                  one_finish=one_finish)
+                                                  one_finish=one_finish, n_rooms=n_rooms)
     (out_dir / "pretrain.json").write_text(json.dumps(info, indent=2))
     ckpt.unlink()  # the trunk is what the learners need; the head is not kept
     return out_dir / TRUNK_NAME

@@ -87,8 +87,10 @@ class Pipeline:
 
         return {"sim": sim_key(_c(self.cfg, "sim")), "image_size": _c(self.cfg, "scale.image_size")}
 
-    def one_finish(self) -> float:
-        return float(_c(self.cfg, "sim.one_finish") or 0.0)
+    def house_options(self) -> dict[str, Any]:
+        """The generator options of `sim` (rooms per house, one finish) as keyword arguments."""
+        return {"n_rooms": tuple(_c(self.cfg, "sim.rooms") or (5, 12)),
+                "one_finish": float(_c(self.cfg, "sim.one_finish") or 0.0)}
 
     def loggers(self, stage: str) -> list[Any]:
         from vlv.tracking import make_loggers
@@ -188,7 +190,7 @@ class Pipeline:
                     out,
                     self.trainer_cfg(),
                     logger=self.loggers("detector"),
-                    one_finish=self.one_finish(),
+                    **self.house_options(),
                 )
             save_detector_spec(dcfg, out)
             report = evaluate_detector(
@@ -196,7 +198,7 @@ class Pipeline:
                 int(self.cfg.sim.world_seed),
                 int(dcfg["eval_images"]),
                 image_size=int(self.cfg.scale.image_size),
-                one_finish=self.one_finish(),
+                **self.house_options(),
             )
             (out / "detector_eval.json").write_text(json.dumps(report, indent=2, default=float))
             log.info("detector on E_test: %s", {k: v for k, v in report.items() if not isinstance(v, dict)})
@@ -217,7 +219,7 @@ class Pipeline:
         def build(out: Path) -> None:
             pretrain_trunk(int(self.cfg.sim.world_seed), int(houses), int(self.cfg.scale.image_size),
                            width, pcfg, out, self.trainer_cfg(), logger=self.loggers("pretrain"),
-                           one_finish=self.one_finish())
+                           **self.house_options())
 
         return self.cached("pretrain", deps, build)
 
