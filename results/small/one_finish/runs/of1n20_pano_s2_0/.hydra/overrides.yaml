@@ -1,0 +1,5 @@
+- +experiment=vlv_syn_ablation
+- ablation=pano360
+- sim.one_finish=1.0
+- model.n_step=20
+- seed=2
