@@ -24,7 +24,7 @@ from vlv.data.store import FrameStore, config_hash
 from vlv.data.tours import generate_syn
 from vlv.data.videographer import Videographer
 from vlv.data.walkthrough import generate_walkthrough
-from vlv.sim.splits import sim_key
+from vlv.sim.splits import house_options, sim_key
 
 CONF_DIR = Path(__file__).resolve().parents[3] / "conf"
 KEYS: dict[str, set[str]] = {
@@ -138,7 +138,7 @@ def build_dataset(
     renderer = str(sim.get("renderer", "tiny"))
     grid_res = float(sim.get("grid_resolution", 0.05))
     common = {"workers": int(ds.get("workers", 2)), "renderer": renderer, "grid_resolution": grid_res,
-              "n_rooms": tuple(sim.get("rooms", (5, 12))), "one_finish": float(sim.get("one_finish", 0.0))}
+              **house_options(sim)}
     if name == "interaction":
         return generate_interaction(
             out_dir,

@@ -30,11 +30,10 @@ def _plain(cfg: DictConfig, key: str, default: Any = None) -> Any:
 
 def split_houses(cfg: DictConfig, split: str) -> list[Any]:
     """The houses of `split` this scale uses."""
-    from vlv.sim.splits import make_split
+    from vlv.sim.splits import house_options, make_split
 
     n = int(_plain(cfg, f"scale.houses.{split}"))
-    return make_split(int(cfg.sim.world_seed), split, n, tuple(_plain(cfg, "sim.rooms", [5, 12])),
-                      one_finish=float(_plain(cfg, "sim.one_finish", 0.0) or 0.0))
+    return make_split(int(cfg.sim.world_seed), split, n, **house_options(_plain(cfg, "sim")))
 
 
 def split_episodes(cfg: DictConfig, split: str, n: int, seed: int) -> tuple[list[Any], HouseWorlds]:
@@ -50,13 +49,14 @@ def split_episodes(cfg: DictConfig, split: str, n: int, seed: int) -> tuple[list
 
 def house_worlds(cfg: DictConfig, houses: list[Any]) -> HouseWorlds:
     """The World factory of a run's sim settings over `houses` (others are generated on demand)."""
+    from vlv.sim.splits import house_options
+
     return HouseWorlds(
         int(cfg.scale.image_size),
         str(_plain(cfg, "sim.renderer", "tiny")),
         float(_plain(cfg, "sim.grid_resolution", 0.05)),
         {h.seed: h for h in houses},
-        tuple(_plain(cfg, "sim.rooms", [5, 12])),
-        float(_plain(cfg, "sim.one_finish", 0.0) or 0.0),
+        **house_options(_plain(cfg, "sim")),
     )
 
 

@@ -89,8 +89,9 @@ class Pipeline:
 
     def house_options(self) -> dict[str, Any]:
         """The generator options of `sim` (rooms per house, one finish) as keyword arguments."""
-        return {"n_rooms": tuple(_c(self.cfg, "sim.rooms") or (5, 12)),
-                "one_finish": float(_c(self.cfg, "sim.one_finish") or 0.0)}
+        from vlv.sim.splits import house_options
+
+        return house_options(_c(self.cfg, "sim"))
 
     def loggers(self, stage: str) -> list[Any]:
         from vlv.tracking import make_loggers

@@ -249,6 +249,8 @@ def stage_house_seeds(cfg: DictConfig) -> list[int]:
 
 def stage_env_kwargs(cfg: DictConfig) -> list[dict[str, Any]]:
     """`ObjectNavEnv` arguments per env process from the run config (houses dealt round-robin)."""
+    from vlv.sim.splits import house_options
+
     m = _plain(cfg, "model")
     n_envs = int(m["n_envs"])
     base = {
@@ -260,8 +262,7 @@ def stage_env_kwargs(cfg: DictConfig) -> list[dict[str, Any]]:
         "allow_stop": bool(m["allow_stop"]),
         "renderer": str(_plain(cfg, "sim.renderer", "tiny")),
         "grid_resolution": float(_plain(cfg, "sim.grid_resolution", 0.05)),
-        "n_rooms": tuple(_plain(cfg, "sim.rooms", [5, 12])),
-        "one_finish": float(_plain(cfg, "sim.one_finish", 0.0) or 0.0),
+        **house_options(_plain(cfg, "sim")),
     }
     return [{**base, "house_seeds": hs} for hs in split_houses(stage_house_seeds(cfg), n_envs)]
 

@@ -8,6 +8,9 @@ below 2**31 so that they suit any seeding API.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any
+
 import numpy as np
 from tqdm import tqdm
 
@@ -24,6 +27,13 @@ def sim_key(sim: dict | None) -> dict | None:
     if not sim or sim.get("one_finish", 0.0):
         return sim
     return {k: v for k, v in sim.items() if k != "one_finish"}
+
+
+def house_options(sim: Mapping[str, Any] | None) -> dict[str, Any]:
+    """`generate_house`'s options from a plain `sim` config: `n_rooms` (`sim.rooms`) and `one_finish`,
+    as keyword arguments for `make_split`, the data sources, the renders and the envs."""
+    sim = sim or {}
+    return {"n_rooms": tuple(sim.get("rooms") or (5, 12)), "one_finish": float(sim.get("one_finish") or 0.0)}
 
 
 def _check_split(world_seed: int, split: str) -> None:
