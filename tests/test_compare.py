@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pytest
 import yaml
 
 from vlv.compare.__main__ import compare
@@ -201,8 +202,36 @@ def test_ablation_table_by_difficulty_and_against_the_base_at_the_same_seeds(tmp
     assert tr["medium SPL"] == "-"                        # no medium episodes: nothing invented
     assert tr["easy SR"].startswith("1.000") and tr["hard SR"].startswith("0.500")
     assert tr["OS-SPL"].startswith("0.200") and tr["OS-SPL per seed"] == "0.200"
-    assert tr["vs base"] == "+100%"                       # against seed 0's base (0.1), not pooled 0.3
+    assert tr["vs base"] == "+100% [+0%, +200%]"          # against seed 0's base (0.1), not pooled 0.3;
+    # the interval pairs each episode with the base's: resampling [0.4, 0.2, 0.0, 0.2] over 0.1 throughout
     base = next(r for k, r in abl.items() if k.startswith("Base"))
     assert base["OS-SPL per seed"] == "0.100 / 0.500" and base["vs base"] == "-"
     assert abl["+ 360-degree videos"]["vs base"] == "-"   # the base has no seed 2
     assert abl["+ true actions"]["vs base"] == "missing"
+
+
+def test_paired_tool_matches_episodes_across_folders(tmp_path: Path):
+    """`vlv.compare.paired` pairs each run folder with its base folder episode by episode: an exact
+    doubling is +100% with a zero-width interval overall and by difficulty, an episode only one side
+    has is left out, and folders with nothing in common are an error that names them."""
+    from vlv.compare.paired import main, paired_rows
+
+    _write_run(tmp_path, "base", "vlv_syn_ablation", 0, [0.1, 0.2, 0.3, 0.4], ablation="base")
+    _write_run(tmp_path, "mine", "vlv_syn_ablation", 0, [0.2, 0.4, 0.6, 0.8, 0.9], ablation="pano360")
+    rows = {r["group"]: r for r in paired_rows([tmp_path / "mine"], [tmp_path / "base"])}
+    assert rows["overall"]["pairs"] == 4                       # the fifth episode has no partner
+    assert rows["overall"]["change"] == pytest.approx(1.0)
+    assert rows["overall"]["ci90"] == pytest.approx((1.0, 1.0))
+    assert rows["easy"]["base"] == pytest.approx(0.15) and rows["hard"]["runs"] == pytest.approx(0.7)
+    assert "medium" not in rows
+    main(["--runs", str(tmp_path / "mine"), "--base", str(tmp_path / "base")])
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "metrics.json").write_text(json.dumps({"per_episode": [
+        {"episode": 0, "house": 7, "class": "bed", "oracle_stop": {"spl": 0.5}}]}))
+    with pytest.raises(ValueError, match="share no episode"):
+        paired_rows([other], [tmp_path / "base"])
+    with pytest.raises(ValueError, match="as many folders"):
+        paired_rows([other, other], [tmp_path / "base"])
+    with pytest.raises(FileNotFoundError, match="no metrics.json"):
+        paired_rows([tmp_path], [tmp_path / "base"])

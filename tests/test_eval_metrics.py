@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vlv.evaluate.bootstrap import bootstrap_ci
+from vlv.evaluate.bootstrap import bootstrap_ci, paired_change_ci
 from vlv.evaluate.metrics import spl, success
 from vlv.evaluate.results import summarize
 
@@ -42,6 +42,25 @@ def test_bootstrap_contains_mean_narrows_and_is_deterministic() -> None:
     assert bootstrap_ci([0.5]) == (0.5, 0.5)
     with pytest.raises(ValueError, match="no values"):
         bootstrap_ci([])
+
+
+
+def test_paired_change_interval_cancels_what_both_settings_share() -> None:
+    """An exact doubling on every episode is +100% with a zero-width interval; a 10% gain under episode
+    noise that both settings share is resolved by pairing, where separate intervals would overlap."""
+    base = np.array([0.1, 0.4, 0.0, 0.8, 0.3])
+    assert paired_change_ci(2 * base, base) == pytest.approx((1.0, 1.0, 1.0))
+    rng = np.random.default_rng(0)
+    theirs = rng.random(150)                                # hard and easy episodes alike
+    mine = 1.1 * theirs + rng.normal(0.0, 0.01, 150)
+    change, lo, hi = paired_change_ci(mine, theirs)
+    assert 0.0 < lo <= change <= hi and lo < 0.1 < hi and hi - lo < 0.05
+    assert bootstrap_ci(mine)[0] < bootstrap_ci(theirs)[1]  # unpaired, the two intervals overlap
+    assert paired_change_ci(mine, theirs) == paired_change_ci(mine, theirs)
+    with pytest.raises(ValueError, match="equal"):
+        paired_change_ci([0.1, 0.2], [0.1])
+    with pytest.raises(ValueError, match="reference mean"):
+        paired_change_ci([0.1], [0.0])
 
 
 def _record(i: int, cls: str, diff: str, ok: bool, s: float, policy: bool = True) -> dict:

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from vlv.compare.collect import Run
-from vlv.evaluate.bootstrap import bootstrap_ci
+from vlv.evaluate.bootstrap import bootstrap_ci, paired_change_ci
 
 MODES = ("oracle_stop", "policy_stop")
 METRICS = ("spl", "success")
@@ -82,7 +82,13 @@ class Agg:
     summary: dict[str, dict[str, Cell]] = field(default_factory=dict)
     by_difficulty: dict[str, dict[str, dict[str, Cell]]] = field(default_factory=dict)
     by_class: dict[str, dict[str, dict[str, Cell]]] = field(default_factory=dict)
-    seed_os_spl: dict[int, list[float]] = field(default_factory=dict)  # oracle-stop SPL per episode, by seed
+    # oracle-stop SPL by seed, then by episode (`episode_key`), so an ablation pairs with its base
+    seed_os_spl: dict[int, dict[tuple, float]] = field(default_factory=dict)
+
+
+def episode_key(ep: dict[str, Any]) -> tuple:
+    """What makes two runs' episodes the same episode: its index, house and target class."""
+    return (ep.get("episode"), ep.get("house"), str(ep.get("class")))
 
 
 def _cells(episodes: list[dict[str, Any]], seed: int = 0) -> dict[str, dict[str, Cell]]:
@@ -116,8 +122,10 @@ def aggregate(runs: list[Run]) -> list[Agg]:
                   rs[0].table)
         agg.summary = _cells(eps)
         for r in rs:
-            vals = (episode_value(e, "oracle_stop", "spl") for e in r.metrics.get("per_episode", []))
-            agg.seed_os_spl.setdefault(r.seed, []).extend(v for v in vals if v is not None)
+            per_ep = agg.seed_os_spl.setdefault(r.seed, {})
+            for e in r.metrics.get("per_episode", []):
+                if (v := episode_value(e, "oracle_stop", "spl")) is not None:
+                    per_ep[episode_key(e)] = v
         for d in DIFFICULTIES:
             agg.by_difficulty[d] = _cells([e for e in eps if e.get("difficulty") == d])
         for c in sorted({str(e.get("class")) for e in eps}):
@@ -169,20 +177,22 @@ def table1(aggs: list[Agg]) -> tuple[list[str], list[list[str]]]:
 
 
 def vs_base(agg: Agg, base: Agg | None) -> str:
-    """OS-SPL relative to the base of the same variant *at the same seeds* ("+15%"), or "-" when the base
-    lacks one of them: pooled means over different seeds would mix seed noise into the change."""
+    """OS-SPL relative to the base of the same variant on the same episodes at the same seeds, with its
+    paired 90% interval ("+15% [+3%, +28%]"); "-" when the base lacks one of the seeds (pooled means over
+    other seeds would mix seed noise into the change) or shares no episode with it."""
     if base is None or agg is base or not set(agg.seed_os_spl) <= set(base.seed_os_spl):
         return "-"
-    mine = [v for vals in agg.seed_os_spl.values() for v in vals]
-    theirs = [v for s in agg.seed_os_spl for v in base.seed_os_spl[s]]    # the base at those seeds
-    if not mine or not theirs or float(np.mean(theirs)) == 0.0:
+    pairs = [(v, base.seed_os_spl[s][k]) for s, eps in sorted(agg.seed_os_spl.items())
+             for k, v in eps.items() if k in base.seed_os_spl[s]]
+    if not pairs or sum(b for _, b in pairs) <= 0.0:
         return "-"
-    return f"{float(np.mean(mine)) / float(np.mean(theirs)) - 1.0:+.0%}"
+    change, lo, hi = paired_change_ci([a for a, _ in pairs], [b for _, b in pairs])
+    return f"{change:+.0%} [{lo:+.0%}, {hi:+.0%}]"
 
 
 def ablation_table(aggs: list[Agg]) -> tuple[list[str], list[list[str]]]:
     """Table S6 in the paper's layout: oracle-stop SPL and success on E_train by difficulty and overall for
-    each ablation, with the per-seed OS-SPL and the change against the base at the same seeds."""
+    each ablation, with the per-seed OS-SPL and the paired change against the base at the same seeds."""
     head = (["Ablation", "Seeds"] + [f"{d} SPL" for d in DIFFICULTIES] + ["OS-SPL"]
             + [f"{d} SR" for d in DIFFICULTIES] + ["OS-SR", "OS-SPL per seed", "vs base"])
     rows = []
@@ -198,7 +208,8 @@ def ablation_table(aggs: list[Agg]) -> tuple[list[str], list[list[str]]]:
                 continue
             cells = [a.by_difficulty.get(d, {}).get("oracle_stop", {}) for d in DIFFICULTIES]
             s = a.summary["oracle_stop"]
-            per_seed = " / ".join(f"{np.mean(v):.3f}" if v else "-" for _, v in sorted(a.seed_os_spl.items()))
+            per_seed = " / ".join(f"{np.mean(list(v.values())):.3f}" if v else "-"
+                                  for _, v in sorted(a.seed_os_spl.items()))
             rows.append([label + suffix, ",".join(map(str, a.seeds))]
                         + [c.get("spl", Cell()).fmt() for c in cells] + [s["spl"].fmt()]
                         + [c.get("success", Cell()).fmt() for c in cells] + [s["success"].fmt()]

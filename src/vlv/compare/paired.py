@@ -1,0 +1,89 @@
+"""Paired change of one setting against another on the same episodes: `python -m vlv.compare.paired`.
+
+    python -m vlv.compare.paired --runs A_s0 A_s1 A_s2 --base B_s0 B_s1 B_s2 [--mode oracle_stop]
+
+Each argument is a folder holding a `metrics.json` (a run, or a `vlv.evaluate` re-evaluation, which has
+no `.hydra/` and so no row in `vlv.compare`'s tables). The i-th `--runs` folder pairs with the i-th
+`--base` folder, episode by episode (`episode_key`: index, house, class), so give them in the same seed
+order. Prints, overall and by difficulty, both mean SPLs and the relative change with its paired 90%
+bootstrap interval (`paired_change_ci`), and the number of pairs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vlv.compare.tables import DIFFICULTIES, MODES, episode_key, episode_value
+from vlv.evaluate.bootstrap import paired_change_ci
+
+
+def _episodes(folder: Path) -> list[dict[str, Any]]:
+    path = folder / "metrics.json"
+    if not path.is_file():
+        raise FileNotFoundError(f"no metrics.json in {folder}")
+    eps = json.loads(path.read_text()).get("per_episode") or []
+    if not eps:
+        raise ValueError(f"{path} has no per_episode results")
+    return eps
+
+
+def pairs(runs: list[Path], base: list[Path], mode: str = "oracle_stop",
+          metric: str = "spl") -> list[tuple[float, float, str]]:
+    """(mine, theirs, difficulty) for every episode that both folders of a pair evaluated under `mode`."""
+    if len(runs) != len(base) or not runs:
+        raise ValueError(f"--runs and --base need as many folders each, got {len(runs)} and {len(base)}")
+    out = []
+    for a, b in zip(runs, base, strict=True):
+        theirs = {episode_key(e): e for e in _episodes(b)}
+        matched = 0
+        for e in _episodes(a):
+            other = theirs.get(episode_key(e))
+            if other is None:
+                continue
+            va, vb = episode_value(e, mode, metric), episode_value(other, mode, metric)
+            if va is not None and vb is not None:
+                out.append((va, vb, str(e.get("difficulty"))))
+                matched += 1
+        if matched == 0:
+            raise ValueError(f"{a} and {b} share no episode evaluated under {mode}")
+    return out
+
+
+def paired_rows(runs: list[Path], base: list[Path], mode: str = "oracle_stop") -> list[dict[str, Any]]:
+    """One row per group (overall, then each difficulty): means, change, its interval and the pairs."""
+    ps = pairs(runs, base, mode)
+    rows = []
+    for group in ("overall", *DIFFICULTIES):
+        sel = [(a, b) for a, b, d in ps if group in ("overall", d)]
+        if not sel or sum(b for _, b in sel) <= 0.0:
+            continue
+        mine, theirs = np.array([a for a, _ in sel]), np.array([b for _, b in sel])
+        change, lo, hi = paired_change_ci(mine, theirs)
+        rows.append({"group": group, "runs": float(mine.mean()), "base": float(theirs.mean()),
+                     "change": change, "ci90": (lo, hi), "pairs": len(sel)})
+    return rows
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(prog="python -m vlv.compare.paired", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--runs", nargs="+", type=Path, required=True, help="folders of the setting to judge")
+    ap.add_argument("--base", nargs="+", type=Path, required=True,
+                    help="folders of the reference, in the same order")
+    ap.add_argument("--mode", choices=MODES, default="oracle_stop")
+    args = ap.parse_args(argv)
+    print("| episodes | SPL, runs | SPL, base | change [90% CI, paired] | pairs |")
+    print("| --- | --- | --- | --- | --- |")
+    for r in paired_rows(args.runs, args.base, args.mode):
+        lo, hi = r["ci90"]
+        change = f"{r['change']:+.0%} [{lo:+.0%}, {hi:+.0%}]"
+        print(f"| {r['group']} | {r['runs']:.3f} | {r['base']:.3f} | {change} | {r['pairs']} |")
+
+
+if __name__ == "__main__":
+    main()
