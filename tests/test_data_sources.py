@@ -219,3 +219,16 @@ def test_walkthrough_mp4_is_ingested_with_expected_frames(tmp_path):
         houses=HOUSES[:1],
     )
     assert mp4.stat().st_mtime_ns == mtime  # resumed, not re-rendered
+
+
+def test_too_few_houses_is_an_error_that_names_the_source(tmp_path):
+    """Each data source checks the houses it was given against the number it needs, before any frame
+    is written, and says which source it was."""
+    house = [two_room_house()]
+    with pytest.raises(ValueError, match="interaction needs 2 houses, got 1"):
+        generate_interaction(tmp_path / "i", 0, 2, 10, 32, houses=house)
+    with pytest.raises(ValueError, match="syn needs 2 houses, got 1"):
+        generate_syn(tmp_path / "s", 0, 2, 1, 32, houses=house)
+    with pytest.raises(ValueError, match="walkthrough needs 2 houses, got 1"):
+        generate_walkthrough(tmp_path / "w", 0, 2, 1, 1.0, houses=house)
+    assert not any(tmp_path.iterdir())

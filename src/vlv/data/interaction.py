@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from vlv.data.parallel import house_params, load_houses, run_jobs
+from vlv.data.parallel import house_params, run_jobs, source_houses
 from vlv.data.store import FrameStore, VideoInfo, config_hash, write_video_files
 from vlv.sim.agent import Pose
 from vlv.sim.classes import NUM_CLASSES, NUM_MOVE_ACTIONS
@@ -141,11 +141,7 @@ def generate_interaction(
     if n_frames < 2:
         raise ValueError(f"n_frames must be at least 2, got {n_frames}")
     lo, hi = (int(v) for v in episode_len)
-    if houses is None:
-        houses = load_houses(world_seed, split, n_houses, n_rooms, one_finish)
-    houses = list(houses)
-    if len(houses) < n_houses:
-        raise ValueError(f"interaction needs {n_houses} houses, got {len(houses)}")
+    houses = source_houses("interaction", houses, world_seed, split, n_houses, n_rooms, one_finish)
     houses = houses[:n_houses]
     params: dict[str, Any] = {
         "source": SOURCE,

@@ -114,6 +114,16 @@ def load_houses(world_seed: int, split: str, n: int, n_rooms: tuple[int, int] = 
     return list(make_split(world_seed, split, n, tuple(n_rooms), one_finish=one_finish))
 
 
+def source_houses(source: str, houses: Any, world_seed: int, split: str, n: int,
+                  n_rooms: tuple[int, int] = (5, 12), one_finish: float = 0.0) -> list[Any]:
+    """The houses a data source renders: `houses` as given (tests pass their own), else `load_houses`;
+    fewer than `n` is an error that names the source."""
+    houses = list(load_houses(world_seed, split, n, n_rooms, one_finish) if houses is None else houses)
+    if len(houses) < n:
+        raise ValueError(f"{source} needs {n} houses, got {len(houses)}")
+    return houses
+
+
 def house_params(n_rooms: tuple[int, int] = (5, 12), one_finish: float = 0.0) -> dict[str, Any]:
     """The generator options that differ from the defaults, for a data set's recorded parameters
     (empty for the defaults, so that data sets made before these options keep their hashes)."""

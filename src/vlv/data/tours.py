@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from vlv.data.parallel import house_params, load_houses, run_jobs
+from vlv.data.parallel import house_params, run_jobs, source_houses
 from vlv.data.planner import run_tour
 from vlv.data.store import FrameStore, config_hash, write_video_files
 from vlv.sim.agent import Pose
@@ -162,11 +162,7 @@ def generate_syn(
         raise ValueError(f"tours_per_house must be at least 1, got {tours_per_house}")
     if not 0 <= min_geodesic <= max_geodesic:
         raise ValueError(f"need 0 <= min_geodesic <= max_geodesic, got {min_geodesic}, {max_geodesic}")
-    if houses is None:
-        houses = load_houses(world_seed, split, n_houses, n_rooms, one_finish)
-    houses = list(houses)
-    if len(houses) < n_houses:
-        raise ValueError(f"syn needs {n_houses} houses, got {len(houses)}")
+    houses = source_houses("syn", houses, world_seed, split, n_houses, n_rooms, one_finish)
     houses = houses[:n_houses]
     params: dict[str, Any] = {
         "source": SOURCE,

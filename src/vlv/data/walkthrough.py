@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from vlv.data.fileio import atomic_write, config_hash, file_sha256
-from vlv.data.parallel import house_params, load_houses, run_jobs
+from vlv.data.parallel import house_params, run_jobs, source_houses
 from vlv.data.videofile import Mp4Writer
 from vlv.data.videographer import Videographer, camera_track
 from vlv.sim.agent import Pose
@@ -140,11 +140,7 @@ def generate_walkthrough(
     if height > width or height <= 0:
         raise ValueError(f"need 0 < height <= width, got {width}x{height}")
     vg = videographer or Videographer()
-    if houses is None:
-        houses = load_houses(world_seed, split, n_houses, n_rooms, one_finish)
-    houses = list(houses)
-    if len(houses) < n_houses:
-        raise ValueError(f"walkthrough needs {n_houses} houses, got {len(houses)}")
+    houses = source_houses("walkthrough", houses, world_seed, split, n_houses, n_rooms, one_finish)
     houses = houses[:n_houses]
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
