@@ -89,6 +89,7 @@ def test_ablation_base_uses_the_papers_weights():
         ("model.return_bound=3", "model.return_bound"),
         ("model.n_step=0", "model.n_step"),
         ("sim.one_finish=1.5", "sim.one_finish"),
+        ("model.fusion=middle", "model.fusion"),
     ],
 )
 def test_bad_values_name_the_key(override: str, key: str):

@@ -43,6 +43,25 @@ def test_four_views_share_one_trunk():
         net(torch.zeros(1, 3, 16, 16, dtype=torch.uint8))
 
 
+def test_late_fusion_gives_each_view_the_whole_head_conv():
+    """`fusion="late"`: each view goes through the shared trunk and the shared 3x3 conv on its own, and
+    the FC layers see the 4 flattened maps side by side (4x a single view's width). One view: no change."""
+    net = QNet("small", width=4, image_size=16, views=4, fusion="late").eval()
+    one = QNet("small", width=4, image_size=16, views=1).eval()
+    assert net.conv[0].in_channels == net.trunk.out_channels
+    assert net.head[1].in_features == 4 * one.head[1].in_features
+    x = torch.randint(0, 256, (3, 12, 16, 16), dtype=torch.uint8)
+    with torch.no_grad():
+        per_view = [net.conv(net.trunk(to_float(x[:, 3 * v: 3 * v + 3]))).flatten(1) for v in range(4)]
+        want = net.head(torch.cat(per_view, 1)).view(3, 3, 5)
+        assert torch.allclose(net(x), want, atol=1e-5)
+        assert not torch.allclose(net(x), net(torch.cat([x[:, 3:], x[:, :3]], 1)))   # order matters
+    same = QNet("small", width=4, image_size=16, views=1, fusion="late")
+    assert [p.shape for p in same.parameters()] == [p.shape for p in one.parameters()]
+    with pytest.raises(ValueError, match="fusion"):
+        QNet("small", width=4, image_size=16, views=4, fusion="middle")
+
+
 def test_local_pretrained_weights_load_and_bad_files_fail(tmp_path):
     ref = torchvision.models.resnet18(weights=None)
     path = tmp_path / "r18.pt"

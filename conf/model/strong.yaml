@@ -3,6 +3,7 @@ name: strong
 arch: small               # small (CPU, narrow trunk) | paper (ResNet-18 minus layer4, conv 64, FC 512-256-15)
 width: 16                 # trunk channels of the small arch (paper: 64, fixed)
 views: 1                  # 4: the 360-degree ablation (4 views through a shared trunk)
+fusion: early             # where 4 views join: early (before the head's conv) | late (before the FC)
 lr: 1.0e-4                # Adam, betas (0.9, 0.999) (supplementary S4)
 gamma: 0.99
 batch_size: ${scale.learner.batch}

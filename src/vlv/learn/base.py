@@ -50,6 +50,7 @@ class ValueLearner(pl.LightningModule):
         loss: str = "mse",
         channels_last: bool = False,
         pretrained_path: str | None = None,
+        fusion: str = "early",
         **extra: Any,
     ) -> None:
         super().__init__()
@@ -62,7 +63,8 @@ class ValueLearner(pl.LightningModule):
         if int(target_sync) < 1:
             raise ValueError(f"model.target_sync={target_sync} is invalid: expected steps >= 1")
         self.save_hyperparameters()
-        self.net = QNet(arch, width, image_size, views, self.n_actions, NUM_CLASSES, pretrained_path)
+        self.net = QNet(arch, width, image_size, views, self.n_actions, NUM_CLASSES, pretrained_path,
+                        fusion=fusion)
         self.target_net = copy.deepcopy(self.net) if self.uses_target else None
         if self.target_net is not None:
             self.target_net.requires_grad_(False)

@@ -11,7 +11,10 @@ ResNet-18 stages from torchvision's `BasicBlock`.
 
 360-degree input (`views=4`): images carry the 4 views stacked on channels (B, 12, H, W). Each view
 goes through the *shared* trunk (so pretrained RGB weights still apply), and the 4 feature maps are
-concatenated on channels before the 3x3 convolution, which therefore sees all directions at once.
+concatenated on channels before the 3x3 convolution, which therefore sees all directions at once
+(`fusion="early"`, the default). With `fusion="late"` each view also goes through the shared 3x3
+convolution on its own and the 4 flattened feature maps are concatenated before the FC layers, so each
+view keeps the 64 channels a single-view network has instead of a quarter of them.
 """
 
 from __future__ import annotations
@@ -57,6 +60,9 @@ def make_trunk(arch: str, width: int = 16, pretrained_path: str | Path | None = 
     return trunk
 
 
+FUSIONS = ("early", "late")  # where a 360-degree network joins its views: before or after the head's conv
+
+
 class QNet(nn.Module):
     """uint8 images (B, 3*views, H, W) -> Q values (B, n_actions, n_classes).
 
@@ -75,21 +81,25 @@ class QNet(nn.Module):
         pretrained_path: str | Path | None = None,
         head_channels: int = 64,
         fc: tuple[int, int] = (512, 256),
+        fusion: str = "early",
     ) -> None:
         super().__init__()
         if views not in (1, 4):
             raise ValueError(f"views must be 1 or 4, got {views}")
+        if fusion not in FUSIONS:
+            raise ValueError(f"fusion must be one of {FUSIONS}, got {fusion!r}")
         if int(image_size) < 8:
             raise ValueError(f"image_size must be >= 8 pixels, got {image_size}")
         self.image_size, self.views = int(image_size), int(views)
         self.n_actions, self.n_classes = int(n_actions), int(n_classes)
+        self.late = fusion == "late" and self.views > 1
         self.trunk = make_trunk(arch, width, pretrained_path)
-        c = self.trunk.out_channels * self.views
+        c = self.trunk.out_channels * (1 if self.late else self.views)
         self.conv = nn.Sequential(nn.Conv2d(c, head_channels, 3, padding=1), nn.ReLU(inplace=True))
         with torch.no_grad():  # the feature map size at this image size (eval: leave BN statistics alone)
             probe = self.trunk.eval()(torch.zeros(1, 3, self.image_size, self.image_size))
         self.trunk.train()
-        flat = head_channels * probe.shape[2] * probe.shape[3]
+        flat = head_channels * probe.shape[2] * probe.shape[3] * (self.views if self.late else 1)
         self.head = nn.Sequential(
             nn.Flatten(),
             nn.Linear(flat, fc[0]), nn.ReLU(inplace=True),
@@ -111,8 +121,10 @@ class QNet(nn.Module):
             x = x.contiguous(memory_format=torch.channels_last)
         b = x.shape[0]
         f = self.trunk(x.reshape(b * self.views, 3, *x.shape[2:]))  # (B*V, F, h, w), shared trunk
-        f = f.reshape(b, -1, *f.shape[2:])                           # (B, V*F, h, w), views on channels
-        q = self.head(self.conv(f))                                  # (B, A*C)
+        if not self.late:
+            f = f.reshape(b, -1, *f.shape[2:])                       # (B, V*F, h, w), views on channels
+        g = self.conv(f).reshape(b, -1)    # early (B, 64*h*w); late (B*V, 64, h, w) -> (B, V*64*h*w)
+        q = self.head(g)                                             # (B, A*C)
         return q.view(b, self.n_actions, self.n_classes)             # (B, A, C)
 
 
@@ -124,5 +136,6 @@ def build_qnet(cfg: dict, image_size: int, n_actions: int = NUM_MOVE_ACTIONS) ->
         image_size=int(image_size),
         views=int(cfg.get("views", 1)),
         n_actions=n_actions,
+        fusion=str(cfg.get("fusion", "early")),
         pretrained_path=cfg.get("pretrained_path"),
     )
