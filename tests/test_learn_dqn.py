@@ -154,6 +154,18 @@ def test_return_bound_needs_returns_in_the_batch():
         learner.q_loss(batch)
 
 
+def test_late_fusion_learner_keeps_its_fusion_through_the_checkpoint(tmp_path):
+    """A 4-view learner with fusion="late" trains, and the value function loaded from its checkpoint is
+    the same late-fusion network giving the same values."""
+    learner = DQNLearner(image_size=8, width=4, views=4, fusion="late")
+    assert learner.net.late and learner.net.conv[0].in_channels == learner.net.trunk.out_channels
+    fit_learner(learner, make_loader(_pano_data(), 4, 2), tmp_path, 2, QUIET, logger=False)
+    vf = load_value_function(tmp_path)
+    assert vf.learner.net.late
+    imgs = torch.randint(0, 256, (3, 12, 8, 8), dtype=torch.uint8)
+    assert torch.allclose(vf.all_values(imgs), learner.eval().all_values(imgs), atol=1e-6)
+
+
 def test_value_function_api_and_errors(tmp_path):
     learner = DQNLearner(image_size=8, width=4, views=4)
     fit_learner(learner, make_loader(_pano_data(), 4, 2), tmp_path, 2, QUIET, logger=False)
