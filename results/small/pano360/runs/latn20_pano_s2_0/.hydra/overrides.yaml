@@ -1,0 +1,5 @@
+- +experiment=vlv_syn_ablation
+- ablation=pano360
+- model.n_step=20
+- model.fusion=late
+- seed=2
