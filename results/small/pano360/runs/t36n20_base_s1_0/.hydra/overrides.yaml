@@ -1,0 +1,5 @@
+- +experiment=vlv_syn_ablation
+- ablation=base
+- model.n_step=20
+- scale.tours_per_house=36
+- seed=1
