@@ -44,7 +44,6 @@ def test_bootstrap_contains_mean_narrows_and_is_deterministic() -> None:
         bootstrap_ci([])
 
 
-
 def test_paired_change_interval_cancels_what_both_settings_share() -> None:
     """An exact doubling on every episode is +100% with a zero-width interval; a 10% gain under episode
     noise that both settings share is resolved by pairing, where separate intervals would overlap."""

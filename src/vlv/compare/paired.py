@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from vlv.compare.tables import DIFFICULTIES, MODES, episode_key, episode_value
+from vlv.compare.tables import DIFFICULTIES, MODES, episode_key, episode_value, fmt_change
 from vlv.evaluate.bootstrap import paired_change_ci
 
 
@@ -80,8 +80,7 @@ def main(argv: list[str] | None = None) -> None:
     print("| episodes | SPL, runs | SPL, base | change [90% CI, paired] | pairs |")
     print("| --- | --- | --- | --- | --- |")
     for r in paired_rows(args.runs, args.base, args.mode):
-        lo, hi = r["ci90"]
-        change = f"{r['change']:+.0%} [{lo:+.0%}, {hi:+.0%}]"
+        change = fmt_change(r["change"], *r["ci90"])
         print(f"| {r['group']} | {r['runs']:.3f} | {r['base']:.3f} | {change} | {r['pairs']} |")
 
 

@@ -186,7 +186,11 @@ def vs_base(agg: Agg, base: Agg | None) -> str:
              for k, v in eps.items() if k in base.seed_os_spl[s]]
     if not pairs or sum(b for _, b in pairs) <= 0.0:
         return "-"
-    change, lo, hi = paired_change_ci([a for a, _ in pairs], [b for _, b in pairs])
+    return fmt_change(*paired_change_ci([a for a, _ in pairs], [b for _, b in pairs]))
+
+
+def fmt_change(change: float, lo: float, hi: float) -> str:
+    """A relative change with its interval, as the tables print it: "+15% [+3%, +28%]"."""
     return f"{change:+.0%} [{lo:+.0%}, {hi:+.0%}]"
 
 

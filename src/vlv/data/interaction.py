@@ -142,7 +142,6 @@ def generate_interaction(
         raise ValueError(f"n_frames must be at least 2, got {n_frames}")
     lo, hi = (int(v) for v in episode_len)
     houses = source_houses("interaction", houses, world_seed, split, n_houses, n_rooms, one_finish)
-    houses = houses[:n_houses]
     params: dict[str, Any] = {
         "source": SOURCE,
         "version": VERSION,

@@ -116,12 +116,12 @@ def load_houses(world_seed: int, split: str, n: int, n_rooms: tuple[int, int] = 
 
 def source_houses(source: str, houses: Any, world_seed: int, split: str, n: int,
                   n_rooms: tuple[int, int] = (5, 12), one_finish: float = 0.0) -> list[Any]:
-    """The houses a data source renders: `houses` as given (tests pass their own), else `load_houses`;
-    fewer than `n` is an error that names the source."""
+    """The first `n` houses a data source renders: of `houses` as given (tests pass their own), else of
+    `load_houses`; fewer than `n` is an error that names the source."""
     houses = list(load_houses(world_seed, split, n, n_rooms, one_finish) if houses is None else houses)
     if len(houses) < n:
         raise ValueError(f"{source} needs {n} houses, got {len(houses)}")
-    return houses
+    return houses[:n]
 
 
 def house_params(n_rooms: tuple[int, int] = (5, 12), one_finish: float = 0.0) -> dict[str, Any]:

@@ -163,7 +163,6 @@ def generate_syn(
     if not 0 <= min_geodesic <= max_geodesic:
         raise ValueError(f"need 0 <= min_geodesic <= max_geodesic, got {min_geodesic}, {max_geodesic}")
     houses = source_houses("syn", houses, world_seed, split, n_houses, n_rooms, one_finish)
-    houses = houses[:n_houses]
     params: dict[str, Any] = {
         "source": SOURCE,
         "version": VERSION,

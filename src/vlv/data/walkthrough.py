@@ -141,7 +141,6 @@ def generate_walkthrough(
         raise ValueError(f"need 0 < height <= width, got {width}x{height}")
     vg = videographer or Videographer()
     houses = source_houses("walkthrough", houses, world_seed, split, n_houses, n_rooms, one_finish)
-    houses = houses[:n_houses]
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     params: dict[str, Any] = {
