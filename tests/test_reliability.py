@@ -71,12 +71,35 @@ def test_killed_training_resumes_from_last_ckpt(tmp_path: Path, sig: signal.Sign
     assert torch.load(final, map_location="cpu", weights_only=False)["global_step"] == steps
 
 
-def test_same_seed_same_config_same_metrics(tmp_path: Path):
+@pytest.mark.parametrize("experiment", ["detection_seeker", "vlv_yt"])
+def test_same_seed_same_config_same_metrics(tmp_path: Path, experiment: str):
+    """Two cold caches, the same command: identical metrics (vlv_yt trains its inverse model, detector
+    and Q-learner, each from scratch)."""
     results = []
     for k in range(2):
         root = tmp_path / f"r{k}"
-        cfg = compose_cfg(["+experiment=detection_seeker", "scale=tiny", f"paths.root={root}",
+        cfg = compose_cfg([f"+experiment={experiment}", "scale=tiny", f"paths.root={root}",
                            f"paths.output_dir={root / 'run'}", "logger=csv", "eval.workers=1"])
         m = train(cfg)
         results.append({k: m[k] for k in ("summary", "by_difficulty", "by_class", "per_episode")})
     assert json.dumps(results[0], sort_keys=True) == json.dumps(results[1], sort_keys=True)
+
+
+def test_a_moved_cache_is_still_a_hit(tmp_path: Path):
+    """Cache keys name inputs by their stage keys, not by paths: moving the whole root (another
+    `VLV_ROOT`, a renamed checkout) reuses the V_yt data built from the walkthrough corpus."""
+    from vlv.pipeline.cache import stage_info
+    from vlv.pipeline.stages import Pipeline
+
+    def data_of(root: Path) -> Path:
+        cfg = compose_cfg(["+experiment=vlv_yt", "scale=tiny", f"paths.root={root}",
+                           f"paths.output_dir={root / 'run'}", "logger=csv"])
+        return Pipeline(cfg, root / "run").get("data")
+
+    first = data_of(tmp_path / "a")
+    built = stage_info(first)
+    (tmp_path / "a").rename(tmp_path / "b")
+    again = data_of(tmp_path / "b")
+    assert again == tmp_path / "b" / first.relative_to(tmp_path / "a")     # the same key
+    assert stage_info(again)["seconds"] == built["seconds"]                 # not rebuilt
+    assert [p.name for p in again.parent.iterdir() if p.is_dir()] == [again.name]

@@ -146,11 +146,12 @@ class Pipeline:
         kw: dict[str, Any] = {}
         if ds["name"] == "yt":
             video_dir = ds.get("video_dir")
-            if not video_dir:  # default input: our walkthrough corpus, the YouTube stand-in
-                video_dir = str(self.get("walkthrough"))
+            if video_dir:  # the user's folder of videos: its absolute path names the input
+                deps["video_dir"] = str(Path(video_dir).resolve())
+            else:  # default input: our walkthrough corpus, the YouTube stand-in, named by its key
+                video_dir = str(self.get("walkthrough"))  # (not its path, so a moved cache stays valid)
                 deps["walkthrough"] = self.key("walkthrough")
             kw["video_dir"] = video_dir
-            deps["video_dir"] = str(video_dir)
         else:
             deps.update(self.world())
             deps["houses"] = _c(self.cfg, "scale.houses.video")
