@@ -103,3 +103,34 @@ def test_a_moved_cache_is_still_a_hit(tmp_path: Path):
     assert again == tmp_path / "b" / first.relative_to(tmp_path / "a")     # the same key
     assert stage_info(again)["seconds"] == built["seconds"]                 # not rebuilt
     assert [p.name for p in again.parent.iterdir() if p.is_dir()] == [again.name]
+
+
+def test_what_was_cached_before_does_not_change_a_learner(tmp_path: Path):
+    """A learner built after a cold start of every upstream stage, and the same learner built where
+    those stages come from the cache, have the same weights and give the same metrics (each build is
+    seeded from its own key, not by what ran before it in the process)."""
+    import shutil
+
+    def run(root: Path) -> tuple[dict, dict]:
+        cfg = compose_cfg(["+experiment=vlv_yt", "scale=tiny", f"paths.root={root}",
+                           f"paths.output_dir={root / 'run'}", "logger=csv", "eval.workers=1"])
+        m = train(cfg)
+        arts = json.loads((root / "run" / "artifacts.json").read_text())
+        weights = torch.load(Path(arts["learner"]) / "value.ckpt", map_location="cpu",
+                             weights_only=False)["state_dict"]
+        return {k: m[k] for k in ("summary", "per_episode")}, weights
+
+    cold, cold_w = run(tmp_path / "cold")
+    shutil.copytree(tmp_path / "cold" / ".cache", tmp_path / "warm" / ".cache")
+    cache = tmp_path / "warm" / ".cache" / "vlv"
+    for stage in ("labels", "learner", "calibrate"):        # rebuilt; everything upstream is reused
+        shutil.rmtree(cache / stage)
+    sentinels = [d / "kept.txt" for s in ("interaction", "inverse", "detector", "data_yt") for d in
+                 (cache / s).iterdir() if d.is_dir()]
+    for s in sentinels:
+        s.write_text("a rebuild would replace this folder")
+    warm, warm_w = run(tmp_path / "warm")
+    assert all(s.is_file() for s in sentinels)                                   # reused, not rebuilt
+    assert sorted(cold_w) == sorted(warm_w)
+    assert all(torch.equal(cold_w[k], warm_w[k]) for k in cold_w)
+    assert json.dumps(cold, sort_keys=True) == json.dumps(warm, sort_keys=True)

@@ -60,6 +60,7 @@ def cached_stage(
         partial.mkdir(parents=True, exist_ok=True)
         log(f"[cache] {stage}: building {final}")
         t0 = time.time()
+        seed_build(key)
         build(partial)
         info = {"stage": stage, "key": key, "deps": deps, "seconds": round(time.time() - t0, 2)}
         (partial / MARKER).write_text(json.dumps(info, indent=2, sort_keys=True, default=str))
@@ -67,6 +68,20 @@ def cached_stage(
             shutil.rmtree(final)
         os.replace(partial, final)
     return final
+
+
+def seed_build(key: str) -> int:
+    """Seed python, numpy and torch from a stage's key before its build, and return the seed.
+
+    Without it a build would start from whatever state the process's generators were left in by the
+    stages built before it in the same run, so a learner's initial weights would depend on which of its
+    upstream stages happened to be cached. Seeded from its key, an artifact depends only on what its key
+    says, whatever was built before it."""
+    from lightning.fabric.utilities.seed import seed_everything
+
+    seed = int(key[:8], 16) % 2**31
+    seed_everything(seed, workers=True, verbose=False)
+    return seed
 
 
 def stage_info(path: Path) -> dict[str, Any]:

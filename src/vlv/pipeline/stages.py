@@ -347,14 +347,16 @@ class Pipeline:
 
     def _evaluate(self) -> Path:
         """Not cached: writes metrics.json (and pictures) into the run directory."""
+        from lightning.fabric.utilities.seed import seed_everything
+
         from vlv.evaluate.stage import evaluate_run
         from vlv.tracking import log_summary
 
         learned = _c(self.cfg, "model.name") != "none"
         calib = self.get("calibrate") if "calibrate" in self.cfg.stages else None
-        metrics = evaluate_run(
-            self.cfg, self.get("learner") if learned else None, self.get("detector"), calib, self.run_dir
-        )
+        learner, detector = self.get("learner") if learned else None, self.get("detector")
+        seed_everything(int(self.cfg.seed), workers=True, verbose=False)  # whatever was built before
+        metrics = evaluate_run(self.cfg, learner, detector, calib, self.run_dir)
         log_summary(self.cfg, self.run_dir, metrics)
         return self.run_dir
 
