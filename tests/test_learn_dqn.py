@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from torch.utils.data import TensorDataset
 
 from vlv.learn import chain, load_value_function
 from vlv.learn.datamodule import make_loader, nstep_parts, with_nstep, with_returns
@@ -254,3 +255,18 @@ def test_nstep_needs_its_batch_keys_and_a_valid_n():
     both = with_returns(with_nstep(chain.videos(4, seed=0), 3, 0.9), 0.9)   # n-step and the return bound
     item = both[0]
     assert {"nstep_obs", "nstep_reward", "nstep_discount", "return"} <= set(item)
+
+
+def _draw_with_a_worker(seed: int) -> list[list[float]]:
+    loader = make_loader(TensorDataset(torch.arange(10.0)), batch_size=2, steps=3, num_workers=1, seed=seed)
+    return [batch[0].tolist() for batch in loader]
+
+
+def test_a_loader_with_workers_runs_inside_a_joblib_job():
+    """A sweep job of `hydra/launcher=joblib` runs in a loky process, whose default multiprocessing
+    context cannot start a DataLoader worker; the learners' loaders name their own context."""
+    from joblib import Parallel, delayed
+
+    [drawn] = Parallel(n_jobs=2, backend="loky")(delayed(_draw_with_a_worker)(3) for _ in range(1))
+    loader = make_loader(TensorDataset(torch.arange(10.0)), batch_size=2, steps=3, num_workers=0, seed=3)
+    assert drawn == [batch[0].tolist() for batch in loader]

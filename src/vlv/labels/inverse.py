@@ -23,7 +23,7 @@ from torch.nn import functional as F
 from torch.utils.data import DataLoader, Subset
 from torchmetrics.classification import MulticlassAccuracy, MulticlassConfusionMatrix
 
-from vlv.data.datasets import PairDataset
+from vlv.data.datasets import PairDataset, loader_context
 from vlv.labels.trunk import Normalize, ResNetTrunk, load_trunk_weights, to_chw
 from vlv.sim.classes import ACTIONS, NUM_MOVE_ACTIONS
 
@@ -167,8 +167,10 @@ def train_inverse(
         raise ValueError(f"no labelled pairs to train on (train {len(train_ds)}, validation {len(val_ds)})")
     batch, workers = int(cfg.get("batch", 32)), int(cfg.get("num_workers", 0))
     train_dl = DataLoader(train_ds, batch_size=batch, shuffle=True, drop_last=len(train_ds) > batch,
-                          num_workers=workers, persistent_workers=workers > 0)
-    val_dl = DataLoader(val_ds, batch_size=max(batch, 64), num_workers=workers)
+                          num_workers=workers, persistent_workers=workers > 0,
+                          multiprocessing_context=loader_context(workers))
+    val_dl = DataLoader(val_ds, batch_size=max(batch, 64), num_workers=workers,
+                        multiprocessing_context=loader_context(workers))
     model = build_inverse(cfg)
     targs = dict(trainer_cfg or {})
     targs.setdefault("enable_progress_bar", True)

@@ -18,6 +18,7 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, Dataset, RandomSampler
 
+from vlv.data.datasets import loader_context
 from vlv.learn.policy_eval import mc_returns
 from vlv.sim.classes import NUM_CLASSES, NUM_MOVE_ACTIONS
 
@@ -303,6 +304,7 @@ def make_loader(
     g = torch.Generator().manual_seed(int(seed))
     sampler = RandomSampler(dataset, replacement=True, num_samples=int(steps) * int(batch_size), generator=g)
     loader = StreamLoader(dataset, batch_size=int(batch_size), sampler=sampler, num_workers=int(num_workers),
-                          persistent_workers=num_workers > 0, drop_last=True)
+                          persistent_workers=num_workers > 0, drop_last=True,
+                          multiprocessing_context=loader_context(int(num_workers)))
     loader.base_seed = int(seed)
     return loader
