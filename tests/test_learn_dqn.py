@@ -270,3 +270,21 @@ def test_a_loader_with_workers_runs_inside_a_joblib_job():
     [drawn] = Parallel(n_jobs=2, backend="loky")(delayed(_draw_with_a_worker)(3) for _ in range(1))
     loader = make_loader(TensorDataset(torch.arange(10.0)), batch_size=2, steps=3, num_workers=0, seed=3)
     assert drawn == [batch[0].tolist() for batch in loader]
+
+
+def _square_in_a_spawned_pool(x: int) -> int:
+    from concurrent.futures import ProcessPoolExecutor
+
+    from vlv.data.parallel import spawn_context
+
+    with ProcessPoolExecutor(1, mp_context=spawn_context()) as pool:
+        return pool.submit(pow, x, 2).result(timeout=120)
+
+
+def test_a_spawned_pool_starts_inside_a_joblib_job():
+    """The evaluation's and the data builders' spawned workers start inside a loky job too (a spawned
+    child sets its parent's default start method first, and loky's is not one it can set)."""
+    from joblib import Parallel, delayed
+
+    squares = Parallel(n_jobs=2, backend="loky")(delayed(_square_in_a_spawned_pool)(x) for x in (3, 4))
+    assert squares == [9, 16]

@@ -27,6 +27,15 @@ Job = Callable[[Any, Emit], None]
 _QUEUE: Any = None
 
 
+def spawn_context() -> Any:
+    """The spawn context for worker pools. A spawned child first sets the parent's default start method;
+    inside a job of `hydra/launcher=joblib` that default is loky's, which a child cannot set, so every
+    child would die before it started. Such a process gets spawn as its default first."""
+    if mp.get_start_method(allow_none=True) not in (None, "fork", "spawn", "forkserver"):
+        mp.set_start_method("spawn", force=True)
+    return mp.get_context("spawn")
+
+
 def _init_worker(q: Any) -> None:
     global _QUEUE
     _QUEUE = q
@@ -80,7 +89,7 @@ def run_jobs(
             for t in tasks:
                 job(t, receive)
             return
-        ctx = mp.get_context("spawn")
+        ctx = spawn_context()
         q = ctx.Queue()
         received = 0
         with ProcessPoolExecutor(

@@ -16,7 +16,6 @@ World, so parallel and serial runs give identical results (sorted by episode ind
 from __future__ import annotations
 
 import math
-import multiprocessing as mp
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -25,6 +24,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from vlv.data.parallel import spawn_context
 from vlv.evaluate.metrics import spl
 from vlv.nav.stopping import class_of
 from vlv.nav.timing import Timers
@@ -270,7 +270,7 @@ def run_episodes(
             _close_worlds()
             torch.set_num_threads(threads)
     else:
-        ctx = mp.get_context("spawn")
+        ctx = spawn_context()
         with ctx.Pool(
             workers, initializer=_init_worker, initargs=(agent_factory, world_factory, options)
         ) as pool:
