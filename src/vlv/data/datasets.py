@@ -17,9 +17,7 @@ process that reads them, so they work with `DataLoader(num_workers=N)`. Images c
 
 from __future__ import annotations
 
-import multiprocessing as mp
 import os
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -29,15 +27,6 @@ from torch.utils.data import Dataset
 
 from vlv.data.store import FrameStore
 from vlv.sim.classes import NUM_CLASSES
-
-
-def loader_context(num_workers: int) -> Any:
-    """The multiprocessing context for a DataLoader's workers: fork on Linux (what torch uses there by
-    default), spawn elsewhere, None without workers. Naming it keeps loaders working inside a process whose
-    default context is not a standard one, such as a job of `hydra/launcher=joblib` (loky)."""
-    if num_workers <= 0:
-        return None
-    return mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
 
 
 class _StoreReader:

@@ -6,12 +6,15 @@ the jobs inline (`workers <= 1`) or in a spawn-context process pool (a crashed w
 BrokenProcessPool), and enters every emitted video in the store's index as it arrives
 (committing at most every `commit_every_s` seconds and at the end), so a crash loses at most the
 uncommitted entries and never lists a half-written video.
+`loader_context` and `spawn_context` are the multiprocessing contexts every loader and pool of the
+project starts its workers with (they also work inside a joblib sweep job).
 """
 
 from __future__ import annotations
 
 import multiprocessing as mp
 import queue as queue_mod
+import sys
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -25,6 +28,15 @@ Emit = Callable[[Any], None]
 Job = Callable[[Any, Emit], None]
 
 _QUEUE: Any = None
+
+
+def loader_context(num_workers: int) -> Any:
+    """The multiprocessing context for a DataLoader's workers: fork on Linux (what torch uses there by
+    default), spawn elsewhere, None without workers. Naming it keeps loaders working inside a process whose
+    default context is not a standard one, such as a job of `hydra/launcher=joblib` (loky)."""
+    if num_workers <= 0:
+        return None
+    return mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
 
 
 def spawn_context() -> Any:

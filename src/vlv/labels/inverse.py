@@ -23,7 +23,8 @@ from torch.nn import functional as F
 from torch.utils.data import DataLoader, Subset
 from torchmetrics.classification import MulticlassAccuracy, MulticlassConfusionMatrix
 
-from vlv.data.datasets import PairDataset, loader_context
+from vlv.data.datasets import PairDataset
+from vlv.data.parallel import loader_context
 from vlv.labels.trunk import Normalize, ResNetTrunk, load_trunk_weights, to_chw
 from vlv.sim.classes import ACTIONS, NUM_MOVE_ACTIONS
 
