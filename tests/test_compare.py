@@ -12,7 +12,7 @@ import yaml
 
 from vlv.compare.__main__ import compare
 from vlv.compare.tables import TABLE1_ROWS
-from vlv.evaluate.bootstrap import bootstrap_ci
+from vlv.evaluate.bootstrap import two_level_ci
 
 
 def _episode(i: int, spl: float, success: float, cls: str, diff: str) -> dict:
@@ -69,9 +69,11 @@ def test_tables_match_metrics(tmp_path: Path):
     with paths["table_1__objectgoal_in_e_test"].open() as f:
         rows = {r["Method"]: r for r in csv.DictReader(f)}
     pooled = np.array([0.5, 0.7, 0.0, 0.9, 0.6, 0.2, 0.4, 0.0])  # both seeds pooled
-    lo, hi = bootstrap_ci(pooled)
+    # the interval resamples the two seeds and the four episodes (columns in episode order)
+    _, lo, hi = two_level_ci({0: dict(enumerate(pooled[:4])), 1: dict(enumerate(pooled[4:]))})
     assert rows["Ours (VLV), V_yt"]["OS-SPL"] == f"{pooled.mean():.3f} [{lo:.3f}, {hi:.3f}]"
-    assert rows["Ours (VLV), V_yt"]["Seeds"] == "0,1"
+    assert rows["Ours (VLV), V_yt"]["Seeds"] == "0,1" and rows["Ours (VLV), V_yt"]["Episodes"] == "4"
+    assert rows["Ours (VLV), V_yt"]["OS-SPL per seed"] == "0.525 / 0.300"
     assert rows["Ours (VLV), V_yt"]["PS-SPL"].startswith(f"{pooled.mean() / 2:.3f}")
     assert rows["Topological Exploration"]["OS-SPL"].startswith("0.150")
     assert rows["Detection Seeker"]["OS-SPL"] == "missing"  # absent rows are shown, never invented

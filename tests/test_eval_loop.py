@@ -48,20 +48,26 @@ def toilet_episode(world, x: float = 5.0):
 
 def test_scripted_episodes_hand_worked(world) -> None:
     ep = toilet_episode(world)
-    assert ep.start_distance == pytest.approx(2.5, abs=0.06) and ep.shortest_path == pytest.approx(
-        1.5, abs=0.06
-    )
-    # straight to the goal, then STOP: optimal under both settings
+    # the paper's reference l is the start's geodesic distance to the toilet itself, 2.5 m
+    assert ep.start_distance == pytest.approx(2.5, abs=0.06) and ep.shortest_path == ep.start_distance
+    l = ep.start_distance
+    # straight to the goal (1.5 m brings it within the 1 m radius), then STOP: SPL = l / max(1.5, l) = 1
     r = run_episode(ScriptedAgent([FORWARD] * 6 + [STOP]), world, ep, stop="both", max_steps=50)
     assert r.oracle_stop["success"] == 1.0 and r.oracle_stop["path_length"] == pytest.approx(1.5)
-    assert r.oracle_stop["spl"] == pytest.approx(1.0, abs=0.04)
+    assert r.oracle_stop["spl"] == pytest.approx(1.0)
     assert r.policy_stop["success"] == 1.0 and r.policy_stop["steps"] == 7
-    # a detour: 1 step, turn around, 1 step back, turn around, then 6 steps: 2.0 m walked for 1.5 m
-    detour = [FORWARD] + [LEFT] * 6 + [FORWARD] + [LEFT] * 6 + [FORWARD] * 6 + [STOP]
+    # a detour: 3 steps, turn around, 3 steps back, turn around, then 6 steps: 3.0 m walked
+    detour = [FORWARD] * 3 + [LEFT] * 6 + [FORWARD] * 3 + [LEFT] * 6 + [FORWARD] * 6 + [STOP]
     r = run_episode(ScriptedAgent(detour), world, ep, stop="both", max_steps=50)
-    assert r.oracle_stop["path_length"] == pytest.approx(2.0)
-    assert r.oracle_stop["spl"] == pytest.approx(ep.shortest_path / 2.0)
-    assert r.policy_stop["spl"] == pytest.approx(ep.shortest_path / 2.0)
+    assert r.oracle_stop["path_length"] == pytest.approx(3.0)
+    assert r.oracle_stop["spl"] == pytest.approx(l / 3.0)
+    assert r.policy_stop["spl"] == pytest.approx(l / 3.0)
+    # the stricter reference (less the success radius, 1.5 m here) scores the same walk 1.5 / 3.0
+    r = run_episode(ScriptedAgent(detour), world, ep, stop="both", max_steps=50,
+                    spl_reference="success_boundary")
+    assert r.oracle_stop["spl"] == pytest.approx((l - 1.0) / 3.0)
+    with pytest.raises(ValueError, match="spl_reference"):
+        run_episode(ScriptedAgent(detour), world, ep, stop="both", max_steps=50, spl_reference="start")
     # stopping too early fails Policy Stop; the same run keeps going for Oracle Stop
     r = run_episode(
         ScriptedAgent([FORWARD] * 2 + [STOP] + [FORWARD] * 4), world, ep, stop="both", max_steps=50

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vlv.evaluate.bootstrap import bootstrap_ci, paired_change_ci
-from vlv.evaluate.metrics import spl, success
+from vlv.evaluate.bootstrap import bootstrap_ci, paired_change_ci, two_level_ci, two_level_paired_change_ci
+from vlv.evaluate.metrics import reference_length, spl, success
 from vlv.evaluate.results import summarize
 
 
@@ -99,3 +99,62 @@ def test_summarize_schema_and_groups() -> None:
     m2 = summarize([_record(0, "bed", "easy", True, 1.0, policy=False)], resamples=50)
     assert m2["summary"]["policy_stop"]["spl"] is None
     assert m2["summary"]["oracle_stop"]["spl"] == 1.0
+
+
+def test_spl_reference_rules() -> None:
+    """The paper's reference is the start's geodesic distance to the nearest instance; the stricter one
+    takes off the 1 m success radius (and never goes below zero)."""
+    assert reference_length(4.25) == 4.25
+    assert reference_length(4.25, "success_boundary") == pytest.approx(3.25)
+    assert reference_length(0.4, "success_boundary") == 0.0
+    # a 3.5 m walk from a start 4 m away: 4 / 4 under the paper's reference, 3 / 3.5 under the stricter one
+    assert spl(True, reference_length(4.0), 3.5) == 1.0
+    assert spl(True, reference_length(4.0, "success_boundary"), 3.5) == pytest.approx(3.0 / 3.5)
+    with pytest.raises(ValueError, match="spl_reference"):
+        reference_length(4.0, "start")
+    with pytest.raises(ValueError, match="distance"):
+        reference_length(-1.0)
+
+
+def test_two_level_interval_carries_the_variance_between_training_seeds() -> None:
+    """Three seeds whose models differ (every episode 0.2, 0.3 or 0.4 by seed) and no episode variance:
+    resampling the 450 values as independent gives an interval of width ~0; the two-level bootstrap
+    gives the spread of the mean of three seeds drawn from {0.2, 0.3, 0.4}: its 5% and 95% points are
+    0.2333 and 0.3667 (P(all three the lowest) = 1/27 < 5% < P(at most one above) = 7/27)."""
+    by_seed = {s: {e: 0.2 + 0.1 * s for e in range(150)} for s in range(3)}
+    pooled = [v for d in by_seed.values() for v in d.values()]
+    lo, hi = bootstrap_ci(pooled)
+    assert hi - lo < 0.02
+    mean, lo2, hi2 = two_level_ci(by_seed)
+    assert mean == pytest.approx(0.3)
+    assert lo2 == pytest.approx(0.7 / 3) and hi2 == pytest.approx(1.1 / 3)
+    # one seed: the episode bootstrap again (same mean, about the same width)
+    one = {0: dict(enumerate(np.random.default_rng(1).random(200)))}
+    m1, a, b = two_level_ci(one)
+    a0, b0 = bootstrap_ci(list(one[0].values()))
+    assert m1 == pytest.approx(np.mean(list(one[0].values())))
+    assert abs((b - a) - (b0 - a0)) < 0.2 * (b0 - a0)
+    # a missing cell is left out of the mean, not counted as zero
+    assert two_level_ci({0: {0: 1.0, 1: 1.0}, 1: {0: 1.0}})[0] == 1.0
+    with pytest.raises(ValueError, match="no values"):
+        two_level_ci({})
+
+
+def test_two_level_paired_change_cancels_seed_and_episode_difficulty() -> None:
+    """A method 10% better than its base on every (seed, episode), under large seed and episode variation,
+    is +10% with a zero-width paired interval; seeds or episodes only one side has are left out."""
+    rng = np.random.default_rng(0)
+    theirs = {s: {e: float(rng.random() * (s + 1)) for e in range(50)} for s in range(3)}
+    mine = {s: {e: 1.1 * v for e, v in d.items()} for s, d in theirs.items()}
+    mine[3] = {0: 5.0}                   # a seed the base lacks
+    mine[0][99] = 5.0                    # an episode the base lacks
+    change, lo, hi, seeds, eps = two_level_paired_change_ci(mine, theirs)
+    assert change == pytest.approx(0.1) and lo == pytest.approx(0.1) and hi == pytest.approx(0.1)
+    assert (seeds, eps) == (3, 50)
+    # where the seeds disagree the interval widens: seed 0 a wash, seed 1 doubles, seed 2 halves
+    mixed = {0: dict(theirs[0]), 1: {e: 2 * v for e, v in theirs[1].items()},
+             2: {e: 0.5 * v for e, v in theirs[2].items()}}
+    _, lo, hi, _, _ = two_level_paired_change_ci(mixed, theirs)
+    assert lo < -0.2 and hi > 0.2
+    with pytest.raises(ValueError, match="share no"):
+        two_level_paired_change_ci({5: {0: 1.0}}, theirs)

@@ -93,7 +93,8 @@ def test_wrappers_move_only_and_report_success_and_spl():
     _, r2, term, _, info = env.step(FORWARD)  # 0.9 m from the bed: success
     assert term and info["nav"]["success"] == 1.0
     assert info["nav"]["path_length"] == pytest.approx(0.5, abs=1e-6)
-    assert info["nav"]["spl"] == pytest.approx(0.4 / 0.5, abs=1e-3)  # shortest path 1.4 - 1.0
+    # the paper's reference is the 1.4 m start distance, longer than the 0.5 m walked: SPL 1
+    assert info["nav"]["spl"] == pytest.approx(1.0)
     assert info["episode"]["l"] == 2 and info["episode"]["r"] == pytest.approx(r1 + r2)
     with pytest.raises(ValueError, match="invalid action"):
         env.step(3)

@@ -35,9 +35,10 @@ def test_difficulty_labels() -> None:
         with pytest.raises(ValueError, match="distance"):
             difficulty_of(bad)
     ep = make_episode(3, 0, "test", Pose(1.0, 2.0, 0.5), 4, 4.25)
-    assert ep.shortest_path == pytest.approx(3.25) and ep.difficulty == "medium"
+    # the paper's SPL reference is the start's geodesic distance to the nearest instance itself
+    assert ep.shortest_path == pytest.approx(4.25) and ep.difficulty == "medium"
     assert ep.target_name == "toilet"
-    assert make_episode(3, 0, "test", Pose(1.0, 2.0, 0.5), 4, 0.4).shortest_path == 0.0
+    assert make_episode(3, 0, "test", Pose(1.0, 2.0, 0.5), 4, 0.4).shortest_path == pytest.approx(0.4)
 
 
 def test_allocation_matches_the_paper_exactly() -> None:

@@ -9,6 +9,9 @@ episodes: ${scale.test_episodes}
 split: test
 classes: [bed, chair, couch, dining_table, toilet]   # target classes evaluated (a subset drops the others' episodes)
 bootstrap: 1000            # resamples for the 90% intervals
+# SPL reference l: nearest_instance (the paper's: geodesic distance from the start to the nearest
+# instance) | success_boundary (that less the 1 m success radius; stricter)
+spl_reference: nearest_instance
 seed: 0                    # bootstrap and agent seeds
 step_policy: sample       # how step-level policies (BC) act: sample (their action distribution) | greedy
 value_fn: learned          # learned (the learner stage) | oracle (the perfect value function, vlv.nav.oracle_values)

@@ -107,6 +107,8 @@ RULES: list[tuple[str, Callable[[Any], bool], str]] = [
     ("eval.classes", _class_list, f"a list of class names from {TARGET_CLASSES}"),
     ("eval.split", _one_of("train", "test", "video"), "'train', 'test' or 'video'"),
     ("eval.step_policy", _one_of("sample", "greedy"), "'sample' or 'greedy'"),
+    ("eval.spl_reference", _one_of("nearest_instance", "success_boundary"),
+     "'nearest_instance' or 'success_boundary'"),
 ]
 
 

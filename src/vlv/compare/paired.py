@@ -5,8 +5,9 @@
 Each argument is a folder holding a `metrics.json` (a run, or a `vlv.evaluate` re-evaluation, which has
 no `.hydra/` and so no row in `vlv.compare`'s tables). The i-th `--runs` folder pairs with the i-th
 `--base` folder, episode by episode (`episode_key`: index, house, class), so give them in the same seed
-order. Prints, overall and by difficulty, both mean SPLs and the relative change with its paired 90%
-bootstrap interval (`paired_change_ci`), and the number of pairs.
+order: each pair of folders is one training draw. Prints, overall and by difficulty, both mean SPLs and
+the relative change with its two-level paired 90% interval (`two_level_paired_change_ci`: seeds and
+episodes resampled, the same draw on both sides), and how many seeds, distinct episodes and pairs it rests on.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from vlv.compare.tables import DIFFICULTIES, MODES, episode_key, episode_value, fmt_change
-from vlv.evaluate.bootstrap import paired_change_ci
+from vlv.evaluate.bootstrap import two_level_paired_change_ci
 
 
 def _episodes(folder: Path) -> list[dict[str, Any]]:
@@ -33,12 +34,13 @@ def _episodes(folder: Path) -> list[dict[str, Any]]:
 
 
 def pairs(runs: list[Path], base: list[Path], mode: str = "oracle_stop",
-          metric: str = "spl") -> list[tuple[float, float, str]]:
-    """(mine, theirs, difficulty) for every episode that both folders of a pair evaluated under `mode`."""
+          metric: str = "spl") -> list[tuple[int, tuple, float, float, str]]:
+    """(draw, episode key, mine, theirs, difficulty) for every episode both folders of the draw-th pair
+    evaluated under `mode`."""
     if len(runs) != len(base) or not runs:
         raise ValueError(f"--runs and --base need as many folders each, got {len(runs)} and {len(base)}")
     out = []
-    for a, b in zip(runs, base, strict=True):
+    for i, (a, b) in enumerate(zip(runs, base, strict=True)):
         theirs = {episode_key(e): e for e in _episodes(b)}
         matched = 0
         for e in _episodes(a):
@@ -47,7 +49,7 @@ def pairs(runs: list[Path], base: list[Path], mode: str = "oracle_stop",
                 continue
             va, vb = episode_value(e, mode, metric), episode_value(other, mode, metric)
             if va is not None and vb is not None:
-                out.append((va, vb, str(e.get("difficulty"))))
+                out.append((i, episode_key(e), va, vb, str(e.get("difficulty"))))
                 matched += 1
         if matched == 0:
             raise ValueError(f"{a} and {b} share no episode evaluated under {mode}")
@@ -55,17 +57,23 @@ def pairs(runs: list[Path], base: list[Path], mode: str = "oracle_stop",
 
 
 def paired_rows(runs: list[Path], base: list[Path], mode: str = "oracle_stop") -> list[dict[str, Any]]:
-    """One row per group (overall, then each difficulty): means, change, its interval and the pairs."""
+    """One row per group (overall, then each difficulty): means, change, its interval, and the seeds,
+    distinct episodes and pairs it rests on."""
     ps = pairs(runs, base, mode)
     rows = []
     for group in ("overall", *DIFFICULTIES):
-        sel = [(a, b) for a, b, d in ps if group in ("overall", d)]
-        if not sel or sum(b for _, b in sel) <= 0.0:
+        sel = [p for p in ps if group in ("overall", p[4])]
+        if not sel or sum(p[3] for p in sel) <= 0.0:
             continue
-        mine, theirs = np.array([a for a, _ in sel]), np.array([b for _, b in sel])
-        change, lo, hi = paired_change_ci(mine, theirs)
-        rows.append({"group": group, "runs": float(mine.mean()), "base": float(theirs.mean()),
-                     "change": change, "ci90": (lo, hi), "pairs": len(sel)})
+        mine: dict[int, dict[tuple, float]] = {}
+        theirs: dict[int, dict[tuple, float]] = {}
+        for i, key, va, vb, _ in sel:
+            mine.setdefault(i, {})[key] = va
+            theirs.setdefault(i, {})[key] = vb
+        change, lo, hi, seeds, episodes = two_level_paired_change_ci(mine, theirs)
+        rows.append({"group": group, "runs": float(np.mean([p[2] for p in sel])),
+                     "base": float(np.mean([p[3] for p in sel])), "change": change, "ci90": (lo, hi),
+                     "seeds": seeds, "episodes": episodes, "pairs": len(sel)})
     return rows
 
 
@@ -77,11 +85,13 @@ def main(argv: list[str] | None = None) -> None:
                     help="folders of the reference, in the same order")
     ap.add_argument("--mode", choices=MODES, default="oracle_stop")
     args = ap.parse_args(argv)
-    print("| episodes | SPL, runs | SPL, base | change [90% CI, paired] | pairs |")
-    print("| --- | --- | --- | --- | --- |")
+    print("| episodes | SPL, runs | SPL, base | change [90% CI, seeds x episodes, paired] "
+          "| seeds | distinct episodes | pairs |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
     for r in paired_rows(args.runs, args.base, args.mode):
         change = fmt_change(r["change"], *r["ci90"])
-        print(f"| {r['group']} | {r['runs']:.3f} | {r['base']:.3f} | {change} | {r['pairs']} |")
+        print(f"| {r['group']} | {r['runs']:.3f} | {r['base']:.3f} | {change} | {r['seeds']} "
+              f"| {r['episodes']} | {r['pairs']} |")
 
 
 if __name__ == "__main__":

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from vlv.compare.collect import Run
-from vlv.evaluate.bootstrap import bootstrap_ci, paired_change_ci
+from vlv.evaluate.bootstrap import two_level_ci, two_level_paired_change_ci
 
 MODES = ("oracle_stop", "policy_stop")
 METRICS = ("spl", "success")
@@ -54,11 +54,13 @@ def episode_value(ep: dict[str, Any], mode: str, metric: str) -> float | None:
 
 @dataclass
 class Cell:
-    """A mean with its 90% bootstrap interval over pooled episodes."""
+    """A mean over every (seed, episode) value with its two-level 90% bootstrap interval (training seeds
+    and episodes resampled), and how many seeds and distinct episodes it rests on."""
 
     mean: float | None = None
     ci90: tuple[float, float] | None = None
-    n: int = 0
+    seeds: int = 0
+    episodes: int = 0
 
     def fmt(self) -> str:
         if self.mean is None:
@@ -85,51 +87,69 @@ class Agg:
     # oracle-stop SPL by seed, then by episode (`episode_key`), so an ablation pairs with its base
     seed_os_spl: dict[int, dict[tuple, float]] = field(default_factory=dict)
 
+    @property
+    def episodes(self) -> int:
+        """Distinct episodes (over all seeds) the row rests on."""
+        return len({k for v in self.seed_os_spl.values() for k in v})
+
 
 def episode_key(ep: dict[str, Any]) -> tuple:
     """What makes two runs' episodes the same episode: its index, house and target class."""
     return (ep.get("episode"), ep.get("house"), str(ep.get("class")))
 
 
-def _cells(episodes: list[dict[str, Any]], seed: int = 0) -> dict[str, dict[str, Cell]]:
+EpisodesBySeed = dict[int, list[dict[str, Any]]]
+
+
+def _cells(by_seed: EpisodesBySeed) -> dict[str, dict[str, Cell]]:
+    """Each mode's and metric's Cell from the per-episode records of each seed."""
     out: dict[str, dict[str, Cell]] = {}
     for mode in MODES:
         out[mode] = {}
         for metric in METRICS:
-            vals = [v for ep in episodes if (v := episode_value(ep, mode, metric)) is not None]
-            if not vals:
+            values = {s: {episode_key(e): v for e in eps if (v := episode_value(e, mode, metric)) is not None}
+                      for s, eps in by_seed.items()}
+            values = {s: v for s, v in values.items() if v}
+            if not values:
                 out[mode][metric] = Cell()
                 continue
-            arr = np.asarray(vals, dtype=np.float64)
-            lo, hi = bootstrap_ci(arr, seed=seed)
-            out[mode][metric] = Cell(float(arr.mean()), (lo, hi), len(vals))
+            mean, lo, hi = two_level_ci(values)
+            n_eps = len({k for v in values.values() for k in v})
+            out[mode][metric] = Cell(mean, (lo, hi), len(values), n_eps)
     return out
+
+
+def _only(by_seed: EpisodesBySeed, key: str, value: str) -> EpisodesBySeed:
+    return {s: [e for e in eps if str(e.get(key)) == value] for s, eps in by_seed.items()}
 
 
 def aggregate(runs: list[Run]) -> list[Agg]:
     """Pool the per-episode results of all seeds of each (experiment, ablation, variant): a run whose trunk
     was pretrained or that set other options (`Run.variant`) is a row of its own, labelled
-    `[pretrain=seg]`, `[model.return_bound=true]` and so on, never pooled with the plain one."""
+    `[pretrain=seg]`, `[model.return_bound=true]` and so on, never pooled with the plain one. Two runs of
+    one row at the same seed (another learner) would be one training draw twice, and are refused."""
     groups: dict[tuple[str, str, str], list[Run]] = defaultdict(list)
     for r in runs:
         if r.kind == "nav":
             groups[(r.experiment, r.ablation, r.variant)].append(r)
     aggs = []
     for (exp, abl, var), rs in sorted(groups.items()):
-        eps = [ep for r in rs for ep in r.metrics.get("per_episode", [])]
-        label = str(rs[0].table.get("row") or exp) + (f" [{var}]" if var else "")
-        agg = Agg(exp, abl, label, var, sorted(r.seed for r in rs), max(r.active_frames for r in rs),
-                  rs[0].table)
-        agg.summary = _cells(eps)
+        by_seed: EpisodesBySeed = {}
         for r in rs:
-            per_ep = agg.seed_os_spl.setdefault(r.seed, {})
-            for e in r.metrics.get("per_episode", []):
-                if (v := episode_value(e, "oracle_stop", "spl")) is not None:
-                    per_ep[episode_key(e)] = v
+            if r.seed in by_seed:
+                raise ValueError(f"two runs of one row ({exp}, {abl}, {var or 'plain'}) at seed {r.seed}: "
+                                 f"{r.path} and another; compare them in separate folders")
+            by_seed[r.seed] = list(r.metrics.get("per_episode", []))
+        label = str(rs[0].table.get("row") or exp) + (f" [{var}]" if var else "")
+        agg = Agg(exp, abl, label, var, sorted(by_seed), max(r.active_frames for r in rs), rs[0].table)
+        agg.summary = _cells(by_seed)
+        for s, eps in by_seed.items():
+            agg.seed_os_spl[s] = {episode_key(e): v for e in eps
+                                  if (v := episode_value(e, "oracle_stop", "spl")) is not None}
         for d in DIFFICULTIES:
-            agg.by_difficulty[d] = _cells([e for e in eps if e.get("difficulty") == d])
-        for c in sorted({str(e.get("class")) for e in eps}):
-            agg.by_class[c] = _cells([e for e in eps if str(e.get("class")) == c])
+            agg.by_difficulty[d] = _cells(_only(by_seed, "difficulty", d))
+        for c in sorted({str(e.get("class")) for eps in by_seed.values() for e in eps}):
+            agg.by_class[c] = _cells(_only(by_seed, "class", c))
         aggs.append(agg)
     return aggs
 
@@ -143,13 +163,13 @@ def _find(aggs: list[Agg], experiment: str, ablation: str | None = None, variant
     return None
 
 
-HEAD = ["Method", "# Active Frames", "Paper's # Active Frames", "Other", "Seeds",
-        "OS-SPL", "OS-SR", "PS-SPL", "PS-SR"]
+HEAD = ["Method", "# Active Frames", "Paper's # Active Frames", "Other", "Seeds", "Episodes",
+        "OS-SPL", "OS-SR", "PS-SPL", "PS-SR", "OS-SPL per seed"]
 
 
 def _row(label: str, agg: Agg | None) -> list[str]:
     if agg is None:
-        return [label, "", "", "", "missing", "missing", "missing", "missing", "missing"]
+        return [label, "", "", "", *["missing"] * (len(HEAD) - 4)]
     s = agg.summary
     return [
         label,
@@ -158,11 +178,19 @@ def _row(label: str, agg: Agg | None) -> list[str]:
         str(agg.table.get("paper_frames", agg.table.get("active_frames", "-"))),
         str(agg.table.get("other", "-")),
         ",".join(map(str, agg.seeds)),
+        str(agg.episodes),
         s["oracle_stop"]["spl"].fmt(),
         s["oracle_stop"]["success"].fmt(),
         s["policy_stop"]["spl"].fmt(),
         s["policy_stop"]["success"].fmt(),
+        per_seed(agg),
     ]
+
+
+def per_seed(agg: Agg) -> str:
+    """Each seed's OS-SPL, in seed order ("0.300 / 0.260 / 0.314")."""
+    return " / ".join(f"{np.mean(list(v.values())):.3f}" if v else "-"
+                      for _, v in sorted(agg.seed_os_spl.items()))
 
 
 def table1(aggs: list[Agg]) -> tuple[list[str], list[list[str]]]:
@@ -178,15 +206,15 @@ def table1(aggs: list[Agg]) -> tuple[list[str], list[list[str]]]:
 
 def vs_base(agg: Agg, base: Agg | None) -> str:
     """OS-SPL relative to the base of the same variant on the same episodes at the same seeds, with its
-    paired 90% interval ("+15% [+3%, +28%]"); "-" when the base lacks one of the seeds (pooled means over
-    other seeds would mix seed noise into the change) or shares no episode with it."""
+    two-level paired 90% interval ("+15% [+3%, +28%]"); "-" when the base lacks one of the seeds (pooled
+    means over other seeds would mix seed noise into the change) or shares no episode with it."""
     if base is None or agg is base or not set(agg.seed_os_spl) <= set(base.seed_os_spl):
         return "-"
-    pairs = [(v, base.seed_os_spl[s][k]) for s, eps in sorted(agg.seed_os_spl.items())
-             for k, v in eps.items() if k in base.seed_os_spl[s]]
-    if not pairs or sum(b for _, b in pairs) <= 0.0:
+    try:
+        change, lo, hi, _, _ = two_level_paired_change_ci(agg.seed_os_spl, base.seed_os_spl)
+    except ValueError:  # no shared episode, or a base with zero SPL: no ratio to give
         return "-"
-    return fmt_change(*paired_change_ci([a for a, _ in pairs], [b for _, b in pairs]))
+    return fmt_change(change, lo, hi)
 
 
 def fmt_change(change: float, lo: float, hi: float) -> str:
@@ -197,7 +225,7 @@ def fmt_change(change: float, lo: float, hi: float) -> str:
 def ablation_table(aggs: list[Agg]) -> tuple[list[str], list[list[str]]]:
     """Table S6 in the paper's layout: oracle-stop SPL and success on E_train by difficulty and overall for
     each ablation, with the per-seed OS-SPL and the paired change against the base at the same seeds."""
-    head = (["Ablation", "Seeds"] + [f"{d} SPL" for d in DIFFICULTIES] + ["OS-SPL"]
+    head = (["Ablation", "Seeds", "Episodes"] + [f"{d} SPL" for d in DIFFICULTIES] + ["OS-SPL"]
             + [f"{d} SR" for d in DIFFICULTIES] + ["OS-SR", "OS-SPL per seed", "vs base"])
     rows = []
     # the plain rows, then (only where such runs exist) the same rows for each variant
@@ -212,12 +240,10 @@ def ablation_table(aggs: list[Agg]) -> tuple[list[str], list[list[str]]]:
                 continue
             cells = [a.by_difficulty.get(d, {}).get("oracle_stop", {}) for d in DIFFICULTIES]
             s = a.summary["oracle_stop"]
-            per_seed = " / ".join(f"{np.mean(list(v.values())):.3f}" if v else "-"
-                                  for _, v in sorted(a.seed_os_spl.items()))
-            rows.append([label + suffix, ",".join(map(str, a.seeds))]
+            rows.append([label + suffix, ",".join(map(str, a.seeds)), str(a.episodes)]
                         + [c.get("spl", Cell()).fmt() for c in cells] + [s["spl"].fmt()]
                         + [c.get("success", Cell()).fmt() for c in cells] + [s["success"].fmt()]
-                        + [per_seed, vs_base(a, base)])
+                        + [per_seed(a), vs_base(a, base)])
     return head, rows
 
 

@@ -25,7 +25,7 @@ import torch
 from tqdm import tqdm
 
 from vlv.data.parallel import spawn_context
-from vlv.evaluate.metrics import spl
+from vlv.evaluate.metrics import reference_length, spl
 from vlv.nav.stopping import class_of
 from vlv.nav.timing import Timers
 from vlv.sim.classes import HFOV_DEG, STOP, SUCCESS_DISTANCE, TARGET_CLASSES
@@ -104,6 +104,7 @@ def run_episode(
     hfov: float = HFOV_DEG,
     probe_floor: float | None = None,
     timers: Timers | None = None,
+    spl_reference: str = "nearest_instance",
 ) -> EpisodeResult:
     """Run one episode; see the module docstring for the stop settings.
 
@@ -122,7 +123,7 @@ def run_episode(
     if agent_timers is not None:
         agent_timers.total.clear()
     start_distance = float(episode.start_distance)
-    shortest = float(getattr(episode, "shortest_path", max(start_distance - SUCCESS_DISTANCE, 0.0)))
+    shortest = reference_length(start_distance, spl_reference)
     path, moves, actions = 0.0, 0, 0
     positions = [(pose[0], pose[1])]
     reached_at: tuple[int, float] | None = None
@@ -249,13 +250,15 @@ def run_episodes(
     hfov: float = HFOV_DEG,
     probe_floor: float | None = None,
     desc: str = "episodes",
+    spl_reference: str = "nearest_instance",
 ) -> list[EpisodeResult]:
     """Run every episode (tqdm bar); `workers` > 1 uses that many spawned processes. Sorted by index."""
     if workers < 1:
         raise ValueError(f"eval.workers must be >= 1, got {workers}")
     if len(episodes) == 0:
         raise ValueError("run_episodes: no episodes to evaluate")
-    options = {"stop": stop, "max_steps": int(max_steps), "hfov": hfov, "probe_floor": probe_floor}
+    options = {"stop": stop, "max_steps": int(max_steps), "hfov": hfov, "probe_floor": probe_floor,
+               "spl_reference": spl_reference}
     # house-major order keeps each worker's World cache warm
     items = sorted(enumerate(episodes), key=lambda it: (int(it[1].house_seed), it[0]))
     results: list[EpisodeResult] = []

@@ -49,12 +49,14 @@ def evaluate(
     max_steps: int = 500,
     bootstrap: int = 1000,
     seed: int = 0,
+    spl_reference: str = "nearest_instance",
     meta: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Evaluate `agent_factory()` on `episodes`; returns (and writes to out_dir/metrics.json) the metrics.
 
     `stop` is "oracle", "policy" or "both" (one run measures both; see `vlv.evaluate.loop`).
-    The 90% intervals use `bootstrap` resamples with a fixed `seed`.
+    The 90% intervals use `bootstrap` resamples with a fixed `seed`; SPL's reference length follows
+    `spl_reference` (`vlv.evaluate.metrics.reference_length`; the paper's by default).
     """
     if stop not in STOP_MODES:
         raise ValueError(f"eval.stop must be one of {STOP_MODES}, got {stop!r}")
@@ -66,8 +68,10 @@ def evaluate(
         stop=stop,
         max_steps=max_steps,
         desc=f"evaluate ({stop} stop)",
+        spl_reference=spl_reference,
     )
-    info = {"stop": stop, "max_steps": int(max_steps), "bootstrap": int(bootstrap), **dict(meta or {})}
+    info = {"stop": stop, "max_steps": int(max_steps), "bootstrap": int(bootstrap),
+            "spl_reference": spl_reference, **dict(meta or {})}
     metrics = summarize([r.record() for r in results], bootstrap, seed, meta=info)
     if out_dir is not None:
         write_metrics(metrics, out_dir)

@@ -73,6 +73,7 @@ def evaluate_with(cfg: DictConfig, factory: Any, episodes: list[Any], worlds: Ho
         max_steps=int(cfg.eval.max_steps),
         bootstrap=int(cfg.eval.bootstrap),
         seed=int(_plain(cfg, "eval.seed", 0)),
+        spl_reference=str(cfg.eval.spl_reference),
         meta=meta,
     )
 
@@ -126,6 +127,7 @@ def calibrate_run(cfg: DictConfig, learner_dir: Path | None, detector_dir: Path 
         int(cfg.eval.max_steps),
         int(cfg.eval.workers),
         out_path=Path(out) / STOP_FILE,
+        spl_reference=str(cfg.eval.spl_reference),
     )
     return Path(out) / STOP_FILE
 

@@ -119,6 +119,7 @@ def calibrate_stop(
     max_steps: int = 500,
     workers: int = 1,
     out_path: str | Path | None = None,
+    spl_reference: str = "nearest_instance",
 ) -> dict[str, float]:
     """Choose d_c per class maximising Policy Stop SPL on `episodes` (100 E_train episodes in the paper).
 
@@ -128,6 +129,7 @@ def calibrate_stop(
     classes without episodes keep DEFAULT_D. Writes {"thresholds": ..., "spl": ...} to `out_path`.
     """
     from vlv.evaluate.loop import run_episodes
+    from vlv.evaluate.metrics import reference_length
 
     grid = np.asarray(sorted(float(d) for d in d_grid))
     if grid.size == 0 or (grid <= 0).any():
@@ -146,7 +148,7 @@ def calibrate_stop(
     for r in results:
         ep = episodes[r.index]
         per_class.setdefault(class_of(ep.target), []).append(
-            spl_by_threshold(r.probes, float(ep.shortest_path), grid)
+            spl_by_threshold(r.probes, reference_length(ep.start_distance, spl_reference), grid)
         )
     thresholds = {name: DEFAULT_D for name in TARGET_CLASSES}
     table: dict[str, list[float]] = {}

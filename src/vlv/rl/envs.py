@@ -19,8 +19,8 @@ from typing import Any
 import gymnasium as gym
 from gymnasium import spaces
 
-from vlv.evaluate.metrics import spl
-from vlv.sim.classes import NUM_MOVE_ACTIONS, SUCCESS_DISTANCE
+from vlv.evaluate.metrics import reference_length, spl
+from vlv.sim.classes import NUM_MOVE_ACTIONS
 from vlv.sim.env import ObjectNavEnv
 
 
@@ -53,8 +53,7 @@ class EpisodeStats(gym.Wrapper):
         self._pose = info["pose"]
         self._path, self._steps, self._return, self._t0 = 0.0, 0, 0.0, time.perf_counter()
         ep = info["nav_episode"]
-        start = float(ep.start_distance)
-        self._shortest = float(getattr(ep, "shortest_path", max(start - SUCCESS_DISTANCE, 0.0)))
+        self._shortest = reference_length(float(ep.start_distance))  # the paper's SPL reference
         return obs, info
 
     def step(self, action: Any):

@@ -39,8 +39,9 @@ class Episode:
     """One ObjectGoal episode.
 
     `start_distance` is the geodesic distance (metres) from the start to the nearest footprint of the
-    target class; `shortest_path` = max(start_distance - SUCCESS_DISTANCE, 0) is the SPL reference
-    (the shortest path that ends in success); `difficulty` is `difficulty_of(start_distance)`.
+    target class. It is also the paper's SPL reference ("minimum geodesic distance to any instance of the
+    target category", supplementary S3), given as `shortest_path`; `difficulty` is
+    `difficulty_of(start_distance)`.
     """
 
     house_seed: int
@@ -49,8 +50,12 @@ class Episode:
     start: Pose
     target: int
     start_distance: float
-    shortest_path: float
     difficulty: str
+
+    @property
+    def shortest_path(self) -> float:
+        """The paper's SPL reference l: the geodesic distance to the nearest instance."""
+        return self.start_distance
 
     @property
     def target_name(self) -> str:
@@ -69,13 +74,13 @@ def difficulty_of(d: float) -> str:
 
 def make_episode(house_seed: int, house_index: int, split: str, start: Pose, target: int,
                  start_distance: float) -> Episode:
-    """An Episode with `shortest_path` and `difficulty` derived from `start_distance`."""
+    """An Episode with `difficulty` derived from `start_distance`."""
     if not 0 <= target < NUM_CLASSES:
         raise ValueError(f"target class index must be in [0, {NUM_CLASSES}), got {target}")
     d = float(start_distance)
     return Episode(int(house_seed), int(house_index), str(split),
                    Pose(float(start.x), float(start.y), float(start.yaw)), int(target), d,
-                   max(d - SUCCESS_DISTANCE, 0.0), difficulty_of(d))
+                   difficulty_of(d))
 
 
 # ---------------------------------------------------------------------- counting (pure)
@@ -227,6 +232,7 @@ def load_episodes(path: str | os.PathLike) -> list[Episode]:
         for e in doc["episodes"]:
             e = dict(e)
             e["start"] = Pose(*(float(v) for v in e["start"]))
+            e.pop("shortest_path", None)  # files written before the reference became start_distance
             out.append(Episode(**e))
         return out
     except (KeyError, TypeError, json.JSONDecodeError) as err:
