@@ -44,9 +44,13 @@ def test_pseudo_labels_agree_with_true_actions(tmp_path) -> None:
     assert summary["psi_accuracy"] == pytest.approx(correct / total)
     assert summary["psi_accuracy"] > 0.6  # chance is 1/3
     assert np.array(summary["psi_confusion"]).sum() == total
-    agree = summary["detector_vs_true_detections"]
-    assert set(agree) == {"bed", "chair", "couch", "dining_table", "toilet"}
-    assert all(0.0 <= v["agreement"] <= 1.0 for v in agree.values())
+    quality = summary["reward_quality"]  # every detector rule against the true visibility
+    assert set(quality) == {"top_detections", "fixed", "top_frames"}
+    for agree in quality.values():
+        assert set(agree) == {"bed", "chair", "couch", "dining_table", "toilet"}
+        assert all(0.0 <= v[k] <= 1.0 for v in agree.values() for k in ("agreement", "precision", "recall"))
+    # top_frames rewards a fixed 10% of the frames for every class
+    assert all(v["rate"] == pytest.approx(0.1, abs=0.02) for v in quality["top_frames"].values())
     ds = QuadrupleDataset(st, out)  # the learners' reader accepts the files
     assert len(ds) == total and ds[0]["reward"].shape == (NUM_CLASSES,)
 
@@ -67,12 +71,12 @@ def test_true_actions_and_true_rewards(tmp_path) -> None:
 def test_video_data_gets_action_distribution_and_detector_rewards(tmp_path) -> None:
     st = yt_like_store()
     det = load_detector(trained_detector())
-    out = pseudo_label(st, trained_inverse(), {"source": "detector", "quantile": 0.2}, det, tmp_path,
-                       progress=False)
+    out = pseudo_label(st, trained_inverse(), {"source": "detector", "rule": "top_frames", "quantile": 0.2},
+                       det, tmp_path, progress=False)
     summary = json.loads((out / "summary.json").read_text())
     dist = summary["action_distribution"]
     assert set(dist) == {"forward", "left", "right"} and sum(dist.values()) == pytest.approx(1.0)
-    assert "psi_accuracy" not in summary and "detector_vs_true_detections" not in summary
+    assert "psi_accuracy" not in summary and "reward_quality" not in summary
     frames = sum(v.length for v in st.videos)
     assert sum(summary["reward_rate"].values()) == pytest.approx(NUM_CLASSES * round(0.2 * frames) / frames)
 

@@ -20,7 +20,14 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from vlv.labels.inverse import load_inverse, predict_actions
-from vlv.labels.rewards import compute_rewards, detector_scores, reward_settings, top_fraction, true_labels
+from vlv.labels.rewards import (
+    RULES,
+    compute_rewards,
+    detector_rewards,
+    detector_scores,
+    reward_settings,
+    true_labels,
+)
 from vlv.sim.classes import ACTIONS, NUM_CLASSES, NUM_MOVE_ACTIONS, TARGET_CLASSES
 
 MOVES = ACTIONS[:NUM_MOVE_ACTIONS]
@@ -54,7 +61,7 @@ def _true_actions(store: Any, name: str, length: int) -> np.ndarray | None:
 
 
 def _agreement(pred: dict[str, np.ndarray], truth: dict[str, np.ndarray]) -> dict[str, dict[str, float]]:
-    """Per class agreement, precision and recall of `pred` rewards against `truth` rewards."""
+    """Per class agreement, precision, recall and reward rate of `pred` rewards against `truth` rewards."""
     p = np.concatenate([pred[n] for n in truth]) > 0.5
     t = np.concatenate([truth[n] for n in truth]) > 0.5
     out = {}
@@ -64,6 +71,7 @@ def _agreement(pred: dict[str, np.ndarray], truth: dict[str, np.ndarray]) -> dic
             "agreement": float((p[:, c] == t[:, c]).mean()),
             "precision": tp / max(float(p[:, c].sum()), 1.0),
             "recall": tp / max(float(t[:, c].sum()), 1.0),
+            "rate": float(p[:, c].mean()),
         }
     return out
 
@@ -150,8 +158,11 @@ def pseudo_label(
             visible = true_labels(store, "true_detections")
         except ValueError:
             visible = None
-        if visible is not None:
-            det_rewards = top_fraction(scores, rcfg["quantile"])
-            summary["detector_vs_true_detections"] = _agreement(det_rewards, visible)
+        if visible is not None:  # each rule's rewards against the simulator's true visibility
+            base = {**reward_settings("detector"), **{k: v for k, v in rcfg.items() if k != "source"}}
+            summary["reward_quality"] = {
+                rule: _agreement(detector_rewards(scores, {**base, "rule": rule}), visible) for rule in RULES}
+            summary["true_visible_rate"] = dict(zip(
+                TARGET_CLASSES, np.concatenate(list(visible.values())).mean(0).tolist(), strict=True))
     _atomic_json(out_dir / "summary.json", summary)
     return out_dir

@@ -1,8 +1,15 @@
 """Goal labels r^c(I) for every frame of a frame store (paper: "Labeling Video Frames with Goals").
 
 Reward sources (`conf/reward/*.yaml`, key `source`):
-- `detector`: frames whose detector score for class c is in the top `quantile` fraction of all frames of
-  the dataset get reward 1 for c (paper: top 10%);
+- `detector`: rewards from the detector's per-frame class scores, by one of three rules (`rule`):
+  - `top_detections` (the paper's, and the default): "frames with detections with score in the top 10%
+    are labeled as +1". A frame is a detection of c when its score passes `fires_at`; the threshold is
+    the (1 - `quantile`) quantile of the scores of c's detections over the dataset, so a class the
+    detector rarely fires on is rewarded only where it fires;
+  - `fixed`: a fixed per-class threshold (`thresholds`, in class order; the paper's official code uses
+    fixed Mask R-CNN score thresholds, given in conf/reward/detector.yaml);
+  - `top_frames`: the `quantile` fraction of all frames with the highest scores, fired or not (a
+    fixed reward rate per class; rewards frames that do not show a class seen in fewer frames);
 - `true_detections`: reward 1 where the simulator says class c is visible in the frame (`visible` meta);
 - `true_rewards`: reward 1 where the geodesic distance to the nearest instance of c is <= the success
   distance (`dist` meta).
@@ -20,7 +27,10 @@ from tqdm.auto import tqdm
 from vlv.sim.classes import NUM_CLASSES, SUCCESS_DISTANCE
 
 SOURCES = ("detector", "true_detections", "true_rewards")
+RULES = ("top_detections", "fixed", "top_frames")
 _META_FOR = {"true_detections": "visible", "true_rewards": "dist"}
+# The official code's fixed per-class Mask R-CNN score thresholds (bed, chair, couch, dining table, toilet).
+OFFICIAL_THRESHOLDS: tuple[float, ...] = (0.970, 0.974, 0.951, 0.733, 0.706)
 
 
 def _names(store: Any) -> list[str]:
@@ -32,26 +42,74 @@ def top_fraction(scores: Mapping[str, np.ndarray], quantile: float) -> dict[str,
     of all videos (ties broken by video order, then time), 0 for the rest; float32 (T, 5) per video."""
     if not 0.0 <= quantile <= 1.0:
         raise ValueError(f"reward quantile must be in [0, 1], got {quantile}")
+    _, allsc = _check_scores(scores)
+    k = int(round(quantile * len(allsc)))
+    flat = np.zeros(allsc.shape, dtype=bool)
+    for c in range(NUM_CLASSES if k > 0 else 0):
+        flat[np.argsort(-allsc[:, c], kind="stable")[:k], c] = True
+    return _split(flat, scores)
+
+
+def _check_scores(scores: Mapping[str, np.ndarray]) -> tuple[list[str], np.ndarray]:
+    """Video names and all their scores stacked, float64 (N, 5)."""
     names = list(scores)
-    if not names:
-        return {}
     arrs = [np.asarray(scores[n], dtype=np.float64) for n in names]
     for n, a in zip(names, arrs, strict=True):
         if a.ndim != 2 or a.shape[1] != NUM_CLASSES:
             raise ValueError(f"scores of video {n!r} have shape {a.shape}, expected (T, {NUM_CLASSES})")
-    allsc = np.concatenate(arrs)  # (N, 5)
-    n_total = len(allsc)
-    k = int(round(quantile * n_total))
-    flat = np.zeros_like(allsc, dtype=np.float32)
-    if k > 0:
-        for c in range(NUM_CLASSES):
-            order = np.argsort(-allsc[:, c], kind="stable")
-            flat[order[:k], c] = 1.0
+    return names, (np.concatenate(arrs) if arrs else np.zeros((0, NUM_CLASSES)))
+
+
+def _split(flat: np.ndarray, scores: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
     out, start = {}, 0
-    for n, a in zip(names, arrs, strict=True):
-        out[n] = flat[start : start + len(a)]
-        start += len(a)
+    for n in scores:
+        t = len(scores[n])
+        out[n] = flat[start : start + t].astype(np.float32)
+        start += t
     return out
+
+
+def detection_thresholds(scores: Mapping[str, np.ndarray], quantile: float, fires_at: float) -> list[float]:
+    """Per class, the score at the top `quantile` of that class's detections (frames scoring >= `fires_at`)
+    over all videos; inf for a class the detector never fires on."""
+    if not 0.0 < quantile <= 1.0:
+        raise ValueError(f"reward.quantile must be in (0, 1], got {quantile}")
+    _, allsc = _check_scores(scores)
+    out = []
+    for c in range(NUM_CLASSES):
+        fired = allsc[:, c][allsc[:, c] >= fires_at]
+        out.append(float(np.quantile(fired, 1.0 - quantile, method="higher")) if fired.size else float("inf"))
+    return out
+
+
+def above_thresholds(scores: Mapping[str, np.ndarray], thresholds: Sequence[float],
+                     strict: bool = False) -> dict[str, np.ndarray]:
+    """Reward 1 for class c where the score is >= thresholds[c] (> with `strict`); float32 (T, 5) a video."""
+    t = np.asarray(thresholds, dtype=np.float64)
+    if t.shape != (NUM_CLASSES,):
+        raise ValueError(f"reward.thresholds needs one value per class ({NUM_CLASSES}), "
+                         f"got {list(thresholds)}")
+    _, allsc = _check_scores(scores)
+    flat = allsc > t if strict else allsc >= t
+    return _split(flat, scores)
+
+
+def top_detections(scores: Mapping[str, np.ndarray], quantile: float,
+                   fires_at: float) -> dict[str, np.ndarray]:
+    """The paper's rule: per class, reward the top `quantile` of its detections (`detection_thresholds`)."""
+    return above_thresholds(scores, detection_thresholds(scores, quantile, fires_at))
+
+
+def detector_rewards(scores: Mapping[str, np.ndarray], cfg: Mapping[str, Any]) -> dict[str, np.ndarray]:
+    """Rewards from detector scores under the rule of a `reward_settings` dict."""
+    rule = cfg["rule"]
+    if rule == "top_detections":
+        return top_detections(scores, cfg["quantile"], cfg["fires_at"])
+    if rule == "fixed":
+        return above_thresholds(scores, cfg["thresholds"], strict=True)
+    if rule == "top_frames":
+        return top_fraction(scores, cfg["quantile"])
+    raise ValueError(f"reward.rule must be one of {RULES}, got {rule!r}")
 
 
 def detector_scores(
@@ -100,12 +158,20 @@ def reward_settings(source: str | Mapping[str, Any]) -> dict[str, Any]:
     name = cfg.get("source")
     if name not in SOURCES:
         raise ValueError(f"unknown reward source {name!r}; choose one of {SOURCES}")
-    return {
+    out = {
         "source": name,
         "quantile": float(cfg.get("quantile", 0.10)),
         "views": [int(v) for v in cfg.get("views", [0])],
         "success_distance": float(cfg.get("success_distance", SUCCESS_DISTANCE)),
     }
+    if name == "detector":
+        out["rule"] = str(cfg.get("rule", "top_detections"))
+        if out["rule"] not in RULES:
+            raise ValueError(f"reward.rule must be one of {RULES}, got {out['rule']!r}")
+        out["fires_at"] = float(cfg.get("fires_at", 0.5))
+        out["thresholds"] = [float(t) for t in cfg.get("thresholds", OFFICIAL_THRESHOLDS)]
+    return out
+
 
 
 def compute_rewards(
@@ -126,5 +192,5 @@ def compute_rewards(
         missing = set(_names(store)) - set(scores)
         if missing:
             raise ValueError(f"detector scores missing for videos {sorted(missing)[:5]}")
-        return top_fraction({n: scores[n] for n in _names(store)}, cfg["quantile"])
+        return detector_rewards({n: scores[n] for n in _names(store)}, cfg)
     return true_labels(store, cfg["source"], cfg["success_distance"])
