@@ -23,6 +23,7 @@ from vlv.sim.agent import Pose
 from vlv.sim.classes import FORWARD, NUM_CLASSES
 from vlv.sim.fixtures import two_room_house
 from vlv.sim.grid import NavGrid
+from vlv.sim.optimal import actions_to_success
 from vlv.sim.world import World
 
 S = 32
@@ -102,6 +103,7 @@ def test_syn_tours_replay_to_stored_poses(syn):
             assert m["dist_next"][1, FORWARD, 4] == pytest.approx(
                 world.grid.distance_to_class(q.x, q.y, 4), abs=1e-4
             )
+            assert m["steps_next"][1, FORWARD, 4] == actions_to_success(world.grid, q.x, q.y, q.yaw, 4)
     # the four views differ (front, left, back, right)
     f = st.frames(st.videos[0].name)
     assert len({f[0, v].tobytes() for v in range(4)}) == 4

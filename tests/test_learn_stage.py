@@ -27,6 +27,7 @@ def store_and_labels(tmp_path_factory):
         t = 12
         dist = rng.uniform(0.5, 4.0, (t, 5)).astype(np.float32)
         meta = {"dist": dist, "dist_next": np.repeat(dist[:, None], 3, 1),
+                "steps_next": np.repeat(np.ceil((dist[:, None] - 1.0).clip(0) / 0.25), 3, 1),
                 "action": rng.integers(0, 3, t - 1).astype(np.int8)}
         store.write_video(f"v{v}", rng.integers(0, 256, (t, 4, 16, 16, 3), dtype=np.uint8), meta)
         reward = np.zeros((t, 5), np.float32)

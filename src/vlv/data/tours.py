@@ -5,9 +5,11 @@ following greedy shortest-path plans (`vlv.data.planner`), with a random move ac
 with probability `noise_prob` (0.2; 0 for the no-noise ablation) at each step and replanning
 after it. At every pose four views are rendered (front, left, back, right relative to the
 heading; view 0 = front) and the store keeps meta `action` (T-1,) int8, `random_action`,
-`collided`, `pose` (T, 3), `visible` (T, 5) (front view), `dist` (T, 5) and `dist_next`
-(T, 3, 5) (the distance after each move action from that pose, for the strong-supervision
-learner). Houses run in parallel worker processes; everything follows from (world_seed, seed).
+`collided`, `pose` (T, 3), `visible` (T, 5) (front view), `dist` (T, 5), `dist_next`
+(T, 3, 5) (the distance after each move action from that pose) and `steps_next` (T, 3, 5) (the
+robot actions, turns counted, from the pose after each move action to success:
+`vlv.sim.optimal.actions_to_success`; the strong-supervision learner's ground truth).
+Houses run in parallel worker processes; everything follows from (world_seed, seed).
 """
 
 from __future__ import annotations
@@ -28,6 +30,10 @@ from vlv.sim.agent import Pose
 from vlv.sim.classes import NUM_CLASSES, NUM_MOVE_ACTIONS
 from vlv.sim.grid import NavGrid
 from vlv.sim.house import House
+from vlv.sim.optimal import actions_to_success
+
+# The meta a tour records; part of the V_syn data key, so a store without today's meta is rebuilt.
+META_VERSION = 2
 
 SOURCE = "syn"
 VERSION = 1
@@ -88,6 +94,7 @@ def _house_job(task: _HouseTask, emit) -> None:
             visible = np.empty((t_len, NUM_CLASSES), bool)
             dist = np.empty((t_len, NUM_CLASSES), np.float32)
             dist_next = np.empty((t_len, NUM_MOVE_ACTIONS, NUM_CLASSES), np.float32)
+            steps_next = np.empty((t_len, NUM_MOVE_ACTIONS, NUM_CLASSES), np.float32)
             for t, p in enumerate(poses):
                 for v, off in enumerate(VIEW_OFFSETS):
                     f = world.observe(Pose(p.x, p.y, p.yaw + off))
@@ -98,6 +105,8 @@ def _house_job(task: _HouseTask, emit) -> None:
                 for a in range(NUM_MOVE_ACTIONS):
                     q, _ = world.step(p, a)
                     dist_next[t, a] = [grid.distance_to_class(q.x, q.y, c) for c in range(NUM_CLASSES)]
+                    steps_next[t, a] = [actions_to_success(grid, q.x, q.y, q.yaw, c)
+                                        for c in range(NUM_CLASSES)]
             meta = {
                 "action": np.asarray(actions, np.int8),
                 "random_action": np.asarray(randoms, bool),
@@ -106,6 +115,7 @@ def _house_job(task: _HouseTask, emit) -> None:
                 "visible": visible,
                 "dist": dist,
                 "dist_next": dist_next,
+                "steps_next": steps_next,
             }
             end_d = grid.geodesic(poses[-1][:2], goal)
             info = {

@@ -47,7 +47,7 @@ class VideoQuadruples(Dataset):
     frames[i]: (T_i, ...) uint8 (see `_chw`); actions[i]: (T_i - 1,) ints in [0, 3); rewards[i]: (T_i, 5)
     reward of each frame. `gamma` set: items also carry `return` (5,), the Monte Carlo return.
     `extra[key][i]`: per-frame arrays (T_i, ...) added to items by the transition's first frame
-    (e.g. `dist_next` (T, 3, 5) for the strong learner).
+    (e.g. `steps_next` (T, 3, 5) for the strong learner).
     """
 
     def __init__(
@@ -246,9 +246,10 @@ def with_nstep(dataset: Dataset, n: int, gamma: float) -> Dataset:
 
 
 class StoreStrongDataset(Dataset):
-    """Frames of a frame store with their ground truth `dist_next` (3, 5) (the strong learner's data).
+    """Frames of a frame store with their ground truth `steps_next` (3, 5) (the strong learner's data).
 
-    Items: `obs` uint8 (3V, H, W) (front view, or all 4 with `views=4`), `dist_next` float32 (3, 5).
+    Items: `obs` uint8 (3V, H, W) (front view, or all 4 with `views=4`), `steps_next` float32 (3, 5):
+    the robot actions to success after each move action (`vlv.sim.optimal`).
     Opens the store lazily, so it works with DataLoader workers.
     """
 
@@ -260,13 +261,14 @@ class StoreStrongDataset(Dataset):
             raise ValueError(f"views={views} is invalid for store {store.root} with {store.views} views")
         self.root, self.views = store.root, int(views)
         self.names = [v.name for v in store.videos]
-        self.dist_next = []
+        self.steps_next = []
         for name in self.names:
-            meta = store.meta(name, ["dist_next"])
-            if "dist_next" not in meta:
-                raise ValueError(f"video {name!r} of {store.root} has no 'dist_next' ground truth")
-            self.dist_next.append(np.asarray(meta["dist_next"], np.float32))
-        self.index = [(i, t) for i, d in enumerate(self.dist_next) for t in range(len(d))]
+            meta = store.meta(name, ["steps_next"])
+            if "steps_next" not in meta:
+                raise ValueError(f"video {name!r} of {store.root} has no 'steps_next' ground truth "
+                                 "(a store written before it: rebuild the V_syn data)")
+            self.steps_next.append(np.asarray(meta["steps_next"], np.float32))
+        self.index = [(i, t) for i, d in enumerate(self.steps_next) for t in range(len(d))]
         self._store: Any = None
 
     def __len__(self) -> int:
@@ -282,7 +284,7 @@ class StoreStrongDataset(Dataset):
             self._store = FrameStore(self.root)
         i, t = self.index[j]
         f = self._store.frames(self.names[i])[t : t + 1, : self.views]          # (1, V, H, W, 3)
-        return {"obs": _chw(f)[0], "dist_next": torch.from_numpy(self.dist_next[i][t])}
+        return {"obs": _chw(f)[0], "steps_next": torch.from_numpy(self.steps_next[i][t])}
 
 
 class StreamLoader(DataLoader):

@@ -8,7 +8,7 @@
 | dqn        | with `return_bound: true`, the same with Monte Carlo returns (`with_returns`)  |
 | dqn        | with `n_step: n > 1`, the same with n-step targets' parts (`with_nstep`)       |
 | mc         | the same with Monte Carlo returns (`with_returns`)                             |
-| strong     | `StoreStrongDataset(store)`: frames with their ground-truth `dist_next`        |
+| strong     | `StoreStrongDataset(store)`: frames with their ground-truth `steps_next`       |
 | strong_vlv | both of the above, one batch of each per step (`joint_loader`); its quadruples |
 |            | get the n-step parts and returns as dqn's do                                  |
 | bc         | `BCSequences` from the labels' actions and rewards                             |

@@ -2,14 +2,11 @@
 computed from the labelled maps of the V_syn houses, alone (`strong`) or jointly with Q-learning on
 pseudo-labelled video quadruples (`strong_vlv`).
 
-Ground truth: the frame store gives `dist_next` (T, 3, 5), the geodesic distance to the nearest
-instance of each class after each move action. The true Q value is gamma^steps with
-
-    steps = ceil(max(dist_next - SUCCESS_DISTANCE, 0) / FORWARD_M)
-
-Approximation: this counts only forward steps along the geodesic (turns are free), so it is the
-optimal return of an agent that could turn in place without cost; it matches the clipped Q-learning
-fixed point (Q = 1 once the agent is within success distance). Unreachable (inf) distances give 0.
+Ground truth: the frame store gives `steps_next` (T, 3, 5), the number of robot actions (forward steps
+beyond the success radius plus the 30-degree turns to face the shortest path; `vlv.sim.optimal`) from
+the pose after each move action to success for each class. The true Q value is gamma^steps_next: the
+optimal return under the robot's own actions, turns included, and the clipped Q-learning fixed point
+(Q = 1 once the agent is within success distance). Unreachable (inf) goals give 0.
 """
 
 from __future__ import annotations
@@ -22,39 +19,35 @@ import torch
 
 from vlv.learn.base import regression_loss
 from vlv.learn.dqn import DQNLearner
-from vlv.sim.classes import FORWARD_M, SUCCESS_DISTANCE
 
 
-def strong_q_targets(dist_next: torch.Tensor, gamma: float) -> torch.Tensor:
-    """gamma ** ceil(max(d - SUCCESS_DISTANCE, 0) / FORWARD_M) elementwise; inf/nan distances -> 0.
+def strong_q_targets(steps_next: torch.Tensor, gamma: float) -> torch.Tensor:
+    """gamma ** steps elementwise; inf/nan steps (unreachable) -> 0.
 
-    dist_next: (B, 3, 5) metres -> (B, 3, 5) in [0, 1].
+    steps_next: (B, 3, 5) actions to success -> (B, 3, 5) in [0, 1].
     """
-    d = dist_next.float()
-    steps = torch.ceil((d - SUCCESS_DISTANCE).clamp(min=0.0) / FORWARD_M - 1e-6)
-    q = torch.pow(torch.tensor(float(gamma), device=d.device), steps)
-    return torch.where(torch.isfinite(d), q, torch.zeros_like(q))
+    n = steps_next.float()
+    q = torch.pow(torch.tensor(float(gamma), device=n.device), n)
+    return torch.where(torch.isfinite(n), q, torch.zeros_like(q))
 
 
-def expected_strong_value(dist: float, gamma: float) -> float:
+def expected_strong_value(steps: float, gamma: float) -> float:
     """Scalar form of `strong_q_targets` (documentation and tests)."""
-    if not math.isfinite(dist):
-        return 0.0
-    return gamma ** math.ceil(max(dist - SUCCESS_DISTANCE, 0.0) / FORWARD_M - 1e-6)
+    return gamma ** steps if math.isfinite(steps) else 0.0
 
 
 class StrongLearner(DQNLearner):
-    """Q(I, a, c) regressed on `strong_q_targets(batch["dist_next"])` for all 3 actions and 5 classes."""
+    """Q(I, a, c) regressed on `strong_q_targets(batch["steps_next"])` for all 3 actions and 5 classes."""
 
     learner_name = "strong"
     uses_target = False
 
     def strong_loss(self, batch: Mapping[str, torch.Tensor], prefix: str = "train") -> torch.Tensor:
-        if "dist_next" not in batch:
-            raise ValueError("the strong learner needs batch key 'dist_next' (B, 3, 5) "
+        if "steps_next" not in batch:
+            raise ValueError("the strong learner needs batch key 'steps_next' (B, 3, 5) "
                              "(the frame store meta; see StoreStrongDataset)")
         q = self.net(batch["obs"])                                          # (B, 3, 5)
-        y = strong_q_targets(batch["dist_next"].to(self.device), float(self.hparams.gamma))  # (B, 3, 5)
+        y = strong_q_targets(batch["steps_next"].to(self.device), float(self.hparams.gamma))  # (B, 3, 5)
         loss = regression_loss(q, y, self.hparams.loss)
         b = q.shape[0]
         self.log(f"{prefix}/strong_loss", loss, prog_bar=True, batch_size=b)

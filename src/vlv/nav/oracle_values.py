@@ -10,14 +10,14 @@ component's pixel fraction mapped to [0, 1] (`full_fraction` of the image gives 
 
 from __future__ import annotations
 
-import math
 from typing import Any, NamedTuple
 
 import cv2
 import numpy as np
 import torch
 
-from vlv.sim.classes import FORWARD_M, NUM_CLASSES, SEG_TARGET_OFFSET, SUCCESS_DISTANCE, TURN_DEG
+from vlv.sim.classes import NUM_CLASSES, SEG_TARGET_OFFSET
+from vlv.sim.optimal import actions_to_success
 
 
 class Detections(NamedTuple):
@@ -48,24 +48,7 @@ class OracleValueFunction:
         """Forward steps beyond the success radius plus the turns to face the shortest path."""
         if self.world is None:
             raise RuntimeError("OracleValueFunction needs bind(world) before values()")
-        grid = self.world.grid
-        d = grid.distance_to_class(x, y, c)
-        if not math.isfinite(d):
-            return math.inf
-        if d <= SUCCESS_DISTANCE:
-            return 0.0
-        forward = math.ceil((d - SUCCESS_DISTANCE) / FORWARD_M - 1e-9)
-        angles = np.radians(np.arange(0.0, 360.0, 15.0))
-        ds = [
-            grid.distance_to_class(
-                x + self.probe_radius * math.cos(a), y + self.probe_radius * math.sin(a), c
-            )
-            for a in angles
-        ]
-        best = float(angles[int(np.argmin(ds))])
-        rel = abs((best - yaw + math.pi) % (2 * math.pi) - math.pi)
-        turns = int(round(math.degrees(rel) / TURN_DEG))
-        return float(forward + turns)
+        return actions_to_success(self.world.grid, x, y, yaw, c, self.probe_radius)
 
     def values(
         self, images: torch.Tensor, classes: torch.Tensor, poses: np.ndarray | None = None

@@ -153,9 +153,12 @@ class Pipeline:
                 deps["walkthrough"] = self.key("walkthrough")
             kw["video_dir"] = video_dir
         else:
+            from vlv.data.tours import META_VERSION
+
             deps.update(self.world())
             deps["houses"] = _c(self.cfg, "scale.houses.video")
             deps["tours"] = _c(self.cfg, "scale.tours_per_house")
+            deps["meta_version"] = META_VERSION
         return self.cached(f"data_{ds['name']}", deps, lambda out: self._build_source(ds, out, **kw))
 
     def _inverse(self) -> Path:
