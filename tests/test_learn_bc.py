@@ -57,7 +57,7 @@ def test_bc_trains_and_rollouts_reach_the_goal(tmp_path):
     ckpt = fit_learner(learner, make_loader(seqs, 16, 300), tmp_path, 300, QUIET, logger=False)
     assert ckpt.name == "bc.ckpt"
     policy = load_bc_policy(ckpt)
-    policy.reset(Episode(0, 0, "train", (0.0, 0.0, 0.0), chain.GOAL_CLASS, 2.0, 1.0, "easy"))
+    policy.reset(Episode(0, 0, "train", (0.0, 0.0, 0.0), chain.GOAL_CLASS, 2.0, "easy"))
     assert policy.goal == chain.GOAL_CLASS                 # taken from the episode's target
     for start in range(chain.N - 1):
         policy.reset({"goal": chain.GOAL_CLASS})

@@ -49,8 +49,7 @@ POLICY = {
 
 
 
-@pytest.fixture(scope="module")
-def bc_ckpt(tmp_path_factory):
+def _bc_checkpoint(out, rnn: str = "gru"):
     """A real BC checkpoint (BCLearner trained a few steps by fit_learner on chain demonstrations)."""
     torch.manual_seed(7)
     data = chain.videos(8, seed=4)
@@ -62,10 +61,9 @@ def bc_ckpt(tmp_path_factory):
         with_stop=True,
     )
     learner = build_learner(
-        {"name": "bc", "arch": "small", "width": 8, "hidden": 32, "lr": 3e-3, "bc_horizon": 6},
+        {"name": "bc", "arch": "small", "width": 8, "hidden": 32, "lr": 3e-3, "bc_horizon": 6, "rnn": rnn},
         image_size=SIZE,
     )
-    out = tmp_path_factory.mktemp("bc")
     return fit_learner(
         learner,
         make_loader(seqs, 8, 4),
@@ -74,6 +72,18 @@ def bc_ckpt(tmp_path_factory):
         {"enable_progress_bar": False, "accelerator": "cpu"},
         logger=False,
     )
+
+
+@pytest.fixture(scope="module")
+def bc_ckpt(tmp_path_factory):
+    """The paper's plain BC (GRU core)."""
+    return _bc_checkpoint(tmp_path_factory.mktemp("bc"))
+
+
+@pytest.fixture(scope="module")
+def bc_lstm_ckpt(tmp_path_factory):
+    """BC with RecurrentPPO's cell, as the BC + RL rows train it."""
+    return _bc_checkpoint(tmp_path_factory.mktemp("bc_lstm"), "lstm")
 
 
 @pytest.fixture
@@ -150,3 +160,33 @@ def test_bc_init_rejects_what_does_not_fit(bc_ckpt, setup, tmp_path):
     torch.save({"state_dict": {}}, tmp_path / "other.ckpt")
     with pytest.raises(ValueError, match="not a behaviour cloning checkpoint"):
         init_from_bc(build_model(POLICY, venv, 64), tmp_path / "other.ckpt")
+
+
+def test_bc_init_with_an_lstm_core_starts_from_the_whole_bc_policy(bc_lstm_ckpt, setup):
+    """With the LSTM core the encoder, the recurrent core and the move-action head carry over, so the RL
+    policy's first action distribution is the BC policy's over its three move actions (known answer);
+    only the value head starts fresh, and the STOP logit is dropped, both recorded."""
+    venv, ep, obs = setup
+    model = build_model(POLICY, venv, 64, seed=0)
+    info = init_from_bc(model, bc_lstm_ckpt)
+    assert info["carried"][:2] == ["encoder", "lstm_actor"] and "action_net" in info["carried"]
+    assert info["reinitialised"] == ["bc_stop_logit", "value_net"]
+    state, hp, _ = load_bc_state(bc_lstm_ckpt)
+    assert hp["rnn"] == "lstm"
+    for k, v in model.policy.lstm_actor.state_dict().items():
+        assert torch.equal(v, state[f"net.core.{k}"]), k
+    assert torch.equal(model.policy.action_net.weight, state["net.out.weight"][:3])
+
+    from vlv.learn.bc import BCLearner, BCPolicy
+
+    bc = BCLearner(**{**hp, "pretrained_path": None})
+    bc.load_state_dict(state)
+    want = BCPolicy(bc)
+    want.reset(ep)
+    x = torch.from_numpy(obs["rgb"]).permute(2, 0, 1)[None, None]
+    with torch.no_grad():
+        logits, _ = bc.net(x, torch.tensor([0]))
+    agent = PPOAgent(model, deterministic=True)
+    agent.reset(ep)
+    got = agent.probs(obs)
+    assert torch.allclose(got.flatten(), logits[0, -1, :3].softmax(-1), atol=1e-5)

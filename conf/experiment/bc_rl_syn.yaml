@@ -1,5 +1,5 @@
 # @package _global_
-# Table 1: Behavior Cloning + RL, V_syn: the BC policy (model.bc, trained as bc_syn) fine-tuned by dense-reward PPO.
+# Table 1: Behavior Cloning + RL, V_syn: the BC policy (model.bc: bc_syn with an LSTM core) fine-tuned by dense-reward PPO.
 defaults:
   - /model@model.bc: bc     # the BC policy that initialises the RL one (the learner stage trains it first)
   - override /dataset: syn
@@ -10,6 +10,7 @@ experiment_name: bc_rl_syn
 stages: [data, inverse, detector, labels, learner, calibrate, evaluate]
 model:
   init: bc
+  bc: {rnn: lstm}            # a BC policy with RecurrentPPO's cell, so PPO starts from all of it
   sensors: rgb
   rgb_encoder: resnet
   rgb_arch: ${model.bc.arch}

@@ -1,13 +1,14 @@
 # Behaviour cloning (BCO(0)) on pseudo-labelled video segments that reach a detection. vlv.learn.bc
 name: bc
-arch: small               # CNN trunk per frame (small | paper), pooled, + class one-hot -> GRU
+arch: small               # CNN trunk per frame (small | paper), pooled, + class one-hot -> recurrent core
 width: 16
 views: 1
 lr: 1.0e-3
 batch_size: ${scale.bc.batch}    # sequences of bc_horizon (+1) frames
 steps: ${scale.bc.steps}
 bc_horizon: 20            # frames before each detection onset used as one demonstration
-hidden: 128               # GRU width
+hidden: 128               # recurrent core width
+rnn: gru                  # gru (the paper's CNN+GRU) | lstm (RecurrentPPO's cell: BC + RL starts from all of it)
 with_stop: true           # label the detection frame itself with STOP
 pretrained_path: null
 ckpt_every: 500

@@ -6,9 +6,11 @@ Pseudo-Labeled Videos"; Torabi et al. 2018).
    pseudo actions (the action from frame t to t+1), are a demonstration of reaching c.
    With `with_stop` the reward frame itself is appended with the label STOP.
 2. `BCNet`: a CNN (the small ResNet trunk, pooled) per frame, concatenated with the class one-hot,
-   then a GRU, then logits over 3 move actions (+ STOP); cross-entropy on the labelled steps.
+   then a recurrent core (`rnn`: a GRU, the paper's CNN+GRU, or an LSTM, the cell of RecurrentPPO, so
+   that BC + RL can start from the whole policy), then logits over 3 move actions (+ STOP);
+   cross-entropy on the labelled steps.
 3. `BCPolicy`: the agent the evaluation loop runs: `reset(episode)`, `act(obs) -> action`, carrying
-   the GRU state from step to step.
+   the recurrent state from step to step.
 """
 
 from __future__ import annotations
@@ -86,28 +88,33 @@ class BCSequences(Dataset):
         return {"frames": frames, "actions": labels, "goal": torch.tensor(c)}
 
 
+RNNS = ("gru", "lstm")
+
+
 class BCNet(nn.Module):
-    """(B, L, 3, H, W) uint8 frames + (B,) goal class -> logits (B, L, n_out), GRU state."""
+    """(B, L, 3, H, W) uint8 frames + (B,) goal class -> logits (B, L, n_out), recurrent state."""
 
     def __init__(self, arch: str = "small", width: int = 16, hidden: int = 128, n_out: int = 4,
-                 pretrained_path: str | None = None) -> None:
+                 pretrained_path: str | None = None, rnn: str = "gru") -> None:
         super().__init__()
+        if rnn not in RNNS:
+            raise ValueError(f"model.rnn must be one of {RNNS}, got {rnn!r}")
         self.trunk = make_trunk(arch, width, pretrained_path)
         self.pool = nn.AdaptiveAvgPool2d(1)
         feat = self.trunk.out_channels + NUM_CLASSES
         self.embed = nn.Sequential(nn.Linear(feat, hidden), nn.ReLU(inplace=True))
-        self.gru = nn.GRU(hidden, hidden, batch_first=True)
+        self.core = (nn.GRU if rnn == "gru" else nn.LSTM)(hidden, hidden, batch_first=True)
         self.out = nn.Linear(hidden, n_out)
 
     def forward(
-        self, frames: torch.Tensor, goal: torch.Tensor, h: torch.Tensor | None = None
-    ) -> tuple[torch.Tensor, torch.Tensor]:
+        self, frames: torch.Tensor, goal: torch.Tensor, h: Any = None
+    ) -> tuple[torch.Tensor, Any]:
         b, l = frames.shape[:2]
         x = to_float(frames.reshape(b * l, *frames.shape[2:]), self.out.weight.device)
         f = self.pool(self.trunk(x)).flatten(1).view(b, l, -1)                 # (B, L, F)
         onehot = F.one_hot(goal.long().to(f.device), NUM_CLASSES).float()      # (B, 5)
         z = self.embed(torch.cat([f, onehot[:, None].expand(b, l, NUM_CLASSES)], dim=2))
-        y, h = self.gru(z, h)                                                  # (B, L, hidden)
+        y, h = self.core(z, h)                                                 # (B, L, hidden)
         return self.out(y), h
 
 
@@ -118,10 +125,10 @@ class BCLearner(pl.LightningModule):
 
     def __init__(self, arch: str = "small", width: int = 16, hidden: int = 128, with_stop: bool = True,
                  lr: float = 1e-3, image_size: int = 64, bc_horizon: int = 20,
-                 pretrained_path: str | None = None) -> None:
+                 pretrained_path: str | None = None, rnn: str = "gru") -> None:
         super().__init__()
         self.save_hyperparameters()
-        self.net = BCNet(arch, width, hidden, NUM_MOVE_ACTIONS + int(with_stop), pretrained_path)
+        self.net = BCNet(arch, width, hidden, NUM_MOVE_ACTIONS + int(with_stop), pretrained_path, rnn)
 
     def training_step(self, batch: Mapping[str, torch.Tensor], batch_idx: int) -> torch.Tensor:
         logits, _ = self.net(batch["frames"], batch["goal"])                   # (B, L, A)
@@ -158,11 +165,11 @@ class BCPolicy:
         self.moves_only = moves_only
         self.seed = int(seed)
         self.rng = torch.Generator().manual_seed(self.seed)
-        self.h: torch.Tensor | None = None
+        self.h: Any = None
         self.goal: int | None = None
 
     def reset(self, episode: Any = None, world: Any = None) -> None:
-        """Start an episode: clear the GRU state; take the goal class from the episode if it has one."""
+        """Start an episode: clear the recurrent state; take the goal class from the episode if it has one."""
         self.h = None
         goal = None
         if isinstance(episode, Mapping):

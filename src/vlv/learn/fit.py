@@ -36,7 +36,7 @@ LEARNERS: dict[str, type[pl.LightningModule]] = {
 # Model-config keys handed to the learner's constructor (the rest: name, batch_size, steps, ...).
 LEARNER_KEYS = ("arch", "width", "views", "fusion", "lr", "gamma", "target_sync", "tau", "loss",
                 "channels_last", "pretrained_path", "double", "return_bound", "n_step", "vlv_weight",
-                "bc_horizon", "hidden", "with_stop")
+                "bc_horizon", "hidden", "with_stop", "rnn")
 
 
 def learner_class(name: str) -> type[pl.LightningModule]:
@@ -58,7 +58,7 @@ def build_learner(model_cfg: Mapping[str, Any], image_size: int) -> pl.Lightning
     kwargs = {k: model_cfg[k] for k in LEARNER_KEYS if k in model_cfg and model_cfg[k] is not None}
     if cls.__name__ == "BCLearner":
         kwargs = {k: v for k, v in kwargs.items() if k in ("arch", "width", "lr", "hidden", "with_stop",
-                                                             "pretrained_path", "bc_horizon")}
+                                                             "pretrained_path", "bc_horizon", "rnn")}
     return cls(image_size=int(image_size), **kwargs)
 
 

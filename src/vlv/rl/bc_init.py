@@ -1,13 +1,18 @@
-"""Initialise the RL policy from a behaviour cloning checkpoint (paper: "Behavior Cloning+RL").
+"""Initialise the RL policy from a behaviour cloning checkpoint (paper: "Behavior Cloning+RL": the BC
+policy fine-tuned with RL).
 
 `vlv.learn.bc.BCNet` is trunk -> average pool -> [features, goal one-hot] -> Linear+ReLU (`embed`) ->
-GRU -> logits. The RL policy (`vlv.rl.policy.NavEncoder` with `sensors=rgb`, `rgb_encoder=resnet`)
-has the same trunk, pool and fused Linear+ReLU, then RecurrentPPO's LSTM and linear heads.
-What is mapped: every trunk parameter and BatchNorm statistic (`net.trunk.*` ->
-`features_extractor.rgb.trunk.*`) and the embedding (`net.embed.0.*` -> `features_extractor.fuse.0.*`).
-What is re-initialised (documented choice): the recurrent cell, since a GRU's gates do not map onto an
-LSTM's, and with it the action and value heads that read the recurrent state. As in the paper, BC+RL
-uses RGB only (the BC policy never saw depth).
+recurrent core -> linear logits. The RL policy (`vlv.rl.policy.NavEncoder` with `sensors=rgb`,
+`rgb_encoder=resnet`, then RecurrentPPO's LSTM and linear heads) has the same shape, so with a BC net
+whose core is an LSTM (`model.rnn=lstm`, as the BC + RL rows train it) the whole policy carries over:
+- encoder: every trunk parameter and BatchNorm statistic (`net.trunk.*` -> `features_extractor.rgb.trunk.*`)
+  and the embedding (`net.embed.0.*` -> `features_extractor.fuse.0.*`);
+- recurrent core: `net.core.*` -> `lstm_actor.*`, and the critic's LSTM starts as a copy of it;
+- action head: the move-action rows of `net.out` -> `action_net` (the BC STOP logit has no counterpart in
+  the move-only RL policy).
+What cannot carry over, and so starts fresh, is recorded: the value head (BC has no value function); with
+a GRU core (the paper's plain BC), also the core and the action head that reads it, as a GRU's gates do not
+map onto an LSTM's. As in the paper, BC+RL uses RGB only (the BC policy never saw depth).
 """
 
 from __future__ import annotations
@@ -69,9 +74,22 @@ def bc_mapping(extractor: torch.nn.Module, bc_state: dict[str, torch.Tensor]) ->
     return mapping
 
 
+def _copy_lstm(lstm: torch.nn.Module, state: dict[str, torch.Tensor], prefix: str) -> int:
+    own = lstm.state_dict()
+    for k, v in own.items():
+        theirs = state[prefix + k]
+        if tuple(theirs.shape) != tuple(v.shape):
+            raise ValueError(f"BC {prefix + k!r} has shape {tuple(theirs.shape)} but the policy's LSTM "
+                             f"has {tuple(v.shape)}: set model.lstm_hidden and features_dim as the BC "
+                             "hidden size")
+        v.copy_(theirs)
+    return len(own)
+
+
 @torch.no_grad()
 def init_from_bc(model: Any, path: str | Path) -> dict[str, Any]:
-    """Copy the BC encoder into `model.policy`'s features extractor; returns what was loaded."""
+    """Copy the BC policy into `model.policy` where the networks match; returns what was carried over and
+    what starts fresh, with why."""
     state, hparams, file = load_bc_state(path)
     policy = model.policy
     if not policy.share_features_extractor:
@@ -81,9 +99,37 @@ def init_from_bc(model: Any, path: str | Path) -> dict[str, Any]:
     own = extractor.state_dict()
     for ours, theirs in mapping.items():
         own[ours].copy_(state[theirs])
+    tensors = len(mapping)
+    carried = ["encoder"]
+    fresh = {"value_net": "the BC policy has no value function"}
+    rnn = str(hparams.get("rnn", "gru"))
+    if rnn == "lstm" and policy.lstm_actor.num_layers == 1:
+        tensors += _copy_lstm(policy.lstm_actor, state, "net.core.")
+        carried.append("lstm_actor")
+        if policy.lstm_critic is not None:
+            tensors += _copy_lstm(policy.lstm_critic, state, "net.core.")
+            carried.append("lstm_critic (a copy of the BC core)")
+        n_act = policy.action_net.out_features
+        w, b = state["net.out.weight"], state["net.out.bias"]
+        if w.shape[0] < n_act or w.shape[1] != policy.action_net.in_features:
+            raise ValueError(f"BC action head {tuple(w.shape)} does not fit the policy's {n_act} actions on "
+                             f"{policy.action_net.in_features} features")
+        policy.action_net.weight.copy_(w[:n_act])
+        policy.action_net.bias.copy_(b[:n_act])
+        tensors += 2
+        carried.append("action_net")
+        if w.shape[0] > n_act:
+            fresh["bc_stop_logit"] = "the move-only RL policy has no STOP action (dropped, not copied)"
+    else:
+        why = (f"the BC core is a {rnn.upper()}, whose gates do not map onto RecurrentPPO's LSTM "
+               "(train BC with model.rnn=lstm)")
+        fresh.update({"lstm_actor": why, "lstm_critic": why,
+                      "action_net": "it reads the fresh recurrent state"})
     return {
         "path": str(file),
-        "tensors": len(mapping),
+        "tensors": tensors,
         "bc_image_size": hparams.get("image_size"),
-        "reinitialised": ["lstm_actor", "lstm_critic", "action_net", "value_net"],
+        "carried": carried,
+        "reinitialised": sorted(fresh),
+        "why_fresh": fresh,
     }
