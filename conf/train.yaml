@@ -11,7 +11,7 @@ defaults:
   - model: dqn            # the value learner (or bc)
   - nav: vlv              # navigation weights (l1, l2, l3)
   - eval: default         # ObjectGoal evaluation
-  - pretrain: none        # trunk init: none (random) or seg (pretrained on E_train segmentation)
+  - pretrain: seg         # trunk init: seg (pretrained on E_external segmentation, the ImageNet stand-in) or none
   - ablation: none        # Table S6 toggles; after the groups it modifies
   - logger: wandb         # wandb (offline by default) + csv
   - trainer: default      # Lightning Trainer arguments

@@ -26,6 +26,23 @@ def test_every_experiment_composes_and_validates(name: str, scale: str):
     assert cfg.stages, "an experiment runs at least one stage"
 
 
+def test_the_papers_networks_and_initialisation_by_default():
+    """The paper's learners start from ImageNet: ours from the pretrained trunk (pretrain=seg), at every
+    scale; scale=paper composes the paper's networks, and its detector and trunk train on E_external."""
+    cfg = compose_cfg(["+experiment=vlv_yt", "paths.output_dir=/tmp/x"])
+    assert cfg.pretrain.name == "seg" and cfg.model.arch == "small"
+    assert cfg.pretrain.split == "external" and cfg.detector.split == "external"
+    paper = compose_cfg(["+experiment=vlv_yt", "scale=paper", "paths.output_dir=/tmp/x"])
+    OmegaConf.resolve(paper)
+    assert paper.model.arch == "paper" and paper.pretrain.name == "seg"
+    assert paper.inverse.trunk_layers == 4 and paper.inverse.width == 64
+    assert compose_cfg(["+experiment=bc_yt", "scale=paper", "paths.output_dir=/tmp/x"]).model.arch == "paper"
+    rl = compose_cfg(["+experiment=rl_rgb_resnet_dense", "scale=paper", "paths.output_dir=/tmp/x"])
+    assert rl.model.rgb_arch == "paper"
+    plain = compose_cfg(["+experiment=vlv_yt", "pretrain=none", "paths.output_dir=/tmp/x"])
+    assert plain.pretrain.name == "none"
+
+
 @pytest.mark.parametrize("name", SWEEPS)
 def test_every_sweep_composes(name: str):
     from hydra import compose, initialize_config_dir
@@ -90,6 +107,10 @@ def test_ablation_base_uses_the_papers_weights():
         ("model.n_step=0", "model.n_step"),
         ("sim.one_finish=1.5", "sim.one_finish"),
         ("model.fusion=middle", "model.fusion"),
+        ("eval.spl_reference=start", "eval.spl_reference"),
+        ("reward.rule=median", "reward.rule"),
+        ("reward.thresholds=[0.5]", "reward.thresholds"),
+        ("scale.net.arch=huge", "scale.net.arch"),
     ],
 )
 def test_bad_values_name_the_key(override: str, key: str):

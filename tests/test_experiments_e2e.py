@@ -35,12 +35,19 @@ def _check_nav_metrics(m: dict, n_episodes: int, modes: tuple[str, ...]) -> None
         assert ep["oracle_stop"]["failure_mode"] in ("success", "stopped_wrong", "out_of_steps", "stuck")
 
 
+# Behaviour cloning learns from the frames where a detection begins. The tiny detector (48 images, 20
+# steps) never scores 0.5, so under the paper's reward rule no frame is a detection and BC would have no
+# demonstration; these rows count every frame as one (the top 10% of all frames are then rewarded).
+BC_ROWS = ("bc_yt", "bc_syn", "bc_rl_yt", "bc_rl_syn")
+
+
 @pytest.mark.parametrize("name", EXPERIMENTS)
 def test_experiment_runs_end_to_end(name: str, root: Path):
     run_dir = root / "runs" / name
     cfg = compose_cfg(
         [f"+experiment={name}", "scale=tiny", f"paths.root={root}", f"paths.output_dir={run_dir}",
-         "logger=csv", "eval.workers=1", "trainer.enable_progress_bar=false"]
+         "logger=csv", "eval.workers=1", "trainer.enable_progress_bar=false",
+         *(["reward.fires_at=0.0"] if name in BC_ROWS else [])]
     )
     metrics = train(cfg)
     on_disk = json.loads((run_dir / "metrics.json").read_text())
@@ -51,6 +58,19 @@ def test_experiment_runs_end_to_end(name: str, root: Path):
     modes = ("oracle_stop",) if cfg.eval.stop == "oracle" else ("oracle_stop", "policy_stop")
     _check_nav_metrics(metrics, int(cfg.eval.episodes), modes)
     assert (run_dir / "artifacts.json").is_file() and (run_dir / "resolved_config.yaml").is_file()
+    # the paper's networks start from ImageNet: every learner with a ResNet trunk (value learners, BC, the
+    # RL rows' RGB ResNet; BC + RL through its BC policy) depends on the pretrain stage by default
+    from vlv.pipeline.cache import stage_info
+
+    arts = json.loads((run_dir / "artifacts.json").read_text())
+    pretrained = cfg.model.name not in ("none", "ppo") or (
+        cfg.model.name == "ppo" and cfg.model.rgb_encoder == "resnet" and cfg.model.sensors != "depth")
+    if pretrained:
+        learner = Path(arts["learner"])
+        deps = stage_info(learner)["deps"]
+        if cfg.model.get("init") == "bc":
+            deps = stage_info(Path(arts["learner"]).parent / deps["bc"])["deps"]
+        assert "pretrain" in deps, name
 
 
 def test_pretrained_trunk_run_end_to_end(root: Path):

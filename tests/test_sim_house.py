@@ -196,12 +196,18 @@ def test_floors_cover_rooms(houses: list[House]) -> None:
 # ---------------------------------------------------------------------------- splits and errors
 def test_split_seeds() -> None:
     seeds = {s: split_seeds(0, s) for s in SPLITS}
-    assert {s: len(v) for s, v in seeds.items()} == {"train": 15, "test": 5, "video": 85}
+    assert {s: len(v) for s, v in seeds.items()} == {"train": 15, "test": 5, "video": 85, "external": 30}
     assert all(len(set(v)) == len(v) for v in seeds.values())
     assert not (set(seeds["train"]) & set(seeds["test"])) and not (set(seeds["video"]) & set(seeds["train"]))
     assert not (set(seeds["video"]) & set(seeds["test"]))
     assert split_seeds(0, "train") == seeds["train"]
     assert not set(split_seeds(1, "train")) & set(seeds["train"])
+    # E_external (the detector's and the trunk's images) shares no house with any split an experiment
+    # navigates, films or evaluates in, at any world seed
+    for world in range(25):
+        ext = set(split_seeds(world, "external"))
+        for other in ("train", "test", "video"):
+            assert not ext & set(split_seeds(world, other)), (world, other)
     hs = make_split(0, "test", 2, progress=False)
     assert [h.seed for h in hs] == seeds["test"][:2] and hs[0] == generate_house(seeds["test"][0])
 

@@ -1,5 +1,5 @@
-# Our detector D (vlv.labels.detector): a semantic-segmentation net trained on E_train renders with the
-# simulator's true masks; per class score = mean of the top `score_topk` pixel probabilities, instances =
+# Our detector D (vlv.labels.detector): a semantic-segmentation net trained on renders of E_external (our
+# stand-in for COCO: houses no experiment navigates, films or evaluates in) with the simulator's true masks; per class score = mean of the top `score_topk` pixel probabilities, instances =
 # connected components of the confident arg-max map.
 name: ours
 arch: unet                # unet (small, ours, torchvision BasicBlocks) | lraspp (torchvision LR-ASPP MobileNetV3)
@@ -13,7 +13,8 @@ class_weight_cap: 5.0     # ... at most this many times the background's weight
 images: ${scale.detector.images}
 steps: ${scale.detector.steps}
 batch: ${scale.detector.batch}
-houses: ${scale.houses.train}
+split: external           # the houses it learns from (external: the COCO stand-in; train: E_train)
+houses: ${scale.houses.external}
 image_size: ${scale.image_size}
 look_at_prob: 0.7         # fraction of training views aimed at a target instance
 score_topk: 0.01          # fraction of pixels averaged for an image's class score

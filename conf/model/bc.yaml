@@ -1,6 +1,6 @@
 # Behaviour cloning (BCO(0)) on pseudo-labelled video segments that reach a detection. vlv.learn.bc
 name: bc
-arch: small               # CNN trunk per frame (small | paper), pooled, + class one-hot -> recurrent core
+arch: ${scale.net.arch}   # CNN trunk per frame (small | paper), pooled, + class one-hot -> recurrent core
 width: 16
 views: 1
 lr: 1.0e-3

@@ -1,6 +1,6 @@
 # TD(0) policy evaluation of V(I, c): action-agnostic, bootstraps on consecutive frames. vlv.learn.policy_eval
 name: td0
-arch: small               # small (CPU, narrow trunk) | paper (ResNet-18 minus layer4, conv 64, FC 512-256-15)
+arch: ${scale.net.arch}   # small (CPU, narrow trunk) | paper (ResNet-18 minus layer4, conv 64, FC 512-256-15)
 width: 16                 # trunk channels of the small arch (paper: 64, fixed)
 views: 1                  # 4: the 360-degree ablation (4 views through a shared trunk)
 fusion: early             # where 4 views join: early (before the head's conv) | late (before the FC)

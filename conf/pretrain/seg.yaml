@@ -1,7 +1,9 @@
-# Pretrain the learners' ResNet trunk on segmentation of E_train renders (vlv.labels.pretrain), our
-# stand-in for the paper's ImageNet weights; every learner on that trunk (dqn, td0, mc, strong, bc) starts
-# from it. The width follows the model (model.width; 64 for model.arch=paper).
+# Pretrain the learners' ResNet trunk on segmentation of E_external renders (vlv.labels.pretrain), our
+# stand-in for the paper's ImageNet weights; every learner on that trunk (dqn, td0, mc, strong, bc, the RL
+# rows' RGB ResNet) starts from it. Width and depth follow the model (64 wide for arch=paper).
 name: seg
+split: external           # the houses it learns from (never navigated, filmed or evaluated in)
+houses: ${scale.houses.external}
 images: ${scale.pretrain.images}
 steps: ${scale.pretrain.steps}
 batch: ${scale.pretrain.batch}

@@ -1,10 +1,12 @@
 # The paper's sizes (supplementary S3-S4), for a GPU.
 name: paper
 image_size: 224
-houses: {train: 15, test: 5, video: 85}
+houses: {train: 15, test: 5, video: 85, external: 30}
 interaction_frames: 40000
 tours_per_house: 300
 walkthrough: {videos: 85, seconds: 600, width: 320, height: 240, render_every: 3}
+# the learners' networks (Q-network, BC): paper = ResNet-18 minus layer4, conv 64, FC 512-256-15
+net: {arch: paper}
 inverse: {steps: 20000, batch: 64, trunk_layers: 4, width: 64}   # the full ResNet-18
 detector: {images: 20000, steps: 20000, batch: 16, eval_images: 1000}
 pretrain: {images: 20000, steps: 20000, batch: 32, eval_images: 1000}   # trunk pretraining (pretrain=seg)

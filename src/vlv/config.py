@@ -63,6 +63,8 @@ RULES: list[tuple[str, Callable[[Any], bool], str]] = [
     ("scale.houses.train", _positive_int, "a positive integer"),
     ("scale.houses.test", _positive_int, "a positive integer"),
     ("scale.houses.video", _positive_int, "a positive integer"),
+    ("scale.houses.external", _positive_int, "a positive integer"),
+    ("scale.net.arch", _one_of("small", "paper"), "'small' or 'paper'"),
     ("scale.interaction_frames", _positive_int, "a positive integer"),
     ("scale.tours_per_house", _positive_int, "a positive integer"),
     ("scale.walkthrough.videos", _positive_int, "a positive integer"),

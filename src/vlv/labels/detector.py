@@ -272,12 +272,13 @@ def train_detector(
     one_finish: float = 0.0,
     n_rooms: tuple[int, int] = (5, 12),
 ) -> Path:
-    """Render `n_images` views of the first `n_houses` E_train houses (biased to look at objects) with
-    their true masks and train our detector on them; returns the checkpoint path."""
+    """Render `n_images` views of the first `n_houses` houses of split `cfg.split` (E_external, the COCO
+    stand-in, by default; biased to look at objects) with their true masks and train our detector on them;
+    returns the checkpoint path."""
     from vlv.labels.detector_data import render_detector_set
 
     images, labels = render_detector_set(
-        world_seed, "train", n_houses, n_images, image_size,
+        world_seed, str(cfg.get("split", "external")), n_houses, n_images, image_size,
         seed=int(cfg.get("seed", 0)), look_at_prob=float(cfg.get("look_at_prob", 0.7)),
         renderer=str(cfg.get("renderer", "tiny")), one_finish=one_finish, n_rooms=n_rooms,
     )

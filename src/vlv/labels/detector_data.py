@@ -91,8 +91,8 @@ def render_detector_set(
     one_finish: float = 0.0,
     n_rooms: tuple[int, int] = (5, 12),
 ) -> tuple[np.ndarray, np.ndarray]:
-    """`render_views` over the first `n_houses` houses of `split` ("train" / "test") of `world_seed`
-    (`n_rooms` and `one_finish` as in `vlv.sim.generate.generate_house`)."""
+    """`render_views` over the first `n_houses` houses of `split` ("external", "train", "test") of
+    `world_seed` (`n_rooms` and `one_finish` as in `vlv.sim.generate.generate_house`)."""
     from vlv.sim.splits import make_split
 
     houses = make_split(world_seed, split, n_houses, tuple(n_rooms), one_finish=one_finish)

@@ -1,12 +1,12 @@
 """Trunk pretraining: our stand-in for the paper's ImageNet-pretrained ResNet-18.
 
-The paper initialises its Q-network (and BC) with ImageNet weights; none can be fetched here. Instead the
-`pretrain` stage trains the learners' own trunk (`ResNetTrunk(layers=3, width)`, the `small` or `paper`
-arch) on semantic segmentation of E_train renders with the simulator's true masks, the same kind of views
-our detector learns from (`vlv.labels.detector_data`), and saves the trunk's weights as `trunk.pt`, a state
-dict that `model.pretrained_path` (via `vlv.labels.trunk.load_trunk_weights`) loads. It uses no E_test or
-E_video image. `pretrain=seg` wires it into every learner built on that trunk (DQN, TD(0), MC, Strong
-Supervision, BC); `pretrain=none` (the default) keeps random initialisation.
+The paper initialises its Q-network, BC and the RL rows' RGB ResNet with ImageNet weights; none can be
+fetched here. Instead the `pretrain` stage trains the learners' own trunk (`ResNetTrunk(layers, width)`:
+3 stages for the Q-network and BC, the RL encoder's `rgb_layers` for RL) on semantic segmentation of
+E_external renders with the simulator's true masks, houses no experiment navigates, films or evaluates in
+(`vlv.sim.splits`), and saves the trunk's weights as `trunk.pt`, a state dict that `model.pretrained_path`
+(via `vlv.labels.trunk.load_trunk_weights`) loads. `pretrain=seg` (the default) wires it into every learner
+built on that trunk; `pretrain=none` keeps random initialisation.
 """
 
 from __future__ import annotations
@@ -24,8 +24,28 @@ TRUNK_LAYERS = 3  # the Q-network's trunk: ResNet-18 minus layer4
 
 
 def trunk_width(model: Mapping[str, Any]) -> int:
-    """The trunk width a learner config builds: 64 for `arch: paper`, else `model.width`."""
+    """The trunk width a learner config builds: 64 for `arch: paper`, else `model.width` (the RL encoder's
+    `rgb_arch` and `rgb_width` for `model=ppo`)."""
+    if model.get("name") == "ppo":
+        return 64 if model.get("rgb_arch") == "paper" else int(model["rgb_width"])
     return 64 if model.get("arch", "small") == "paper" else int(model.get("width", 16))
+
+
+def trunk_layers(model: Mapping[str, Any]) -> int:
+    """The ResNet stages a learner config builds: the RL encoder's `rgb_layers`, else TRUNK_LAYERS."""
+    return int(model["rgb_layers"]) if model.get("name") == "ppo" else TRUNK_LAYERS
+
+
+def takes_trunk(model: Mapping[str, Any]) -> bool:
+    """Whether a learner config has a ResNet trunk that starts from the pretrain stage: every value learner
+    and BC; an RL row only with an RGB ResNet encoder and no BC initialisation (BC + RL's trunk comes
+    through its BC policy)."""
+    if model.get("name") == "none":
+        return False
+    if model.get("name") == "ppo":
+        return (model.get("sensors") in ("rgb", "rgbd") and model.get("rgb_encoder") == "resnet"
+                and model.get("init") != "bc")
+    return True
 
 
 def pretrain_trunk(
@@ -39,26 +59,29 @@ def pretrain_trunk(
     logger: Any = None,
     one_finish: float = 0.0,
     n_rooms: tuple[int, int] = (5, 12),
+    layers: int = TRUNK_LAYERS,
 ) -> Path:
-    """Render `cfg.images` E_train views with true masks, train trunk + head on them, and write
-    `<out_dir>/trunk.pt` (the trunk's state dict, atomically) and `pretrain.json`; returns the trunk path."""
+    """Render `cfg.images` views of `cfg.split` (E_external) with true masks, train trunk (`layers` ResNet
+    stages) + head on them, and write `<out_dir>/trunk.pt` (the trunk's state dict, atomically) and
+    `pretrain.json`; returns the trunk path."""
     from vlv.labels.detector import fit_detector, load_detector
     from vlv.labels.detector_data import evaluate_detector, render_detector_set
 
     out_dir = Path(out_dir)
     images, labels = render_detector_set(
-        world_seed, "train", n_houses, int(cfg["images"]), image_size,
+        world_seed, str(cfg.get("split", "external")), n_houses, int(cfg["images"]), image_size,
         seed=int(cfg.get("seed", 0)), look_at_prob=float(cfg.get("look_at_prob", 0.7)),
         renderer=str(cfg.get("renderer", "tiny")), one_finish=one_finish, n_rooms=n_rooms,
     )
-    fit_cfg = {**cfg, "arch": "trunk", "width": int(width), "depth": TRUNK_LAYERS}
+    fit_cfg = {**cfg, "arch": "trunk", "width": int(width), "depth": int(layers)}
     ckpt = fit_detector(images, labels, fit_cfg, out_dir, trainer_cfg, logger)
     det = load_detector(ckpt)
     net = det.module.net
     tmp = out_dir / f".{TRUNK_NAME}.tmp"
     torch.save(net.trunk.state_dict(), tmp)
     os.replace(tmp, out_dir / TRUNK_NAME)
-    info = {"width": int(width), "layers": TRUNK_LAYERS, "images": int(len(images)), "houses": int(n_houses),
+    info = {"width": int(width), "layers": int(layers), "split": str(cfg.get("split", "external")),
+            "images": int(len(images)), "houses": int(n_houses),
             "steps": int(cfg.get("steps", 0)), "image_size": int(image_size)}
     n_eval = int(cfg.get("eval_images", 0))
     if n_eval:  # the head's masks on held-out E_test renders: a check that the trunk learned the classes

@@ -58,8 +58,13 @@ def _bc_sequences(data_dir: Path, labels_dir: Path | None, model: dict[str, Any]
             actions.append(z["action"].astype(np.int64))
             rewards.append(z["reward"].astype(np.float32))
         frames.append(np.asarray(store.frames(v.name)[:, 0]))
-    return BCSequences(frames, actions, rewards, horizon=int(model.get("bc_horizon", 20)),
+    seqs = BCSequences(frames, actions, rewards, horizon=int(model.get("bc_horizon", 20)),
                        with_stop=bool(model.get("with_stop", True)))
+    if len(seqs) == 0:
+        raise ValueError(f"behaviour cloning has no demonstration: no reward onset in the labels at "
+                         f"{labels_dir} (the detector fired on no frame above reward.fires_at; a barely "
+                         "trained detector, as at scale=tiny, may never reach it)")
+    return seqs
 
 
 def train_value_learner(cfg: Any, data_dir: str | Path, labels_dir: str | Path | None, out: str | Path,

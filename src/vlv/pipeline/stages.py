@@ -3,7 +3,7 @@
     interaction --> inverse --.
     walkthrough --> data -----+--> labels --> learner --> calibrate --> evaluate (run dir)
                     detector -'    pretrain -'           episodes -'
-(`pretrain` only with `pretrain=seg`: the learner's trunk starts from it.)
+(`pretrain` with `pretrain=seg`, the default: the learner's trunk starts from it.)
 The world and the data depend on `sim` and `scale`, not on `seed`, so every seed and every table row
 reuses one world and one data set. The inverse model and the detector take `seed` (their configs set
 `seed: ${seed}`), so each seed has its own, shared by every row of that seed; the labels, the learner
@@ -175,10 +175,11 @@ class Pipeline:
         return self.cached("inverse", deps, build)
 
     def _detector(self) -> Path:
-        """Ours: trained on E_train renders with true masks. coco_maskrcnn: COCO weights from a local file.
-        Either way the directory records its config (detector.json) and the E_test evaluation."""
+        """Ours: trained on E_external renders (the COCO stand-in) with true masks. coco_maskrcnn: COCO
+        weights from a local file. Either way the directory records its config (detector.json) and the
+        E_test evaluation."""
         dcfg = _c(self.cfg, "detector")
-        deps = {**self.world(), "detector": dcfg, "houses": _c(self.cfg, "scale.houses.train")}
+        deps = {**self.world(), "detector": dcfg}
 
         def build(out: Path) -> None:
             from vlv.labels.coco import load_detector_dir, save_detector_spec
@@ -211,20 +212,20 @@ class Pipeline:
         return self.cached("detector", deps, build)
 
     def _pretrain(self) -> Path:
-        """The learners' trunk pretrained on segmentation of E_train renders (`vlv.labels.pretrain`)."""
-        from vlv.labels.pretrain import pretrain_trunk, trunk_width
+        """The learners' trunk pretrained on segmentation of E_external renders (`vlv.labels.pretrain`)."""
+        from vlv.labels.pretrain import pretrain_trunk, trunk_layers, trunk_width
 
         if not self.pretrained():
             raise ValueError("stage 'pretrain' needs pretrain=seg (this run has pretrain=none)")
         pcfg = _c(self.cfg, "pretrain")
-        width = trunk_width(_c(self.cfg, "model") or {})
-        houses = _c(self.cfg, "scale.houses.train")
-        deps = {**self.world(), "pretrain": pcfg, "width": width, "houses": houses}
+        model = _c(self.cfg, "model") or {}
+        width, layers = trunk_width(model), trunk_layers(model)
+        deps = {**self.world(), "pretrain": pcfg, "width": width, "layers": layers}
 
         def build(out: Path) -> None:
-            pretrain_trunk(int(self.cfg.sim.world_seed), int(houses), int(self.cfg.scale.image_size),
+            pretrain_trunk(int(self.cfg.sim.world_seed), int(pcfg["houses"]), int(self.cfg.scale.image_size),
                            width, pcfg, out, self.trainer_cfg(), logger=self.loggers("pretrain"),
-                           **self.house_options())
+                           layers=layers, **self.house_options())
 
         return self.cached("pretrain", deps, build)
 
@@ -234,10 +235,11 @@ class Pipeline:
 
     def pretrained_cfg(self, deps: dict[str, Any]) -> DictConfig:
         """This run's config with `model.pretrained_path` set to the pretrain stage's trunk when
-        `pretrain` is not `none` (and the stage's key added to `deps`); otherwise the config itself."""
-        from vlv.labels.pretrain import TRUNK_NAME
+        `pretrain` is not `none` and the model has a trunk that takes it (`takes_trunk`; the stage's key
+        is added to `deps`); otherwise the config itself."""
+        from vlv.labels.pretrain import TRUNK_NAME, takes_trunk
 
-        if not self.pretrained():
+        if not self.pretrained() or not takes_trunk(_c(self.cfg, "model") or {}):
             return self.cfg
         if OmegaConf.select(self.cfg, "model.pretrained_path", default=None):
             raise ValueError("pretrain=seg and model.pretrained_path are both set; the trunk can start from "
@@ -308,17 +310,15 @@ class Pipeline:
             "houses": _c(self.cfg, "scale.houses"),
         }
         bc = None
-        if self.pretrained() and model.get("init") != "bc":
-            raise ValueError("pretrain=seg does not reach the RL encoders (model=ppo); use pretrain=none, "
-                             "or BC+RL, whose BC initialisation takes the pretrained trunk")
-        if model.get("init") == "bc":
+        cfg = self.pretrained_cfg(deps)  # an RGB ResNet encoder starts from the pretrained trunk
+        if model.get("init") == "bc":  # ... unless the BC policy, which took that trunk, initialises it
             bc = self.derived(model=model["bc"])
             deps["bc"] = bc.key("learner")
 
         def build(out: Path) -> None:
             from vlv.rl.ppo import train_ppo_stage
 
-            train_ppo_stage(self.cfg, out, self.loggers("learner"), bc.get("learner") if bc else None)
+            train_ppo_stage(cfg, out, self.loggers("learner"), bc.get("learner") if bc else None)
 
         return self.cached("learner", deps, build)
 

@@ -1,4 +1,10 @@
-"""House splits as in the paper: E_train (15 houses), E_test (5) and E_video (85), all from one world seed.
+"""House splits as in the paper: E_train (15 houses), E_test (5) and E_video (85), all from one world seed,
+and E_external (30), our stand-in for the images of COCO and ImageNet.
+
+The paper's detector is trained on COCO and its networks start from ImageNet: images of other places,
+never of the houses it navigates, films or is evaluated in. E_external plays that part. Our detector
+and the learners' pretrained trunk train on its renders, and no experiment navigates, films or evaluates
+in it.
 
 `split_seeds(world_seed, split)` derives each split's house seeds with numpy's SeedSequence from
 `(world_seed, split)`; the split's code sits in the two lowest bits of every seed, so the splits
@@ -17,8 +23,8 @@ from tqdm import tqdm
 from vlv.sim.generate import generate_house
 from vlv.sim.house import House
 
-SPLITS: dict[str, int] = {"train": 15, "test": 5, "video": 85}
-_CODES = {"train": 1, "test": 2, "video": 3}
+SPLITS: dict[str, int] = {"train": 15, "test": 5, "video": 85, "external": 30}
+_CODES = {"external": 0, "train": 1, "test": 2, "video": 3}
 
 
 def sim_key(sim: dict | None) -> dict | None:
