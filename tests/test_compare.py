@@ -30,7 +30,7 @@ def _episode(i: int, spl: float, success: float, cls: str, diff: str) -> dict:
 
 
 def _write_run(root: Path, name: str, experiment: str, seed: int, spls: list[float], ablation="none",
-               pretrain="none", overrides: tuple[str, ...] = (), **config):
+               pretrain="seg", overrides: tuple[str, ...] = (), **config):
     run = root / name
     (run / ".hydra").mkdir(parents=True)
     eps = [
@@ -46,6 +46,7 @@ def _write_run(root: Path, name: str, experiment: str, seed: int, spls: list[flo
                   "paper_frames": "40K (E_train)"},
         "stages": ["evaluate"],
         "pretrain": {"name": pretrain},
+        "model": {"name": "dqn"},
         **config,
     }
     (run / ".hydra" / "config.yaml").write_text(yaml.safe_dump(cfg))
@@ -125,32 +126,36 @@ def test_rl_frames_resolved_from_the_saved_config(tmp_path: Path):
         compare([sweep], tmp_path / "out2")
 
 
-def test_pretrained_runs_are_their_own_rows(tmp_path: Path):
-    """A `pretrain=seg` run of the same experiment, ablation and seed neither replaces nor pools with the
-    plain run: it gets rows of its own in Table 1 and Table S6."""
+def test_trunk_starts_other_than_the_default_are_their_own_rows(tmp_path: Path):
+    """Learners start from the pretrained trunk by default (the paper's ImageNet start). A random-init run
+    (`pretrain=none`, as every run made before that default) or one from a weights file, of the same
+    experiment, ablation and seed, neither replaces nor pools with the plain run: it gets rows of its own
+    in Table 1 and Table S6. A row without a trunk (Detection Seeker) is never split by the option."""
     sweep = tmp_path / "sweep"
-    _write_run(sweep, "0", "vlv_yt", 0, [0.5, 0.5])
-    _write_run(sweep, "1", "vlv_yt", 0, [0.9, 0.9], pretrain="seg")
-    _write_run(sweep, "2", "vlv_syn_ablation", 0, [0.2, 0.2], ablation="base")
-    _write_run(sweep, "3", "vlv_syn_ablation", 0, [0.3, 0.3], ablation="base", pretrain="seg")
-    _write_run(sweep, "4", "vlv_yt", 0, [0.7, 0.7])  # a trunk from a weights file is a row of its own too
+    _write_run(sweep, "0", "vlv_yt", 0, [0.5, 0.5], pretrain="none")
+    _write_run(sweep, "1", "vlv_yt", 0, [0.9, 0.9])
+    _write_run(sweep, "2", "vlv_syn_ablation", 0, [0.2, 0.2], ablation="base", pretrain="none")
+    _write_run(sweep, "3", "vlv_syn_ablation", 0, [0.3, 0.3], ablation="base")
+    _write_run(sweep, "4", "vlv_yt", 0, [0.7, 0.7], pretrain="none")  # a trunk from a weights file
+    _write_run(sweep, "5", "detection_seeker", 0, [0.4, 0.4], pretrain="none", model={"name": "none"})
     cfg_path = sweep / "4" / ".hydra" / "config.yaml"
     cfg = yaml.safe_load(cfg_path.read_text())
-    cfg["model"] = {"pretrained_path": "/weights/resnet18.pth"}
+    cfg["model"] = {"name": "dqn", "pretrained_path": "/weights/resnet18.pth"}
     cfg_path.write_text(yaml.safe_dump(cfg))
     paths = compare([sweep], tmp_path / "out")
     with paths["table_1__objectgoal_in_e_test"].open() as f:
         rows = {r["Method"]: r for r in csv.DictReader(f)}
-    assert rows["Ours (VLV), V_yt"]["OS-SPL"].startswith("0.500")
-    assert rows["VLV_YT [pretrain=seg]"]["OS-SPL"].startswith("0.900")
+    assert rows["Ours (VLV), V_yt"]["OS-SPL"].startswith("0.900")
+    assert rows["VLV_YT [pretrain=none]"]["OS-SPL"].startswith("0.500")
     assert rows["VLV_YT [pretrain=file]"]["OS-SPL"].startswith("0.700")
+    assert rows["Detection Seeker"]["OS-SPL"].startswith("0.400")
     assert not any("ablation" in m for m in rows)  # E_train ablation runs stay out of Table 1
     with paths["table_s6__ablations__e_train__oracle_stop"].open() as f:
         abl = {r["Ablation"]: r for r in csv.DictReader(f)}
     base = next(k for k in abl if k.startswith("Base") and "pretrain" not in k)
-    assert abl[base]["OS-SPL"].startswith("0.200")
-    assert abl[base + " [pretrain=seg]"]["OS-SPL"].startswith("0.300")
-    assert abl["+ true rewards [pretrain=seg]"]["OS-SPL"] == "missing"
+    assert abl[base]["OS-SPL"].startswith("0.300")
+    assert abl[base + " [pretrain=none]"]["OS-SPL"].startswith("0.200")
+    assert abl["+ true rewards [pretrain=none]"]["OS-SPL"] == "missing"
 
 
 def test_runs_with_other_options_are_their_own_rows(tmp_path: Path):

@@ -12,6 +12,8 @@ from typing import Any
 import yaml
 from omegaconf import DictConfig, OmegaConf
 
+from vlv.labels.pretrain import takes_trunk
+
 
 @dataclass
 class Run:
@@ -26,15 +28,16 @@ class Run:
     overrides: list[str] = field(default_factory=list)
     table: dict[str, Any] = field(default_factory=dict)
     active_frames: int = 0
-    pretrain: str = "none"  # the trunk's start: none (random), seg (`pretrain=seg`), file (a weights file)
+    pretrain: str = "seg"  # the trunk's start: seg (the default), none (random), file (a weights file)
     options: str = ""  # the run's result-changing overrides (`_set_options`), e.g. "model.tau=0.01"
     config: Any = None  # the saved config (OmegaConf, unresolved), to read option values from
 
     @property
     def variant(self) -> str:
-        """What sets this run apart from its experiment and ablation as written: the trunk's start and
-        the options; "" for a plain run. Runs pool only with runs of the same variant."""
-        parts = ([f"pretrain={self.pretrain}"] if self.pretrain != "none" else []) + (
+        """What sets this run apart from its experiment and ablation as written: a trunk start other than
+        the default pretrained one, and the options; "" for a plain run. Runs pool only with runs of the
+        same variant."""
+        parts = ([f"pretrain={self.pretrain}"] if self.pretrain != DEFAULT_TRUNK else []) + (
             [self.options] if self.options else [])
         return ", ".join(parts)
 
@@ -42,6 +45,10 @@ class Run:
     def kind(self) -> str:
         """'branching' runs report reach fractions; every other run reports navigation metrics."""
         return "branching" if "reach_near" in self.metrics else "nav"
+
+
+# conf/train.yaml: learners start from the pretrained trunk, as the paper's from ImageNet
+DEFAULT_TRUNK = "seg"
 
 
 def _read_yaml(path: Path) -> Any:
@@ -137,9 +144,11 @@ def load_run(metrics_path: Path) -> Run:
     overrides = _read_yaml(run_dir / ".hydra" / "overrides.yaml") or []
     config = _read_yaml(run_dir / ".hydra" / "config.yaml") or {}
     experiment = config.get("experiment_name") or _override_value(overrides, "experiment") or run_dir.name
-    pretrain = (config.get("pretrain") or {}).get("name") or "none"
+    pretrain = (config.get("pretrain") or {}).get("name") or "none"  # runs older than the option: random
     if pretrain == "none" and (config.get("model") or {}).get("pretrained_path"):
         pretrain = "file"  # a trunk from a weights file (model.pretrained_path)
+    if not takes_trunk(config.get("model") or {"name": "none"}):
+        pretrain = DEFAULT_TRUNK  # no trunk to start: the option changes nothing, so it splits no row
     ablation = (config.get("ablation") or {}).get("name") or _override_value(overrides, "ablation") or "none"
     seed = int(config.get("seed", _override_value(overrides, "seed") or 0))
     model = config.get("model") or {}
