@@ -21,6 +21,7 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 from vlv.pipeline.cache import cached_stage, stage_info
+from vlv.pipeline.inputs import content_keyed, folder_listing, trainer_key
 
 log = logging.getLogger("vlv.pipeline")
 
@@ -101,6 +102,16 @@ class Pipeline:
     def trainer_cfg(self) -> dict[str, Any]:
         return dict(_c(self.cfg, "trainer") or {})
 
+    def trained(self, deps: dict[str, Any]) -> dict[str, Any]:
+        """`deps` of a stage the Lightning trainer builds, with the trainer settings that change its
+        result (absent for a plain CPU run, whose keys predate them)."""
+        t = trainer_key(self.trainer_cfg())
+        return {**deps, "trainer": t} if t is not None else deps
+
+    def by_content(self, key: str) -> Any:
+        """The config subtree at `key` for a stage key: weights files named by sha256, not by path."""
+        return content_keyed(_c(self.cfg, key), self.cache_dir)
+
     def dataset_cfg(self, name: str) -> dict[str, Any]:
         """`conf/dataset/<name>.yaml` resolved for this run: its own `dataset`, or another source it
         needs (the interaction data, the walkthrough corpus) resolved against its `scale`."""
@@ -146,8 +157,9 @@ class Pipeline:
         kw: dict[str, Any] = {}
         if ds["name"] == "yt":
             video_dir = ds.get("video_dir")
-            if video_dir:  # the user's folder of videos: its absolute path names the input
-                deps["video_dir"] = str(Path(video_dir).resolve())
+            if video_dir:  # the user's folder: named by what it holds, so a moved folder is a hit
+                deps["dataset"] = {k: v for k, v in deps["dataset"].items() if k != "video_dir"}
+                deps["videos"] = folder_listing(video_dir, ds.get("extensions") or (), self.cache_dir)
             else:  # default input: our walkthrough corpus, the YouTube stand-in, named by its key
                 video_dir = str(self.get("walkthrough"))  # (not its path, so a moved cache stays valid)
                 deps["walkthrough"] = self.key("walkthrough")
@@ -163,7 +175,7 @@ class Pipeline:
         from vlv.labels.inverse import train_inverse
 
         icfg = _c(self.cfg, "inverse")
-        deps = {"interaction": self.key("interaction"), "inverse": icfg}
+        deps = self.trained({"interaction": self.key("interaction"), "inverse": self.by_content("inverse")})
         store = self.get("interaction")
 
         def build(out: Path) -> None:
@@ -175,7 +187,10 @@ class Pipeline:
         """Ours: trained on E_train renders with true masks. coco_maskrcnn: COCO weights from a local file.
         Either way the directory records its config (detector.json) and the E_test evaluation."""
         dcfg = _c(self.cfg, "detector")
-        deps = {**self.world(), "detector": dcfg, "houses": _c(self.cfg, "scale.houses.train")}
+        houses = _c(self.cfg, "scale.houses.train")
+        deps = {**self.world(), "detector": self.by_content("detector"), "houses": houses}
+        if dcfg["name"] == "ours":
+            deps = self.trained(deps)
 
         def build(out: Path) -> None:
             from vlv.labels.coco import load_detector_dir, save_detector_spec
@@ -216,7 +231,7 @@ class Pipeline:
         pcfg = _c(self.cfg, "pretrain")
         width = trunk_width(_c(self.cfg, "model") or {})
         houses = _c(self.cfg, "scale.houses.train")
-        deps = {**self.world(), "pretrain": pcfg, "width": width, "houses": houses}
+        deps = self.trained({**self.world(), "pretrain": pcfg, "width": width, "houses": houses})
 
         def build(out: Path) -> None:
             pretrain_trunk(int(self.cfg.sim.world_seed), int(houses), int(self.cfg.scale.image_size),
@@ -277,8 +292,8 @@ class Pipeline:
             raise ValueError("model=none has no learner stage; remove 'learner' from `stages`")
         if name == "ppo":
             return self._ppo(model)
-        deps: dict[str, Any] = {"model": learner_key_model(model), "seed": int(self.cfg.seed),
-                                "data": self.key("data")}
+        deps: dict[str, Any] = self.trained({"model": learner_key_model(self.by_content("model")),
+                                             "seed": int(self.cfg.seed), "data": self.key("data")})
         cfg = self.pretrained_cfg(deps)
         if name != "strong":
             deps["labels"] = self.key("labels")
@@ -299,7 +314,7 @@ class Pipeline:
     def _ppo(self, model: dict[str, Any]) -> Path:
         """End-to-end RL by direct interaction (optionally initialised from the BC learner: BC+RL)."""
         deps: dict[str, Any] = {
-            "model": model,
+            "model": self.by_content("model"),
             "seed": int(self.cfg.seed),
             **self.world(),
             "houses": _c(self.cfg, "scale.houses"),

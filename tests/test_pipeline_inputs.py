@@ -1,0 +1,111 @@
+"""Stage keys name a user's inputs by content: a video folder by its listing, weights files by sha256,
+and the trainer settings that change a trained artifact."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+import torch
+
+from tests.conftest import compose_cfg
+from vlv.pipeline.cache import stage_info
+from vlv.pipeline.inputs import cached_sha256, folder_listing, trainer_key, weights_key
+
+
+def test_weights_key_follows_the_bytes_not_the_path(tmp_path: Path):
+    a = tmp_path / "a.pt"
+    torch.save({"w": torch.zeros(3)}, a)
+    key = weights_key(a, tmp_path / "cache")
+    moved = tmp_path / "elsewhere" / "b.pt"
+    moved.parent.mkdir()
+    a.rename(moved)
+    assert weights_key(moved, tmp_path / "cache") == key                   # moved: the same key
+    torch.save({"w": torch.ones(3)}, moved)
+    assert weights_key(moved, tmp_path / "cache") != key                   # new weights: a new key
+    assert weights_key(None, tmp_path) is None
+
+
+def test_hash_is_remembered_by_stat_and_misses_on_a_rewrite(tmp_path: Path):
+    f = tmp_path / "v.mp4"
+    f.write_bytes(b"x" * 1000)
+    first = cached_sha256(f, tmp_path / "c")
+    [memo] = list((tmp_path / "c" / ".hashes").iterdir())
+    assert memo.read_text() == first
+    st = f.stat()
+    f.write_bytes(b"y" * 1000)                                  # same size, mtime put back: a new inode
+    os.utime(f, ns=(st.st_atime_ns, st.st_mtime_ns))
+    assert cached_sha256(f, tmp_path / "c") != first
+
+
+def test_folder_listing_names_content_and_relative_paths(tmp_path: Path):
+    (tmp_path / "v" / "sub").mkdir(parents=True)
+    (tmp_path / "v" / "a.mp4").write_bytes(b"aa")
+    (tmp_path / "v" / "sub" / "b.MKV").write_bytes(b"bbb")
+    (tmp_path / "v" / ".part.mp4").write_bytes(b"unfinished")
+    (tmp_path / "v" / "notes.txt").write_text("not a video")
+    (tmp_path / "v" / os.fsdecode(b"tour\xff.mp4")).write_bytes(b"c")
+    listing = folder_listing(tmp_path / "v", ["mp4", "mkv"], None)
+    assert [row[:2] for row in listing] == [["a.mp4", 2], ["sub/b.MKV", 3], ["tour\\xff.mp4", 1]]
+    (tmp_path / "v").rename(tmp_path / "w")
+    assert folder_listing(tmp_path / "w", ["mp4", "mkv"], None) == listing
+
+
+def test_trainer_key_records_what_changes_results():
+    cpu = {"accelerator": "cpu", "devices": "auto", "strategy": "auto", "precision": "32-true",
+           "log_every_n_steps": 10, "enable_progress_bar": True}
+    assert trainer_key(cpu) is None                                  # a plain CPU run: keys as before
+    assert trainer_key({**cpu, "log_every_n_steps": 1}) is None      # logging does not change weights
+    assert trainer_key({**cpu, "precision": 32}) is None             # an alias of the same setting
+    assert trainer_key({**cpu, "precision": "bf16-mixed"})["precision"] == "bf16-mixed"
+    assert trainer_key({**cpu, "devices": 2, "strategy": "ddp"})["strategy"] == "ddp"
+
+
+def test_model_and_detector_weights_are_keyed_by_sha256(tmp_path: Path):
+    from vlv.pipeline.stages import Pipeline
+
+    w = tmp_path / "trunk.pt"
+    torch.save({"conv1.weight": torch.zeros(1)}, w)
+    cfg = compose_cfg(["+experiment=vlv_yt", "scale=tiny", f"paths.root={tmp_path}", "logger=csv",
+                       f"model.pretrained_path={w}", "detector=coco_maskrcnn", f"detector.weights_path={w}"])
+    p = Pipeline(cfg, tmp_path / "run")
+    digest = f"sha256:{cached_sha256(w)}"
+    assert p.by_content("model")["pretrained_path"] == digest
+    assert p.by_content("detector")["weights_path"] == digest
+    w.unlink()
+    with pytest.raises(FileNotFoundError, match="pretrained_path=.*trunk.pt"):
+        p.by_content("model")
+
+
+def _write_videos(folder: Path, seeds: list[int]) -> None:
+    from vlv.data.videofile import write_pattern_video
+
+    for s in seeds:
+        write_pattern_video(folder / f"tour{s}.mp4", seconds=4, fps=10, size=(64, 48), seed=s)
+
+
+@pytest.mark.slow
+def test_adding_a_video_rebuilds_and_moving_the_folder_reuses(tmp_path: Path):
+    """data, labels and learner follow the folder's content: a new video rebuilds all three; the same
+    videos in a renamed folder reuse them (same keys, not rebuilt)."""
+    from vlv.pipeline.stages import Pipeline
+
+    def built(folder: Path) -> dict[str, dict]:
+        cfg = compose_cfg(["+experiment=vlv_yt", "scale=tiny", f"paths.root={tmp_path}", "logger=csv",
+                           f"paths.output_dir={tmp_path / 'run'}", f"dataset.video_dir={folder}",
+                           "model.num_workers=0"])
+        p = Pipeline(cfg, tmp_path / "run")
+        return {s: stage_info(p.get(s)) for s in ("data", "labels", "learner")}
+
+    videos = tmp_path / "videos"
+    _write_videos(videos, [0, 1])
+    first = built(videos)
+    _write_videos(videos, [2])
+    added = built(videos)
+    for stage in first:
+        assert added[stage]["key"] != first[stage]["key"], stage
+    videos.rename(tmp_path / "renamed")
+    moved = built(tmp_path / "renamed")
+    assert moved == added                                  # same keys and the same build records
+    assert len(list((tmp_path / ".cache" / "vlv" / "data_yt").glob("*/.complete.json"))) == 2
