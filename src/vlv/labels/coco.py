@@ -18,6 +18,7 @@ import torch
 from torch import nn
 from torchvision.models.detection import maskrcnn_resnet50_fpn
 
+from vlv.checkpoints import load_checkpoint
 from vlv.labels.detector import Detections, Instance, as_batch_tensor
 from vlv.sim.classes import NUM_CLASSES, class_index
 
@@ -63,7 +64,7 @@ def load_maskrcnn(weights_path: str | Path, min_size: int = 800, max_size: int =
         raise FileNotFoundError(f"COCO Mask R-CNN weights not found: {path} (set detector.weights_path)")
     model = maskrcnn_resnet50_fpn(weights=None, weights_backbone=None, num_classes=COCO_NUM_CLASSES,
                                   min_size=min_size, max_size=max_size)
-    state = torch.load(path, map_location="cpu", weights_only=True)
+    state = load_checkpoint(path, "COCO Mask R-CNN weights")
     if isinstance(state, dict) and isinstance(state.get("model"), dict):
         state = state["model"]
     if not isinstance(state, dict):

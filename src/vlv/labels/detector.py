@@ -254,7 +254,8 @@ def load_detector(path: str | Path, map_location: str | torch.device = "cpu", **
     if bad:
         raise ValueError(f"unknown detector overrides {sorted(bad)}")
     try:
-        module = DetectorModule.load_from_checkpoint(str(path), map_location=map_location, **overrides)
+        module = DetectorModule.load_from_checkpoint(str(path), map_location=map_location, weights_only=True,
+                                                    **overrides)
     except (KeyError, RuntimeError, TypeError, EOFError, OSError, pickle.UnpicklingError) as e:
         raise ValueError(f"{path} is not a compatible detector checkpoint: {e}") from e
     return Detector(module)

@@ -219,7 +219,8 @@ def load_inverse(path: str | Path, map_location: str | torch.device = "cpu") -> 
     if not path.is_file():
         raise FileNotFoundError(f"inverse model checkpoint not found: {path}")
     try:
-        model = InverseModel.load_from_checkpoint(str(path), map_location=map_location, pretrained_path=None)
+        model = InverseModel.load_from_checkpoint(str(path), map_location=map_location, weights_only=True,
+                                                  pretrained_path=None)
     except (KeyError, RuntimeError, TypeError, EOFError, OSError, pickle.UnpicklingError) as e:
         raise ValueError(f"{path} is not a compatible inverse model checkpoint: {e}") from e
     return model.eval()

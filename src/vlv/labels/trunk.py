@@ -13,6 +13,8 @@ import torch
 from torch import nn
 from torchvision.models.resnet import BasicBlock
 
+from vlv.checkpoints import load_checkpoint
+
 # ImageNet statistics: torchvision's ResNet weights expect inputs normalised with these.
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
@@ -90,9 +92,7 @@ def load_trunk_weights(trunk: ResNetTrunk, path: str | Path) -> None:
     shape that does not fit raises an error naming the path and the key.
     """
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"pretrained trunk weights not found: {path}")
-    state = torch.load(path, map_location="cpu", weights_only=True)
+    state = load_checkpoint(path, "pretrained trunk weights")
     if isinstance(state, dict) and "state_dict" in state and isinstance(state["state_dict"], dict):
         state = state["state_dict"]
     if not isinstance(state, dict):

@@ -25,6 +25,7 @@ from torch import nn
 from torch.nn import functional as F
 from torch.utils.data import Dataset
 
+from vlv.checkpoints import load_checkpoint
 from vlv.learn.datamodule import _chw
 from vlv.learn.nets import make_trunk, to_float
 from vlv.sim.classes import NUM_CLASSES, NUM_MOVE_ACTIONS, STOP
@@ -203,9 +204,7 @@ def load_bc_policy(
     path = Path(path)
     if path.is_dir():
         path = path / "bc.ckpt"
-    if not path.is_file():
-        raise FileNotFoundError(f"behaviour cloning checkpoint not found: {path}")
-    ckpt = torch.load(path, map_location="cpu", weights_only=False)
+    ckpt = load_checkpoint(path, "behaviour cloning checkpoint")
     if not isinstance(ckpt, dict) or ckpt.get("vlv_learner") != "bc":
         raise ValueError(f"{path} is not a behaviour cloning checkpoint")
     hp = dict(ckpt["hyper_parameters"])

@@ -21,9 +21,9 @@ from pathlib import Path
 from typing import Any
 
 import lightning.pytorch as pl
-import torch
 from lightning.pytorch.callbacks import Callback, ModelCheckpoint
 
+from vlv.checkpoints import load_checkpoint
 from vlv.learn.dqn import DQNLearner
 from vlv.learn.policy_eval import MCLearner, TD0Learner
 from vlv.learn.strong import StrongLearner, StrongVLVLearner
@@ -92,13 +92,14 @@ def fit_learner(
                          default_root_dir=str(out_dir), **targs)
     resume_from = str(last) if resume and last.is_file() else None
     if resume_from:  # fresh draws after the resume point rather than the first batches again
-        step = int(torch.load(last, map_location="cpu", weights_only=False).get("global_step", 0))
+        step = int(load_checkpoint(last, "learner checkpoint").get("global_step", 0))
         for loader in _loaders(train_dataloaders):
             loader.reseed(step)
     interrupt.install()
     try:
         with capped_threads():  # 2 shared cores and loader workers (vlv.threads)
-            trainer.fit(learner, train_dataloaders=train_dataloaders, ckpt_path=resume_from)
+            trainer.fit(learner, train_dataloaders=train_dataloaders, ckpt_path=resume_from,
+                        weights_only=True)
     finally:
         interrupt.restore()
     name = "bc.ckpt" if getattr(learner, "learner_name", "") == "bc" else "value.ckpt"

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from vlv.checkpoints import load_checkpoint
 from vlv.learn.base import ValueLearner
 from vlv.learn.datamodule import _chw
 
@@ -88,12 +89,7 @@ def load_value_function(path: str | Path, device: str | torch.device = "cpu") ->
     path = Path(path)
     if path.is_dir():
         path = path / "value.ckpt"
-    if not path.is_file():
-        raise FileNotFoundError(f"value function checkpoint not found: {path}")
-    try:
-        ckpt = torch.load(path, map_location="cpu", weights_only=False)
-    except Exception as e:  # not a torch file at all
-        raise ValueError(f"{path} is not a readable checkpoint: {e}") from e
+    ckpt = load_checkpoint(path, "value function checkpoint")
     name = ckpt.get("vlv_learner") if isinstance(ckpt, dict) else None
     if name not in LEARNERS:
         raise ValueError(f"{path} is not a value-learner checkpoint (vlv_learner={name!r}; "

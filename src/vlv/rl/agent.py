@@ -37,10 +37,33 @@ def resolve_model_path(path: str | Path) -> Path:
 
 
 def load_ppo(path: str | Path, device: str = "cpu") -> Any:
-    """The saved RecurrentPPO (no environment attached)."""
+    """The saved RecurrentPPO (no environment attached), only as `train_ppo_stage` wrote it.
+
+    sb3's zip unpickles its spaces and schedules with cloudpickle, so a file from elsewhere could run
+    code on load. It is read only when its sha256 is the one `train_ppo_stage` recorded in ppo.json
+    beside it at save time; any other zip (or one changed since) is refused before it is opened."""
     from sb3_contrib import RecurrentPPO
 
-    return RecurrentPPO.load(resolve_model_path(path), device=device)
+    path = resolve_model_path(path)
+    verify_model_file(path)
+    return RecurrentPPO.load(path, device=device)
+
+
+def verify_model_file(path: Path) -> None:
+    """Raise UnsafeCheckpointError unless ppo.json beside `path` records `path`'s sha256."""
+    from vlv.checkpoints import UnsafeCheckpointError
+    from vlv.pipeline.inputs import sha256_file
+
+    meta = path.parent / META_FILE
+    recorded = json.loads(meta.read_text()).get("sha256") if meta.is_file() else None
+    if not recorded:
+        raise UnsafeCheckpointError(
+            f"refusing to load PPO model {path}: no sha256 recorded for it in {meta} (only models saved by "
+            "vlv's learner stage load, since loading a zip from elsewhere could run code)")
+    actual = sha256_file(path)
+    if actual != recorded:
+        raise UnsafeCheckpointError(f"refusing to load PPO model {path}: its sha256 {actual[:16]}... is not "
+                                    f"the {recorded[:16]}... recorded at save time in {meta}")
 
 
 class PPOAgent:

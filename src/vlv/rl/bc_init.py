@@ -17,6 +17,8 @@ from typing import Any
 
 import torch
 
+from vlv.checkpoints import load_checkpoint
+
 BC_FILE = "bc.ckpt"
 
 
@@ -25,9 +27,7 @@ def load_bc_state(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str, 
     path = Path(path)
     if path.is_dir():
         path = path / BC_FILE
-    if not path.is_file():
-        raise FileNotFoundError(f"behaviour cloning checkpoint not found: {path}")
-    ckpt = torch.load(path, map_location="cpu", weights_only=False)
+    ckpt = load_checkpoint(path, "behaviour cloning checkpoint")
     if not isinstance(ckpt, dict) or ckpt.get("vlv_learner") != "bc" or "state_dict" not in ckpt:
         raise ValueError(f"{path} is not a behaviour cloning checkpoint (vlv_learner != 'bc')")
     return ckpt["state_dict"], dict(ckpt.get("hyper_parameters", {})), path

@@ -26,6 +26,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.logger import CSVOutputFormat, KVWriter, Logger
 from tqdm import tqdm
 
+from vlv.pipeline.inputs import sha256_file, write_atomic
 from vlv.rl.envs import make_vec_env, split_houses
 from vlv.rl.policy import policy_kwargs
 from vlv.threads import capped_threads
@@ -218,8 +219,9 @@ def train_ppo(
             },
             "bc_init": bc_info,
             "curve": curves.history,
+            "sha256": sha256_file(path),  # checked by vlv.rl.agent.load_ppo before it unpickles anything
         }
-        (out / META_FILE).write_text(json.dumps(meta, indent=1))
+        write_atomic(out / META_FILE, json.dumps(meta, indent=1))
     finally:
         venv.close()
     return path
