@@ -11,12 +11,20 @@ follow are exactly those of an Oracle Stop run. `stop="oracle"` or `"policy"` ru
 
 Episodes are independent: each is seeded from its own content and every worker builds its own
 World, so parallel and serial runs give identical results (sorted by episode index).
+Workers fail loudly: an agent that cannot be built in a worker (a bad checkpoint) raises
+`EvaluationWorkerError` with the factory and the cause at the first episode, and a worker that dies
+(killed, out of memory) breaks the pool at once with an error naming the episodes it may have held.
 """
 
 from __future__ import annotations
 
 import math
+import os
+import queue as queue_mod
+import traceback
 from collections.abc import Callable, Sequence
+from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -209,12 +217,28 @@ def run_episode(
 _WORKER: dict[str, Any] = {}
 
 
+class EvaluationWorkerError(RuntimeError):
+    """An evaluation worker could not build its agent, or died while it ran episodes."""
+
+
 def _init_worker(
     agent_factory: Callable[[], Any], world_factory: Callable[[int], Any], options: dict
 ) -> None:
     torch.set_num_threads(1)
     _WORKER.clear()
     _WORKER.update(agent=agent_factory(), world_factory=world_factory, worlds={}, options=options)
+
+
+def _init_pool_worker(
+    agent_factory: Callable[[], Any], world_factory: Callable[[int], Any], options: dict, started: Any
+) -> None:
+    """`_init_worker` in a pool process. A failure is kept and raised by the first episode, because
+    an initializer that raises only logs in the child and the pool reports a nameless broken pool."""
+    try:
+        _init_worker(agent_factory, world_factory, options)
+    except Exception as e:  # not swallowed: `_run_one` raises it, with its traceback, in the parent
+        _WORKER["init_error"] = (f"{agent_factory!r} failed: {type(e).__name__}: {e}", traceback.format_exc())
+    _WORKER["started"] = started
 
 
 def _world(house: int) -> Any:
@@ -228,6 +252,12 @@ def _world(house: int) -> Any:
 
 def _run_one(item: tuple[int, Any]) -> EpisodeResult:
     index, episode = item
+    if "init_error" in _WORKER:
+        cause, tb = _WORKER["init_error"]
+        raise EvaluationWorkerError(f"evaluation worker (pid {os.getpid()}) could not build its agent: "
+                                    f"{cause}\n--- worker traceback ---\n{tb}")
+    if _WORKER.get("started") is not None:
+        _WORKER["started"].put(index)
     return run_episode(
         _WORKER["agent"], _world(int(episode.house_seed)), episode, index, **_WORKER["options"]
     )
@@ -270,10 +300,44 @@ def run_episodes(
             _close_worlds()
             torch.set_num_threads(threads)
     else:
-        ctx = spawn_context()
-        with ctx.Pool(
-            workers, initializer=_init_worker, initargs=(agent_factory, world_factory, options)
-        ) as pool:
-            for r in tqdm(pool.imap_unordered(_run_one, items), total=len(items), desc=desc, unit="ep"):
-                results.append(r)
+        results = _run_in_pool(agent_factory, world_factory, options, items, workers, desc)
     return sorted(results, key=lambda r: r.index)
+
+
+def _run_in_pool(agent_factory: Callable[[], Any], world_factory: Callable[[int], Any], options: dict,
+                 items: list[tuple[int, Any]], workers: int, desc: str) -> list[EpisodeResult]:
+    """Every item in `workers` spawned processes; the first failure ends the run (see module doc)."""
+    ctx = spawn_context()
+    started = ctx.Queue()  # episode indices as workers begin them: what a dead worker may have held
+    pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_pool_worker,
+                               initargs=(agent_factory, world_factory, options, started))
+    results: list[EpisodeResult] = []
+    futures: list[Future] = []
+    ok = False
+    try:
+        futures = [pool.submit(_run_one, it) for it in items]
+        for f in tqdm(as_completed(futures), total=len(items), desc=desc, unit="ep"):
+            results.append(f.result())
+        ok = True
+    except BrokenProcessPool as e:
+        raise EvaluationWorkerError(_died(items, results, started, agent_factory)) from e
+    finally:
+        pool.shutdown(wait=ok, cancel_futures=True)
+    return results
+
+
+def _died(items: list[tuple[int, Any]], done: list[EpisodeResult], started: Any, factory: Any) -> str:
+    """What to say when a worker died: the episodes begun but not finished (one was the dead
+    worker's), how far the run got, and the agent it ran."""
+    begun: set[int] = set()
+    while True:
+        try:
+            begun.add(int(started.get(timeout=0.1)))
+        except (queue_mod.Empty, EOFError, OSError):
+            break
+    finished = {r.index for r in done}
+    by_index = dict(items)
+    held = [f"#{i} (house {by_index[i].house_seed}, {by_index[i].target})" for i in sorted(begun - finished)]
+    return (f"an evaluation worker died (killed, or crashed e.g. out of memory) after {len(done)} of "
+            f"{len(items)} episodes; episodes in progress then: {', '.join(held) or 'none recorded'}; "
+            f"agent: {factory!r}")
