@@ -313,16 +313,14 @@ def _run_in_pool(agent_factory: Callable[[], Any], world_factory: Callable[[int]
                                initargs=(agent_factory, world_factory, options, started))
     results: list[EpisodeResult] = []
     futures: list[Future] = []
-    ok = False
     try:
         futures = [pool.submit(_run_one, it) for it in items]
         for f in tqdm(as_completed(futures), total=len(items), desc=desc, unit="ep"):
             results.append(f.result())
-        ok = True
     except BrokenProcessPool as e:
         raise EvaluationWorkerError(_died(items, results, started, agent_factory)) from e
-    finally:
-        pool.shutdown(wait=ok, cancel_futures=True)
+    finally:  # after a failure: pending episodes dropped, running ones end (at once if the agent is broken)
+        pool.shutdown(wait=True, cancel_futures=True)
     return results
 
 
@@ -337,7 +335,8 @@ def _died(items: list[tuple[int, Any]], done: list[EpisodeResult], started: Any,
             break
     finished = {r.index for r in done}
     by_index = dict(items)
-    held = [f"#{i} (house {by_index[i].house_seed}, {by_index[i].target})" for i in sorted(begun - finished)]
+    held = [f"#{i} (house {by_index[i].house_seed}, {TARGET_CLASSES[class_of(by_index[i].target)]})"
+            for i in sorted(begun - finished)]
     return (f"an evaluation worker died (killed, or crashed e.g. out of memory) after {len(done)} of "
             f"{len(items)} episodes; episodes in progress then: {', '.join(held) or 'none recorded'}; "
             f"agent: {factory!r}")

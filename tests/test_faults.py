@@ -1,0 +1,198 @@
+"""Real faults and hostile files: a crafted checkpoint is refused without running its code, a failing or
+killed evaluation worker and a held cache lock each give a clear error in seconds, and an evaluation
+killed part way is rerun to the result of an uninterrupted run."""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from functools import partial
+from pathlib import Path
+
+import pytest
+import torch
+
+from vlv.checkpoints import UnsafeCheckpointError
+from vlv.evaluate import HouseWorlds, evaluate
+from vlv.evaluate.loop import EvaluationWorkerError
+from vlv.nav.factory import AgentFactory
+from vlv.pipeline.cache import CacheLockTimeout, read_holder, stage_lock
+from vlv.sim.agent import Pose
+from vlv.sim.classes import class_index
+from vlv.sim.episodes import make_episode
+from vlv.sim.fixtures import two_room_house
+from vlv.sim.world import World
+
+REPO = Path(__file__).resolve().parents[1]
+NAV = {"l1": 1, "l2": 1, "l3": 1}
+
+
+class _WritesMarker:
+    """Unpickling this calls `open(marker, "w")`: the file appears iff code from the checkpoint ran."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = marker
+
+    def __reduce__(self):
+        return (open, (str(self.marker), "w"))
+
+
+def _crafted(tmp_path: Path, name: str, **fields) -> tuple[Path, Path]:
+    marker = tmp_path / f"{name}.ran"
+    path = tmp_path / name
+    torch.save({"state_dict": {}, "hyper_parameters": _WritesMarker(marker), **fields}, path)
+    return path, marker
+
+
+@pytest.mark.timeout(60)
+def test_a_crafted_checkpoint_is_refused_by_every_loader(tmp_path: Path):
+    from vlv.labels.detector import load_detector
+    from vlv.labels.inverse import load_inverse
+    from vlv.labels.trunk import load_trunk_weights
+    from vlv.learn.bc import load_bc_policy
+    from vlv.learn.nets import make_trunk
+    from vlv.learn.value_fn import load_value_function
+    from vlv.rl.bc_init import load_bc_state
+
+    loaders = {
+        "value.ckpt": load_value_function,
+        "bc.ckpt": load_bc_policy,
+        "bc_init.ckpt": load_bc_state,
+        "trunk.pt": partial(load_trunk_weights, make_trunk("paper", 8)),
+    }
+    for name, load in loaders.items():
+        path, marker = _crafted(tmp_path, name, vlv_learner="bc" if "bc" in name else "dqn")
+        with pytest.raises(UnsafeCheckpointError, match=f"refusing to load .*{name}.*GLOBAL io.open"):
+            load(path)
+        assert not marker.exists(), name
+    for name, load in {"inverse.ckpt": load_inverse, "detector.ckpt": load_detector}.items():
+        path, marker = _crafted(tmp_path, name)
+        with pytest.raises(ValueError, match="io.open"):  # Lightning's loader, weights_only=True
+            load(path)
+        assert not marker.exists(), name
+
+
+@pytest.mark.timeout(60)
+def test_a_ppo_zip_without_our_recorded_sha256_is_not_opened(tmp_path: Path):
+    import zipfile
+
+    from vlv.rl.agent import load_ppo
+
+    model = tmp_path / "learner" / "ppo.zip"
+    model.parent.mkdir()
+    with zipfile.ZipFile(model, "w") as z:
+        z.writestr("data", "{}")
+    with pytest.raises(UnsafeCheckpointError, match="no sha256 recorded"):
+        load_ppo(model.parent)
+    (model.parent / "ppo.json").write_text(json.dumps({"sha256": "0" * 64}))  # tampered after save
+    with pytest.raises(UnsafeCheckpointError, match="is not the 000000"):
+        load_ppo(model)
+
+
+def _episodes(n: int) -> tuple[list, HouseWorlds]:
+    toilet, bed = class_index("toilet"), class_index("bed")
+    with World(two_room_house(), img_size=48) as w:
+        eps = [make_episode(0, 0, "test", Pose(1.0 + 0.2 * (i % 4), 1.0, 0.5 * i), c,
+                            w.grid.distance_to_class(1.0 + 0.2 * (i % 4), 1.0, c))
+               for i, c in enumerate([toilet, bed] * (n // 2))]
+    return eps, HouseWorlds(img_size=48, houses={0: two_room_house()})
+
+
+@pytest.mark.timeout(60)
+def test_a_bad_checkpoint_in_the_workers_raises_naming_it(tmp_path: Path):
+    path, marker = _crafted(tmp_path, "value.ckpt", vlv_learner="dqn")
+    eps, worlds = _episodes(4)
+    factory = AgentFactory(NAV, str(path), "true", None)
+    t0 = time.monotonic()
+    with pytest.raises(EvaluationWorkerError, match=r"could not build its agent: AgentFactory\(.*value.ckpt"):
+        evaluate(factory, eps, worlds, workers=2, out_dir=tmp_path / "eval", max_steps=20, bootstrap=10)
+    assert time.monotonic() - t0 < 60
+    assert not marker.exists()
+    assert not (tmp_path / "eval" / "metrics.json").exists()
+
+
+def _kill_first_worker(delay_s: float, killed: list[int], before: set[int]) -> None:
+    deadline = time.monotonic() + 50
+    while time.monotonic() < deadline:
+        children = [p for p in mp.active_children() if p.pid and p.pid not in before]
+        if children:
+            time.sleep(delay_s)
+            os.kill(children[0].pid, signal.SIGKILL)
+            killed.append(children[0].pid)
+            return
+        time.sleep(0.05)
+
+
+@pytest.mark.timeout(60)
+def test_a_killed_worker_raises_within_seconds(tmp_path: Path):
+    from vlv.nav.agents import HierarchicalAgent
+    from vlv.nav.oracle_values import OracleValueFunction, TrueDetector
+
+    eps, worlds = _episodes(40)
+    factory = partial(HierarchicalAgent, OracleValueFunction(), TrueDetector(), NAV, None)
+    killed: list[int] = []
+    before = {p.pid for p in mp.active_children()}
+    killer = threading.Thread(target=_kill_first_worker, args=(3.0, killed, before), daemon=True)
+    killer.start()
+    t0 = time.monotonic()
+    with pytest.raises(EvaluationWorkerError, match=r"an evaluation worker died .* of 40 episodes"):
+        evaluate(factory, eps, worlds, workers=2, out_dir=tmp_path / "eval", max_steps=60, bootstrap=10)
+    assert killed and time.monotonic() - t0 < 60
+
+
+_HOLD = """
+import os, sys, time
+from pathlib import Path
+from vlv.pipeline.cache import stage_lock
+with stage_lock(Path(sys.argv[1]), "learner/abc"):
+    print("held", flush=True)
+    if sys.argv[2] == "leave-child":   # a child inherits the locked descriptor, then the holder dies
+        if os.fork() == 0:
+            time.sleep(120)
+            os._exit(0)
+        os._exit(0)
+    time.sleep(120)
+"""
+
+
+def _holder(lock: Path, mode: str) -> subprocess.Popen:
+    env = {**os.environ, "PYTHONPATH": str(REPO / "src")}
+    proc = subprocess.Popen([sys.executable, "-c", _HOLD, str(lock), mode], env=env, stdout=subprocess.PIPE,
+                            text=True, start_new_session=True)
+    assert proc.stdout.readline().strip() == "held"
+    return proc
+
+
+@pytest.mark.timeout(60)
+def test_a_held_cache_lock_times_out_naming_its_holder(tmp_path: Path):
+    lock = tmp_path / "abc.lock"
+    proc = _holder(lock, "hold")
+    try:
+        t0 = time.monotonic()
+        expected = f"held by pid {proc.pid} on host .* \\(building learner/abc"
+        with pytest.raises(CacheLockTimeout, match=expected), stage_lock(lock, "learner/abc", timeout_s=2):
+            pass
+        assert time.monotonic() - t0 < 10
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+
+
+@pytest.mark.timeout(60)
+def test_a_lock_left_by_a_dead_holder_is_broken(tmp_path: Path):
+    lock = tmp_path / "abc.lock"
+    proc = _holder(lock, "leave-child")
+    proc.wait(timeout=10)
+    try:
+        assert read_holder(lock)["pid"] == proc.pid             # the record of a process that is gone
+        with stage_lock(lock, "learner/abc", timeout_s=30):
+            assert read_holder(lock)["pid"] == os.getpid()
+        assert read_holder(lock) is None
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)                      # the leftover child
