@@ -235,3 +235,17 @@ def test_paired_tool_matches_episodes_across_folders(tmp_path: Path):
         paired_rows([other, other], [tmp_path / "base"])
     with pytest.raises(FileNotFoundError, match="no metrics.json"):
         paired_rows([tmp_path], [tmp_path / "base"])
+
+
+def test_an_option_that_cannot_be_read_never_pools_two_runs(tmp_path: Path):
+    """Two runs whose `model.gamma` cannot be resolved at compare time (an environment variable that is
+    not set now) may differ: the one that set it on its command line stays a row of its own."""
+    sweep = tmp_path / "sweep"
+    _write_run(sweep, "0", "vlv_yt", 0, [0.5, 0.5], model={"gamma": "${oc.env:VLV_UNSET_GAMMA_A}"})
+    _write_run(sweep, "1", "vlv_yt", 1, [0.9, 0.9], model={"gamma": "${oc.env:VLV_UNSET_GAMMA_B}"},
+               overrides=("model.gamma=${oc.env:VLV_UNSET_GAMMA_B}",))
+    paths = compare([sweep], tmp_path / "out")
+    with paths["table_1__objectgoal_in_e_test"].open() as f:
+        rows = {r["Method"]: r for r in csv.DictReader(f)}
+    assert rows["Ours (VLV), V_yt"]["OS-SPL"].startswith("0.500")
+    assert rows["VLV_YT [model.gamma=${oc.env:VLV_UNSET_GAMMA_B}]"]["OS-SPL"].startswith("0.900")

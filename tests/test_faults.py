@@ -196,3 +196,81 @@ def test_a_lock_left_by_a_dead_holder_is_broken(tmp_path: Path):
         assert read_holder(lock) is None
     finally:
         os.killpg(proc.pid, signal.SIGKILL)                      # the leftover child
+
+
+# ----------------------------------------------------------------- a run killed while it evaluates
+def _train_cmd(root: Path, run: Path) -> tuple[list[str], dict[str, str]]:
+    env = {**os.environ, "VLV_ROOT": str(root), "WANDB_MODE": "offline", "PYTHONUNBUFFERED": "1",
+           "PYTHONPATH": str(REPO / "src")}
+    cmd = [sys.executable, "-m", "vlv.train", "+experiment=detection_seeker", "scale=tiny", "logger=csv",
+           "eval.workers=2", "scale.test_episodes=8", "eval.pictures=0", f"paths.root={root}",
+           f"paths.output_dir={run}"]
+    return cmd, env
+
+
+def _result(run: Path) -> dict:
+    m = json.loads((run / "metrics.json").read_text())
+    return {k: m[k] for k in ("summary", "by_difficulty", "by_class", "per_episode")}
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(600)
+def test_sigkill_during_evaluation_then_rerun_gives_the_uninterrupted_result(tmp_path: Path):
+    root = tmp_path / "root"
+    cmd, env = _train_cmd(root, tmp_path / "whole")
+    done = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=500)
+    assert done.returncode == 0, done.stderr[-3000:]
+    whole = _result(tmp_path / "whole")
+
+    run = tmp_path / "killed"
+    run.mkdir()
+    (run / "metrics.json").write_text(json.dumps({"summary": "a stale result of an earlier run"}))
+    cmd, env = _train_cmd(root, run)         # the same cache: detector and calibration are reused, so
+    proc = subprocess.Popen(cmd, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL,  # it goes straight
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)  # to evaluation
+    for line in proc.stderr:
+        if "evaluate (both stop)" in line:   # the episode bar: workers are running episodes
+            break
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=60)
+    assert proc.returncode == -signal.SIGKILL
+    assert not (run / "metrics.json").exists()           # neither the stale result nor a partial one
+
+    again = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=500)
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert json.dumps(_result(run), sort_keys=True) == json.dumps(whole, sort_keys=True)
+
+
+def test_a_run_that_evaluates_nothing_returns_no_stale_metrics(tmp_path: Path):
+    from tests.conftest import compose_cfg
+    from vlv.train import train
+
+    run = tmp_path / "run"
+    run.mkdir()
+    stale = {"summary": {"oracle_stop": {"spl": 0.99}}}
+    (run / "metrics.json").write_text(json.dumps(stale))
+    cfg = compose_cfg(["scale=tiny", "stages=[]", f"paths.root={tmp_path}", f"paths.output_dir={run}",
+                       "logger=csv"])
+    assert train(cfg) == {}
+    assert not (run / "metrics.json").exists()
+    assert json.loads((run / "metrics.previous.json").read_text()) == stale   # kept, but not as a result
+    assert (run / "resolved_config.yaml").is_file() and json.loads((run / "artifacts.json").read_text()) == {}
+
+
+def test_the_texture_cache_is_private_to_the_user(tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
+    from vlv.sim.scene import _texture_png, texture_cache_dir
+
+    monkeypatch.delenv("VLV_TEXTURE_CACHE", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    assert texture_cache_dir() == tmp_path / "cache" / "vlv" / "textures"
+    png = _texture_png("wood", (0.6, 0.4, 0.2, 1.0), 3)
+    assert png.parent == texture_cache_dir() and png.stat().st_size > 0
+    assert png.parent.stat().st_mode & 0o777 == 0o700
+    assert [p.name for p in png.parent.iterdir()] == [png.name]          # no temporary file left behind
+    if os.getuid() == 0:  # only root can make a folder that belongs to someone else
+        theirs = tmp_path / "theirs"
+        theirs.mkdir()
+        os.chown(theirs, 12345, 12345)
+        monkeypatch.setenv("VLV_TEXTURE_CACHE", str(theirs))
+        with pytest.raises(PermissionError, match="belongs to another user"):
+            _texture_png("wood", (0.6, 0.4, 0.2, 1.0), 4)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import traceback
 from pathlib import Path
 from typing import Any
@@ -16,6 +17,7 @@ import hydra
 from omegaconf import DictConfig, OmegaConf
 
 from vlv.config import validate
+from vlv.pipeline.inputs import write_atomic
 from vlv.threads import pinned_threads
 
 log = logging.getLogger("vlv.train")
@@ -39,17 +41,25 @@ def train(cfg: DictConfig, run_dir: Path | None = None) -> dict[str, Any]:
     validate(cfg)
     run_dir = Path(run_dir) if run_dir is not None else run_dir_of(cfg)
     run_dir.mkdir(parents=True, exist_ok=True)
-    (run_dir / "resolved_config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    metrics_path = run_dir / "metrics.json"
+    retire_metrics(metrics_path)
+    write_atomic(run_dir / "resolved_config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
     seed_everything(int(cfg.seed), workers=True)
     threads = cfg.get("torch_threads")
     pipeline = Pipeline(cfg, run_dir)
     with pinned_threads(None if threads is None else int(threads)):
         for stage in cfg.stages:
             pipeline.get(str(stage))
-    metrics_path = run_dir / "metrics.json"
     metrics = json.loads(metrics_path.read_text()) if metrics_path.exists() else {}
-    (run_dir / "artifacts.json").write_text(json.dumps(pipeline.artifact_paths(), indent=2))
+    write_atomic(run_dir / "artifacts.json", json.dumps(pipeline.artifact_paths(), indent=2))
     return metrics
+
+
+def retire_metrics(path: Path) -> None:
+    """Move an earlier run's metrics.json out of the way (to metrics.previous.json, which vlv.compare does
+    not read), so what this run returns and leaves is only ever what this run evaluated."""
+    if path.exists():
+        os.replace(path, path.with_name("metrics.previous.json"))
 
 
 def _in_sweep() -> bool:
@@ -70,7 +80,7 @@ def main(cfg: DictConfig) -> float | None:
         from vlv.sweep_report import FAILED
 
         run_dir = run_dir_of(cfg)
-        (run_dir / FAILED).write_text(traceback.format_exc())
+        write_atomic(run_dir / FAILED, traceback.format_exc())
         log.exception("job failed (recorded in %s); the sweep goes on", run_dir / FAILED)
         return None
     spl = metrics.get("summary", {}).get("oracle_stop", {}).get("spl")

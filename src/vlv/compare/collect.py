@@ -11,6 +11,11 @@ from typing import Any
 
 import yaml
 from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import InterpolationResolutionError, MissingMandatoryValue
+
+# What reading a value of a saved config can expectedly raise: an interpolation into something the saved
+# config lacks, or a value left `???`. Anything else is a bug and propagates.
+_UNREADABLE = (InterpolationResolutionError, MissingMandatoryValue)
 
 
 @dataclass
@@ -76,12 +81,23 @@ def _option_overrides(overrides: list[str]) -> dict[str, str]:
     return keep
 
 
+class _Unreadable:
+    """A value that could not be read. Equal only to itself, so a run whose option cannot be read is
+    never taken to repeat another run's value (which would pool two rows that may differ)."""
+
+    def __init__(self, key: str, error: Exception) -> None:
+        self.key, self.error = key, error
+
+    def __repr__(self) -> str:
+        return f"<{self.key}: {type(self.error).__name__}>"
+
+
 def _value(run: Run, key: str) -> Any:
     try:
         return OmegaConf.to_container(OmegaConf.create({"v": OmegaConf.select(
             run.config, key, default=None, throw_on_resolution_failure=True)}), resolve=True)["v"]
-    except Exception:
-        return None
+    except _UNREADABLE as e:
+        return _Unreadable(key, e)
 
 
 def _set_options(runs: list[Run]) -> None:
@@ -115,7 +131,7 @@ def _table(config: dict[str, Any], cfg: DictConfig) -> dict[str, Any]:
     for key, value in table.items():
         try:
             out[key] = OmegaConf.select(cfg, f"table.{key}", throw_on_resolution_failure=True)
-        except Exception:  # an interpolation into something the saved config lacks
+        except _UNREADABLE:  # kept as written: a label, not a value rows are told apart by
             out[key] = value
     return out
 
@@ -126,7 +142,7 @@ def _resolved(cfg: DictConfig, key: str, default: Any = None) -> Any:
     resolved is an error naming the key, never a silent 0."""
     try:
         return OmegaConf.select(cfg, key, default=default, throw_on_resolution_failure=True)
-    except Exception as e:
+    except _UNREADABLE as e:
         raise ValueError(f"cannot resolve {key} in the saved config: {e}") from e
 
 

@@ -14,6 +14,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from vlv.compare.tables import Agg  # noqa: E402
+from vlv.pipeline.inputs import write_atomic  # noqa: E402
 
 Table = tuple[list[str], list[list[str]]]
 STYLE = (
@@ -31,10 +32,11 @@ def markdown(title: str, table: Table) -> str:
 
 def write_csv(path: Path, table: Table) -> None:
     head, rows = table
-    with path.open("w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(head)
-        w.writerows(rows)
+    buf = io.StringIO(newline="")
+    w = csv.writer(buf)
+    w.writerow(head)
+    w.writerows(rows)
+    write_atomic(path, buf.getvalue())
 
 
 def _html_table(title: str, table: Table) -> str:
@@ -98,7 +100,7 @@ def write_report(out: Path, tables: dict[str, Table], aggs: list[Agg]) -> dict[s
         p = out / f"{slug}.csv"
         write_csv(p, table)
         paths[slug] = p
-    (out / "report.md").write_text("\n".join(md))
+    write_atomic(out / "report.md", "\n".join(md))
     paths["markdown"] = out / "report.md"
     figures = [spl_bars(aggs, "oracle_stop"), spl_bars(aggs, "policy_stop"), spl_vs_frames(aggs)]
     figs = "".join(f'<img src="data:image/png;base64,{_png(f)}"/>' for f in figures)
@@ -107,6 +109,6 @@ def write_report(out: Path, tables: dict[str, Table], aggs: list[Agg]) -> dict[s
         f"<style>{STYLE}</style></head><body><h1>vlv comparison</h1>"
         f"{''.join(parts)}<h2>Plots</h2>{figs}</body></html>"
     )
-    (out / "report.html").write_text(page)
+    write_atomic(out / "report.html", page)
     paths["html"] = out / "report.html"
     return paths

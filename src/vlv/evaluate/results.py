@@ -24,6 +24,7 @@ import numpy as np
 
 from vlv.evaluate.bootstrap import bootstrap_ci
 from vlv.evaluate.metrics import DIFFICULTIES
+from vlv.pipeline.inputs import write_atomic
 from vlv.sim.classes import TARGET_CLASSES
 
 MODES = ("oracle_stop", "policy_stop")
@@ -84,9 +85,7 @@ def write_metrics(metrics: Mapping[str, Any], out_dir: str | Path, name: str = "
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     path = out / name
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(metrics, indent=2))
-    tmp.replace(path)
+    write_atomic(path, json.dumps(metrics, indent=2))
     return path
 
 

@@ -19,6 +19,8 @@ from typing import Any
 
 import torch
 
+from vlv.pipeline.inputs import write_atomic
+
 TRUNK_NAME = "trunk.pt"
 TRUNK_LAYERS = 3  # the Q-network's trunk: ResNet-18 minus layer4
 
@@ -64,6 +66,6 @@ def pretrain_trunk(
     if n_eval:  # the head's masks on held-out E_test renders: a check that the trunk learned the classes
         info["eval_e_test"] = evaluate_detector(det, world_seed, n_eval, image_size=image_size,
                                                   one_finish=one_finish, n_rooms=n_rooms)
-    (out_dir / "pretrain.json").write_text(json.dumps(info, indent=2))
+    write_atomic(out_dir / "pretrain.json", json.dumps(info, indent=2))
     ckpt.unlink()  # the trunk is what the learners need; the head is not kept
     return out_dir / TRUNK_NAME

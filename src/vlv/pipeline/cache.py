@@ -29,6 +29,8 @@ from typing import Any
 from filelock import FileLock
 from filelock import Timeout as FileLockTimeout
 
+from vlv.pipeline.inputs import write_atomic
+
 MARKER = ".complete.json"
 
 
@@ -72,7 +74,7 @@ def cached_stage(
         seed_build(key)
         build(partial)
         info = {"stage": stage, "key": key, "deps": deps, "seconds": round(time.time() - t0, 2)}
-        (partial / MARKER).write_text(json.dumps(info, indent=2, sort_keys=True, default=str))
+        write_atomic(partial / MARKER, json.dumps(info, indent=2, sort_keys=True, default=str))
         if final.exists():  # an incomplete leftover under the final name: never reuse it
             shutil.rmtree(final)
         os.replace(partial, final)
@@ -160,8 +162,6 @@ def stage_lock(lock: Path, what: str, timeout_s: float | None = None) -> Iterato
 
 
 def _write_holder(lock: Path, what: str) -> None:
-    from vlv.pipeline.inputs import write_atomic
-
     record = {"pid": os.getpid(), "host": socket.gethostname(), "since": time.time(), "what": what}
     write_atomic(_holder_file(lock), json.dumps(record))
 

@@ -13,13 +13,11 @@ from __future__ import annotations
 
 import hashlib
 import os
-import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
 HASH_DIR = ".hashes"
-_CHUNK = 1 << 20
 _MEMO: dict[tuple[str, int, int, int, int], str] = {}
 
 
@@ -31,12 +29,10 @@ def _stat_id(path: Path) -> tuple[str, int, int, int, int]:
 
 
 def sha256_file(path: str | os.PathLike[str]) -> str:
-    """The sha256 of a file's bytes (hex), read in 1 MiB chunks."""
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        while chunk := f.read(_CHUNK):
-            h.update(chunk)
-    return h.hexdigest()
+    """The sha256 of a file's bytes (hex)."""
+    from vlv.data.fileio import file_sha256
+
+    return file_sha256(path)
 
 
 def cached_sha256(path: str | os.PathLike[str], cache_dir: str | os.PathLike[str] | None = None) -> str:
@@ -66,18 +62,14 @@ def cached_sha256(path: str | os.PathLike[str], cache_dir: str | os.PathLike[str
     return digest
 
 
-def write_atomic(path: Path, text: str) -> None:
-    """Write `text` to a temporary file beside `path`, then rename it into place (readers never see a
-    partial file; parallel writers of the same content cannot interleave)."""
+def write_atomic(path: str | os.PathLike[str], text: str) -> None:
+    """Write `text` to a unique temporary file beside `path`, then rename it into place: a reader never
+    sees a partial file, and parallel writers never share a temporary name."""
+    from vlv.data.fileio import atomic_write
+
+    path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    atomic_write(path, lambda f: f.write(text.encode()))
 
 
 def weights_key(path: str | os.PathLike[str] | None, cache_dir: str | os.PathLike[str] | None) -> str | None:

@@ -21,7 +21,7 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 from vlv.pipeline.cache import cached_stage, stage_info
-from vlv.pipeline.inputs import content_keyed, folder_listing, trainer_key
+from vlv.pipeline.inputs import content_keyed, folder_listing, trainer_key, write_atomic
 
 log = logging.getLogger("vlv.pipeline")
 
@@ -217,7 +217,7 @@ class Pipeline:
                 image_size=int(self.cfg.scale.image_size),
                 **self.house_options(),
             )
-            (out / "detector_eval.json").write_text(json.dumps(report, indent=2, default=float))
+            write_atomic(out / "detector_eval.json", json.dumps(report, indent=2, default=float))
             log.info("detector on E_test: %s", {k: v for k, v in report.items() if not isinstance(v, dict)})
 
         return self.cached("detector", deps, build)

@@ -44,8 +44,23 @@ class Frame(NamedTuple):
 
 
 def texture_cache_dir() -> Path:
-    """Where texture PNGs are cached: $VLV_TEXTURE_CACHE, else <tmp>/vlv_textures."""
-    return Path(os.environ.get("VLV_TEXTURE_CACHE", Path(tempfile.gettempdir()) / "vlv_textures"))
+    """Where texture PNGs are cached: $VLV_TEXTURE_CACHE, else the user's own cache folder
+    ($XDG_CACHE_HOME/vlv/textures or ~/.cache/vlv/textures), not a folder in /tmp that another user
+    could have created first and filled; without a home, <tmp>/vlv-textures-<uid>, private to the user."""
+    if os.environ.get("VLV_TEXTURE_CACHE"):
+        return Path(os.environ["VLV_TEXTURE_CACHE"])
+    base = os.environ.get("XDG_CACHE_HOME") or (Path.home() / ".cache" if "HOME" in os.environ else None)
+    if base:
+        return Path(base) / "vlv" / "textures"
+    return Path(tempfile.gettempdir()) / f"vlv-textures-{os.getuid()}"
+
+
+def _private_dir(path: Path) -> Path:
+    """`path` created with mode 0700; refuses one that someone else owns (their PNGs would be loaded)."""
+    path.mkdir(parents=True, exist_ok=True, mode=0o700)
+    if path.stat().st_uid != os.getuid():
+        raise PermissionError(f"texture cache {path} belongs to another user; set VLV_TEXTURE_CACHE")
+    return path
 
 
 def _texture_png(name: str, rgba: tuple[float, ...], seed: int, size: int = TEXTURE_SIZE) -> Path | None:
@@ -55,13 +70,15 @@ def _texture_png(name: str, rgba: tuple[float, ...], seed: int, size: int = TEXT
     except ImportError:
         return None
     key = hashlib.sha1(repr((name, tuple(round(float(v), 4) for v in rgba), seed, size)).encode()).hexdigest()
-    path = texture_cache_dir() / f"{name}_{key[:16]}.png"
+    path = _private_dir(texture_cache_dir()) / f"{name}_{key[:16]}.png"
     if not path.exists():
+        from vlv.data.fileio import atomic_write
+
         img = np.asarray(make_texture(name, rgba, seed, size), dtype=np.uint8)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp.png")
-        cv2.imwrite(str(tmp), cv2.cvtColor(img[..., :3], cv2.COLOR_RGB2BGR))
-        os.replace(tmp, path)
+        ok, png = cv2.imencode(".png", cv2.cvtColor(img[..., :3], cv2.COLOR_RGB2BGR))
+        if not ok:
+            raise RuntimeError(f"could not encode texture {name} as PNG")
+        atomic_write(path, lambda f: f.write(png.tobytes()))  # a unique mkstemp name, then rename
     return path
 
 
