@@ -274,3 +274,21 @@ def test_the_texture_cache_is_private_to_the_user(tmp_path: Path, monkeypatch: p
         monkeypatch.setenv("VLV_TEXTURE_CACHE", str(theirs))
         with pytest.raises(PermissionError, match="belongs to another user"):
             _texture_png("wood", (0.6, 0.4, 0.2, 1.0), 4)
+
+
+@pytest.mark.parametrize("model", ["dqn", "td0", "mc", "strong", "strong_vlv", "bc"])
+def test_every_learner_checkpoint_is_plain_data(tmp_path: Path, model: str):
+    """What a learner's checkpoint holds besides tensors (its hyper-parameters, as Lightning saves them)
+    loads with weights_only=True, so no checkpoint of ours needs unpickling beyond plain types."""
+    from omegaconf import OmegaConf
+
+    from tests.conftest import compose_cfg
+    from vlv.checkpoints import load_checkpoint
+    from vlv.learn.fit import build_learner
+
+    cfg = compose_cfg([f"model={model}", "scale=tiny"])
+    learner = build_learner(OmegaConf.to_container(cfg.model, resolve=True), image_size=32)
+    torch.save({"hyper_parameters": dict(learner.hparams), "state_dict": learner.state_dict(),
+                "vlv_learner": model}, tmp_path / "x.ckpt")
+    back = load_checkpoint(tmp_path / "x.ckpt")
+    assert back["hyper_parameters"] == dict(learner.hparams)

@@ -68,13 +68,13 @@ def test_resume_from_last_ckpt_continues_the_step_count(tmp_path):
     learner = Counting(image_size=8, width=4, target_sync=5)
     fit_learner(learner, make_loader(data, 8, 100), tmp_path, 6, QUIET, logger=False, ckpt_every=3)
     last = tmp_path / "checkpoints" / "last.ckpt"
-    assert last.is_file() and torch.load(last, weights_only=False)["global_step"] == 6
+    assert last.is_file() and torch.load(last, weights_only=True)["global_step"] == 6
     first_weights = {k: v.clone() for k, v in learner.state_dict().items()}
     resumed = Counting(image_size=8, width=4, target_sync=5)
     fit_learner(resumed, make_loader(data, 8, 100), tmp_path, 10, QUIET, logger=False, ckpt_every=3)
     assert resumed.global_step == 10
     assert Counting.calls == 6 + 4                    # the second run did only the 4 missing steps
-    assert torch.load(tmp_path / "value.ckpt", weights_only=False)["global_step"] == 10
+    assert torch.load(tmp_path / "value.ckpt", weights_only=True)["global_step"] == 10
     # the resumed run draws new batches instead of replaying the first ones
     a, b = make_loader(data, 8, 100, seed=0), make_loader(data, 8, 100, seed=0)
     assert torch.equal(next(iter(a))["t"], next(iter(b))["t"])
@@ -97,11 +97,11 @@ def test_snapshots_keep_the_weights_of_the_steps_asked_for(tmp_path):
     key = "net.head.3.weight"
     weights = {}
     for name, step in (("step_3.ckpt", 3), ("step_6.ckpt", 6)):
-        ckpt = torch.load(tmp_path / "snapshots" / name, weights_only=False)
+        ckpt = torch.load(tmp_path / "snapshots" / name, weights_only=True)
         assert ckpt["global_step"] == step
         weights[step] = ckpt["state_dict"][key]
         load_value_function(tmp_path / "snapshots" / name)          # loads like value.ckpt
-    final_w = torch.load(final, weights_only=False)["state_dict"][key]
+    final_w = torch.load(final, weights_only=True)["state_dict"][key]
     assert not torch.equal(weights[3], weights[6]) and not torch.equal(weights[6], final_w)
     with pytest.raises(ValueError, match="positive"):
         fit_learner(DQNLearner(image_size=8, width=4), make_loader(data, 8, 10), tmp_path / "x", 2, QUIET,

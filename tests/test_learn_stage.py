@@ -82,7 +82,7 @@ def test_stage_gives_dqn_returns_and_nstep_targets(store_and_labels, tmp_path, o
         "trainer": {"accelerator": "cpu", "enable_progress_bar": False, "log_every_n_steps": 1},
     })
     ckpt = train_value_learner(cfg, store, labels, tmp_path)
-    hp = torch.load(ckpt, weights_only=False)["hyper_parameters"]
+    hp = torch.load(ckpt, weights_only=True)["hyper_parameters"]
     assert hp["return_bound"] is options.get("return_bound", False)
     assert hp["n_step"] == options.get("n_step", 1)
 
