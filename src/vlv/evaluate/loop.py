@@ -313,26 +313,32 @@ def _run_in_pool(agent_factory: Callable[[], Any], world_factory: Callable[[int]
                                initargs=(agent_factory, world_factory, options, started))
     results: list[EpisodeResult] = []
     futures: list[Future] = []
+    begun: set[int] = set()
     try:
         futures = [pool.submit(_run_one, it) for it in items]
         for f in tqdm(as_completed(futures), total=len(items), desc=desc, unit="ep"):
             results.append(f.result())
+            _drain(started, begun, 0.0)  # read as we go: a full pipe would stall a worker's exit
     except BrokenProcessPool as e:
-        raise EvaluationWorkerError(_died(items, results, started, agent_factory)) from e
+        _drain(started, begun, 0.1)
+        raise EvaluationWorkerError(_died(items, results, begun, agent_factory)) from e
     finally:  # after a failure: pending episodes dropped, running ones end (at once if the agent is broken)
         pool.shutdown(wait=True, cancel_futures=True)
+        started.close()
     return results
 
 
-def _died(items: list[tuple[int, Any]], done: list[EpisodeResult], started: Any, factory: Any) -> str:
-    """What to say when a worker died: the episodes begun but not finished (one was the dead
-    worker's), how far the run got, and the agent it ran."""
-    begun: set[int] = set()
+def _drain(q: Any, into: set[int], timeout: float) -> None:
     while True:
         try:
-            begun.add(int(started.get(timeout=0.1)))
-        except (queue_mod.Empty, EOFError, OSError):
-            break
+            into.add(int(q.get(timeout=timeout) if timeout else q.get_nowait()))
+        except (queue_mod.Empty, EOFError, OSError):  # nothing more, or a writer died mid-message
+            return
+
+
+def _died(items: list[tuple[int, Any]], done: list[EpisodeResult], begun: set[int], factory: Any) -> str:
+    """What to say when a worker died: the episodes begun but not finished (one was the dead
+    worker's), how far the run got, and the agent it ran."""
     finished = {r.index for r in done}
     by_index = dict(items)
     held = [f"#{i} (house {by_index[i].house_seed}, {TARGET_CLASSES[class_of(by_index[i].target)]})"

@@ -94,7 +94,9 @@ def content_keyed(obj: Any, cache_dir: str | os.PathLike[str] | None) -> Any:
 
 
 def _weights_field(name: str, path: str | os.PathLike[str], cache_dir: str | os.PathLike[str] | None) -> Any:
-    if path and not Path(path).is_file():
+    if not path:
+        return path  # "" means none, as null does; kept as written so such keys do not change
+    if not Path(path).is_file():
         raise FileNotFoundError(f"{name}={path}: no such weights file")
     return weights_key(path, cache_dir)
 
