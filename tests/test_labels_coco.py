@@ -72,3 +72,20 @@ def test_missing_or_wrong_weights_fail_clearly(tmp_path: Path) -> None:
         build_detector({"name": "coco_maskrcnn", "weights_path": None})
     with pytest.raises(ValueError, match="unknown detector"):
         build_detector({"name": "yolo"})
+
+
+def test_a_detector_directory_keeps_its_weights_after_the_users_file_moves(coco_weights: Path,
+                                                                          tmp_path: Path) -> None:
+    """The detector stage is keyed by the weights' sha256, so it is reused after the user's file moves:
+    the directory then loads its own link or copy of those weights."""
+    from vlv.labels.coco import load_detector_dir, save_detector_spec
+
+    user = tmp_path / "mine.pt"
+    user.write_bytes(coco_weights.read_bytes())
+    cfg = {**OmegaConf.to_container(OmegaConf.load(CONF / "coco_maskrcnn.yaml")), "weights_path": str(user),
+           "min_size": 64, "max_size": 64, "score_threshold": 0.0}
+    save_detector_spec(cfg, tmp_path / "stage")
+    rgb = np.random.default_rng(1).integers(0, 255, (2, 48, 48, 3), dtype=np.uint8)
+    before = load_detector_dir(tmp_path / "stage").scores(rgb)
+    user.rename(tmp_path / "moved.pt")
+    np.testing.assert_allclose(load_detector_dir(tmp_path / "stage").scores(rgb), before)

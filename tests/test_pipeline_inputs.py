@@ -109,3 +109,35 @@ def test_adding_a_video_rebuilds_and_moving_the_folder_reuses(tmp_path: Path):
     moved = built(tmp_path / "renamed")
     assert moved == added                                  # same keys and the same build records
     assert len(list((tmp_path / ".cache" / "vlv" / "data_yt").glob("*/.complete.json"))) == 2
+
+
+def test_a_ppo_policy_loads_after_its_start_weights_moved(tmp_path: Path):
+    """A PPO learner keyed by its trunk's start weights (by sha256) is reused after that file moved; its
+    zip holds the trained weights and loads without the start file."""
+    from vlv.learn.nets import make_trunk
+    from vlv.rl.agent import load_ppo
+    from vlv.rl.ppo import train_ppo
+    from vlv.sim.agent import Pose
+    from vlv.sim.classes import class_index
+    from vlv.sim.episodes import make_episode
+    from vlv.sim.fixtures import two_room_house
+    from vlv.sim.world import World
+
+    start = tmp_path / "trunk.pt"
+    torch.save(make_trunk("small", 8).state_dict(), start)
+    house = two_room_house()
+    with World(house, 24) as w:
+        ep = make_episode(0, 0, "train", Pose(3.4, 3.0, 0.0), class_index("bed"),
+                          w.grid.distance_to_class(3.4, 3.0, class_index("bed")))
+    policy = {"sensors": "rgbd", "rgb_encoder": "resnet", "rgb_arch": "small", "rgb_width": 8,
+              "rgb_layers": 2, "cnn_dim": 16, "features_dim": 16, "lstm_hidden": 16,
+              "pretrained_path": str(start), "n_steps": 16, "n_minibatches": 2, "n_epochs": 1,
+              "lr": 1e-3, "gamma": 0.99, "gae_lambda": 0.95, "clip_range": 0.2, "ent_coef": 0.01,
+              "vf_coef": 0.5, "max_grad_norm": 0.5, "device": "cpu"}
+    env = {"houses": [house], "episodes": [ep], "img_size": 24, "max_steps": 6, "reward": "sparse",
+           "allow_stop": True}
+    path = train_ppo(policy, env, tmp_path / "ppo", frames=16, progress=False)
+    weights = {k: v.clone() for k, v in load_ppo(path).policy.state_dict().items()}
+    start.rename(tmp_path / "moved.pt")
+    again = load_ppo(path).policy.state_dict()
+    assert all(torch.equal(again[k], weights[k]) for k in weights)

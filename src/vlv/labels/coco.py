@@ -139,16 +139,34 @@ def build_detector(cfg: Mapping[str, Any], checkpoint: str | Path | None = None)
 
 
 DETECTOR_JSON = "detector.json"
+COCO_WEIGHTS = "coco_weights.pth"
 
 
 def save_detector_spec(cfg: Mapping[str, Any], out_dir: str | Path) -> Path:
-    """Record which detector a stage directory holds (its config), so `load_detector_dir` rebuilds it."""
-    import json
+    """Record which detector a stage directory holds (its config), so `load_detector_dir` rebuilds it.
 
-    path = Path(out_dir) / DETECTOR_JSON
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(dict(cfg), indent=2, sort_keys=True, default=str))
-    tmp.replace(path)
+    COCO weights are linked (or copied) into the directory and named relative to it: the stage is keyed
+    by the weights' sha256, so it is reused after the user's file moves or changes, and it must then
+    still load the very weights it was keyed by."""
+    import json
+    import os
+    import shutil
+
+    from vlv.pipeline.inputs import write_atomic
+
+    cfg = dict(cfg)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if cfg.get("name") == "coco_maskrcnn" and cfg.get("weights_path"):
+        own = out_dir / COCO_WEIGHTS
+        own.unlink(missing_ok=True)  # a resumed build links again
+        try:
+            os.link(cfg["weights_path"], own)
+        except OSError:  # another filesystem, or links not allowed
+            shutil.copyfile(cfg["weights_path"], own)
+        cfg["weights_path"] = COCO_WEIGHTS
+    path = out_dir / DETECTOR_JSON
+    write_atomic(path, json.dumps(cfg, indent=2, sort_keys=True, default=str))
     return path
 
 
@@ -166,5 +184,7 @@ def load_detector_dir(path: str | Path) -> Any:
     if not spec.is_file():
         raise FileNotFoundError(f"{path} is not a detector directory: {DETECTOR_JSON} is missing")
     cfg = json.loads(spec.read_text())
+    if cfg.get("weights_path"):  # relative: the copy inside the directory (absolute in older ones)
+        cfg["weights_path"] = str(path / cfg["weights_path"])
     ckpts = sorted(path.glob("*.ckpt"))
     return build_detector(cfg, ckpts[0] if ckpts else None)

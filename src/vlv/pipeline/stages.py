@@ -27,6 +27,9 @@ log = logging.getLogger("vlv.pipeline")
 
 # Bump when an artifact's format changes, so old caches are not reused.
 PIPELINE_VERSION = 1
+# PPO artifacts since their sha256 is recorded (vlv.rl.agent.load_ppo refuses older ones): in the key, so
+# an older cached policy is rebuilt once rather than refused.
+PPO_FORMAT = 2
 CONF_DIR = Path(__file__).resolve().parents[3] / "conf"
 
 
@@ -315,6 +318,7 @@ class Pipeline:
         """End-to-end RL by direct interaction (optionally initialised from the BC learner: BC+RL)."""
         deps: dict[str, Any] = {
             "model": self.by_content("model"),
+            "format": PPO_FORMAT,
             "seed": int(self.cfg.seed),
             **self.world(),
             "houses": _c(self.cfg, "scale.houses"),

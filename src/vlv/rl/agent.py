@@ -46,7 +46,21 @@ def load_ppo(path: str | Path, device: str = "cpu") -> Any:
 
     path = resolve_model_path(path)
     verify_model_file(path)
-    return RecurrentPPO.load(path, device=device)
+    return RecurrentPPO.load(path, device=device, custom_objects=_without_start_weights(path))
+
+
+def _without_start_weights(path: Path) -> dict[str, Any] | None:
+    """`custom_objects` that drop the RGB trunk's start weights (`model.pretrained_path`) from the saved
+    policy settings: the zip holds the trained weights, and the stage is keyed by the start file's
+    content, so it is reused after that file moved and must not need it."""
+    from vlv.rl.policy import policy_kwargs
+
+    model = json.loads((path.parent / META_FILE).read_text()).get("model") or {}
+    if not model.get("pretrained_path"):
+        return None
+    kwargs = policy_kwargs(model)
+    kwargs["features_extractor_kwargs"]["pretrained_path"] = None
+    return {"policy_kwargs": kwargs}
 
 
 def verify_model_file(path: Path) -> None:
