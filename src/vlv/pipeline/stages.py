@@ -162,7 +162,10 @@ class Pipeline:
             video_dir = ds.get("video_dir")
             if video_dir:  # the user's folder: named by what it holds, so a moved folder is a hit
                 deps["dataset"] = {k: v for k, v in deps["dataset"].items() if k != "video_dir"}
-                deps["videos"] = folder_listing(video_dir, ds.get("extensions") or (), self.cache_dir)
+                from vlv.data.ingest import VIDEO_EXTENSIONS
+
+                exts = ds.get("extensions") or VIDEO_EXTENSIONS  # what ingestion reads when unset
+                deps["videos"] = folder_listing(video_dir, exts, self.cache_dir)
             else:  # default input: our walkthrough corpus, the YouTube stand-in, named by its key
                 video_dir = str(self.get("walkthrough"))  # (not its path, so a moved cache stays valid)
                 deps["walkthrough"] = self.key("walkthrough")
