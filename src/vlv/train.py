@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 import logging
-import os
 import traceback
 from pathlib import Path
 from typing import Any
@@ -36,6 +35,7 @@ def train(cfg: DictConfig, run_dir: Path | None = None) -> dict[str, Any]:
     """Run the stages listed in `cfg.stages` (and what they depend on); return the run's metrics."""
     from lightning.pytorch import seed_everything
 
+    from vlv.evaluate.results import retire_metrics
     from vlv.pipeline.stages import Pipeline
 
     validate(cfg)
@@ -53,13 +53,6 @@ def train(cfg: DictConfig, run_dir: Path | None = None) -> dict[str, Any]:
     metrics = json.loads(metrics_path.read_text()) if metrics_path.exists() else {}
     write_atomic(run_dir / "artifacts.json", json.dumps(pipeline.artifact_paths(), indent=2))
     return metrics
-
-
-def retire_metrics(path: Path) -> None:
-    """Move an earlier run's metrics.json out of the way (to metrics.previous.json, which vlv.compare does
-    not read), so what this run returns and leaves is only ever what this run evaluated."""
-    if path.exists():
-        os.replace(path, path.with_name("metrics.previous.json"))
 
 
 def _in_sweep() -> bool:

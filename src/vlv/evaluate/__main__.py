@@ -77,6 +77,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         print(__doc__)
         return {}
     from vlv.config import validate
+    from vlv.evaluate.results import retire_metrics
     from vlv.evaluate.stage import STOP_FILE, agent_factory, evaluate_with, house_worlds, split_episodes
     from vlv.nav.stopping import DEFAULT_D, load_thresholds
     from vlv.sim.episodes import load_episodes
@@ -115,6 +116,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "value_fn": getattr(factory, "value_fn", None),
         "detector": factory.detector,
     }
+    retire_metrics(out / "metrics.json")  # a killed re-evaluation must not leave an older result in place
     metrics = evaluate_with(cfg, factory, episodes, worlds, out, stop, meta)
     s = metrics["summary"]
     print(

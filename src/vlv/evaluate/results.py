@@ -16,6 +16,7 @@ has null values.
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -87,6 +88,14 @@ def write_metrics(metrics: Mapping[str, Any], out_dir: str | Path, name: str = "
     path = out / name
     write_atomic(path, json.dumps(metrics, indent=2))
     return path
+
+
+def retire_metrics(path: str | Path) -> None:
+    """Move an earlier run's metrics.json out of the way (to metrics.previous.json, which vlv.compare does
+    not read), so that what a run returns and leaves is only ever what it evaluated itself."""
+    path = Path(path)
+    if path.exists():
+        os.replace(path, path.with_name("metrics.previous.json"))
 
 
 def read_metrics(path: str | Path) -> dict[str, Any]:
