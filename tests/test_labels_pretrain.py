@@ -54,7 +54,7 @@ def _pipeline(tiny_cfg, tmp_path: Path, *overrides: str) -> Pipeline:
 
 
 def test_pretrain_none_leaves_the_learner_config_alone(tiny_cfg, tmp_path: Path):
-    p = _pipeline(tiny_cfg, tmp_path)
+    p = _pipeline(tiny_cfg, tmp_path, "pretrain=none")
     deps: dict = {}
     assert p.pretrained_cfg(deps) is p.cfg and deps == {}
     with pytest.raises(ValueError, match="needs pretrain=seg"):
@@ -78,11 +78,23 @@ def test_pretrain_seg_points_the_learner_at_the_stage_trunk(tiny_cfg, tmp_path: 
     assert d2["pretrain"] != deps["pretrain"]
 
 
-def test_pretrain_with_a_weights_file_or_rl_is_refused(tiny_cfg, tmp_path: Path):
+def test_pretrain_and_a_weights_file_are_refused_and_rl_takes_it_with_a_resnet(tiny_cfg, tmp_path: Path):
+    """A weights file and the pretrain stage cannot both start a trunk. The RL rows' RGB ResNet starts from
+    a trunk pretrained at its own depth (all 4 stages); a depth-only row has no trunk to start."""
     p = _pipeline(tiny_cfg, tmp_path, "pretrain=seg", "model.pretrained_path=/x/resnet18.pth")
     with pytest.raises(ValueError, match="both set"):
         p.pretrained_cfg({})
-    cfg = tiny_cfg("+experiment=rl_depth_3cnn_dense", "pretrain=seg")
-    OmegaConf.resolve(cfg)
-    with pytest.raises(ValueError, match="RL encoders"):
-        Pipeline(cfg, tmp_path / "rl").get("learner")
+    depth = tiny_cfg("+experiment=rl_depth_3cnn_dense", "pretrain=seg")
+    OmegaConf.resolve(depth)
+    q = Pipeline(depth, tmp_path / "rl")
+    deps: dict = {}
+    assert q.pretrained_cfg(deps) is q.cfg and deps == {}
+    rgb = tiny_cfg("+experiment=rl_rgb_resnet_dense", "pretrain=seg", "scale.pretrain.images=8",
+                   "scale.pretrain.steps=2", "scale.pretrain.eval_images=0",
+                   "trainer.enable_progress_bar=false")
+    OmegaConf.resolve(rgb)
+    r = Pipeline(rgb, tmp_path / "rl2")
+    cfg = r.pretrained_cfg(deps)
+    assert deps["pretrain"] == r.key("pretrain")
+    state = torch.load(cfg.model.pretrained_path, map_location="cpu", weights_only=True)
+    assert any(k.startswith("layer4.") for k in state)   # rgb_layers: 4, the whole conv part

@@ -13,11 +13,11 @@ import yaml
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import InterpolationResolutionError, MissingMandatoryValue
 
+from vlv.labels.pretrain import takes_trunk
+
 # What reading a value of a saved config can expectedly raise: an interpolation into something the saved
 # config lacks, or a value left `???`. Anything else is a bug and propagates.
 _UNREADABLE = (InterpolationResolutionError, MissingMandatoryValue)
-
-from vlv.labels.pretrain import takes_trunk
 
 
 @dataclass
