@@ -79,22 +79,22 @@ def test_clear_errors(tmp_path):
 def test_crash_mid_write_leaves_no_complete_looking_video(tmp_path, monkeypatch):
     st = FrameStore.create(tmp_path, source="syn", image_size=8, views=1)
     st.write_video("good", _frames(4, seed=1), content_hash="g")
-    real_save = np.save
+    real_copy = store_mod.shutil.copyfileobj
 
-    def crashing_save(f, arr, *a, **k):  # write half the bytes, then die like a killed process
-        real_save(f, arr[: len(arr) // 2])
+    def crashing_copy(src, dst, *a, **k):  # write half the frame bytes, then die like a killed process
+        dst.write(src.read()[:100])
         raise KeyboardInterrupt("simulated crash")
 
-    monkeypatch.setattr(store_mod.np, "save", crashing_save)
+    monkeypatch.setattr(store_mod.shutil, "copyfileobj", crashing_copy)
     with pytest.raises(KeyboardInterrupt):
         st.write_video("new", _frames(6, seed=2), content_hash="n")
     with pytest.raises(KeyboardInterrupt):  # overwriting an existing video crashes too
         st.write_video("good", _frames(6, seed=3), content_hash="g2")
-    monkeypatch.setattr(store_mod.np, "save", real_save)
+    monkeypatch.setattr(store_mod.shutil, "copyfileobj", real_copy)
     reopened = FrameStore(tmp_path)
     assert [v.name for v in reopened.videos] == []  # "good" was un-listed before its files were replaced
     assert not reopened.has("new") and not (tmp_path / "videos" / "new.frames.npy").exists()
-    assert not list((tmp_path / "videos").glob("*.tmp"))
+    assert not list((tmp_path / "videos").glob(".*"))
     # the old files of "good" are intact, and a resumed write completes
     np.testing.assert_array_equal(np.load(tmp_path / "videos" / "good.frames.npy"), _frames(4, seed=1))
     reopened.write_video("new", _frames(6, seed=2), content_hash="n")

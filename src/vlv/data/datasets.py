@@ -1,7 +1,10 @@
 """torch Datasets over a frame store: consecutive pairs, whole trajectories, labelled quadruples.
 
-All three hold only the store path and small index arrays, and open the memory maps lazily in the
-process that reads them, so they work with `DataLoader(num_workers=N)`. Images come out as
+All three hold only the store path and small index arrays, and open the memory maps (or, for a
+jpeg store, the shard files) lazily in the process that reads them, so they work with
+`DataLoader(num_workers=N)`. At most `max_open` videos are open at a time per process (least
+recently used closed first; default `VLV_MAX_OPEN_VIDEOS` or 128), so a store may hold more
+videos than the process may open files. Images come out as
 `uint8` tensors `(C, H, W)`; networks convert them to float on the device.
 
 - `PairDataset(store, view=0)`: `obs`, `next_obs` (3, H, W), `action` int64 (true action, -1 if the
@@ -18,6 +21,7 @@ process that reads them, so they work with `DataLoader(num_workers=N)`. Images c
 from __future__ import annotations
 
 import os
+from collections import OrderedDict
 from pathlib import Path
 from typing import Any
 
@@ -32,40 +36,54 @@ from vlv.sim.classes import NUM_CLASSES
 class _StoreReader:
     """Per-process lazy access to a store's memory maps (safe to pickle into DataLoader workers)."""
 
-    def __init__(self, store: FrameStore | str | os.PathLike[str], in_memory: bool = False):
+    def __init__(self, store: FrameStore | str | os.PathLike[str], in_memory: bool = False,
+                 max_open: int | None = None):
         st = store if isinstance(store, FrameStore) else FrameStore(store)
+        self.max_open = max(1, int(max_open or os.environ.get("VLV_MAX_OPEN_VIDEOS", 128)))
+        st.set_max_open(self.max_open)
         self.root = st.root
         self.names = [v.name for v in st.videos]
         self.lengths = np.array([v.length for v in st.videos], dtype=np.int64)
         self.views = st.views
         self.image_size = st.image_size
         self._store: FrameStore | None = st
-        self._maps: dict[int, np.ndarray] = {}
+        self._maps: OrderedDict[int, Any] = OrderedDict()
         self._pid = os.getpid()
         self.in_memory = in_memory
         if in_memory:
-            self._maps = {i: np.ascontiguousarray(st.frames(n)) for i, n in enumerate(self.names)}
+            self._maps = OrderedDict((i, np.asarray(st.frames(n))) for i, n in enumerate(self.names))
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
         state["_store"] = None
         if not self.in_memory:
-            state["_maps"] = {}
+            state["_maps"] = OrderedDict()
         return state
 
     @property
     def store(self) -> FrameStore:
         if self._store is None:
             self._store = FrameStore(self.root)
+            self._store.set_max_open(self.max_open)
         return self._store
 
-    def frames(self, i: int) -> np.ndarray:
+    def frames(self, i: int) -> Any:
+        """Video i's frames (T, V, H, W, 3): a memory map, a lazy JPEG view, or an array in memory."""
         if not self.in_memory and self._pid != os.getpid():
-            self._maps, self._pid = {}, os.getpid()
+            self._maps, self._pid = OrderedDict(), os.getpid()
         a = self._maps.get(i)
         if a is None:
+            if not self.in_memory:
+                while len(self._maps) >= self.max_open:  # dropping the last reference closes the map
+                    self._maps.popitem(last=False)
             a = self._maps[i] = self.store.frames(self.names[i])
+        elif not self.in_memory:
+            self._maps.move_to_end(i)
         return a
+
+    @property
+    def open_videos(self) -> int:
+        return len(self._maps)
 
     def meta(self, i: int, keys: tuple[str, ...] | None = None) -> dict[str, np.ndarray]:
         return self.store.meta(self.names[i], keys)

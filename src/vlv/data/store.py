@@ -6,6 +6,11 @@ Layout of a store rooted at `<root>`::
     <root>/videos/<name>.frames.npy    uint8 (T, V, H, W, 3), one file per video (np.save)
     <root>/videos/<name>.meta.npz      per-frame ground truth where the source has it (np.savez)
 
+or, in a store created with `codec="jpeg"` (`vlv.data.jpegshard`), instead of the .frames.npy::
+
+    <root>/shards/<name>.tar           one JPEG per frame and view, WebDataset layout
+    <root>/shards/<name>.tar.idx.npy   int64 (T, V, 2) byte offset and size of each JPEG in the tar
+
 `index.json` holds::
 
     {"format": 1, "source": "syn", "image_size": 64, "views": 4, "info": {...store-wide...},
@@ -13,9 +18,14 @@ Layout of a store rooted at `<root>`::
                  "meta": "videos/<name>.meta.npz", "content_hash": ..., "frames_sha256": ...,
                  "info": {...per-source...}}, ...]}
 
+A jpeg store's index also has `"codec": "jpeg", "quality": Q` (a raw store's index has no codec
+key, so raw stores are byte-for-byte what they were). Names are validated when the index is read:
+each video's files must be exactly the paths its name gives, so a tampered index cannot point a
+read or a write outside the store.
+
 `content_hash` is the caller's key for the video (a hash of the config that produced it, or the
 sha256 of the source file for ingested videos); `frames_sha256` is the sha256 of the frames array
-bytes, used to verify a video on resume.
+bytes (for a jpeg video: of the shard file), used to verify a video on resume.
 
 Meta keys (present when the source has the ground truth):
 `action` (T-1,) int8 true action between t and t+1 (-1 unknown); `collided` (T-1,) bool;
@@ -34,9 +44,14 @@ re-hashes the frames on resume.
 
 from __future__ import annotations
 
+import hashlib
+import io
 import json
 import os
 import re
+import shutil
+import tarfile
+from collections import OrderedDict
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -45,8 +60,10 @@ from typing import Any
 import numpy as np
 
 from vlv.data.fileio import array_sha256, atomic_write, config_hash, file_sha256, fsync_dir
+from vlv.data.jpegshard import DEFAULT_QUALITY, IDX_SUFFIX, FdCache, JpegFrames, encode_rgb, load_offsets
 
 __all__ = [
+    "CODECS",
     "FORMAT_VERSION",
     "FrameStore",
     "TRANSITION_KEYS",
@@ -59,10 +76,25 @@ __all__ = [
 FORMAT_VERSION = 1
 INDEX_NAME = "index.json"
 VIDEO_DIR = "videos"
+SHARD_DIR = "shards"
+CODECS = ("npy", "jpeg")
 TRANSITION_KEYS = frozenset(
     {"action", "collided", "random_action"}
 )  # meta arrays with one entry per transition (T-1)
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.\-]{0,199}$")
+
+
+def check_name(name: object) -> str:
+    if not isinstance(name, str) or not _NAME_RE.match(name) or ".." in name:
+        raise ValueError(f"invalid video name {name!r}: use letters, digits, '_', '-', '.'")
+    return name
+
+
+def video_paths(name: str, codec: str) -> tuple[str, str]:
+    """(frames file, meta file) of a video, relative to the store root."""
+    check_name(name)
+    frames = f"{SHARD_DIR}/{name}.tar" if codec == "jpeg" else f"{VIDEO_DIR}/{name}.frames.npy"
+    return frames, f"{VIDEO_DIR}/{name}.meta.npz"
 
 
 @dataclass(frozen=True)
@@ -130,11 +162,36 @@ class FrameStore:
         self.image_size: int = int(data["image_size"])
         self.views: int = int(data["views"])
         self.info: dict[str, Any] = dict(data.get("info", {}))
+        self.codec: str = str(data.get("codec", "npy"))
+        if self.codec not in CODECS:
+            raise ValueError(f"frame store {index} has codec {self.codec!r}, expected one of {CODECS}")
+        self.quality: int = int(data.get("quality", DEFAULT_QUALITY))
         self._videos: dict[str, VideoInfo] = {}
         for d in data["videos"]:
             v = VideoInfo.from_json(d)
+            try:
+                want = video_paths(v.name, self.codec)
+            except ValueError as e:
+                raise ValueError(f"corrupt frame store index {index}: {e}") from None
+            if (v.shard, v.meta_file) != want:
+                raise ValueError(
+                    f"corrupt frame store index {index}: video {v.name!r} names files "
+                    f"{v.shard!r}, {v.meta_file!r}; expected {want[0]!r}, {want[1]!r}"
+                )
             self._videos[v.name] = v
         self._dirty = False
+        self._fds = FdCache()
+        self._offsets: OrderedDict[str, np.ndarray] = OrderedDict()
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_offsets"] = OrderedDict()
+        return state
+
+    def set_max_open(self, n: int) -> None:
+        """Bound the shard files this store keeps open (least recently used are closed first)."""
+        self._fds.close()
+        self._fds = FdCache(n)
 
     # ------------------------------------------------------------------ creation
     @classmethod
@@ -146,13 +203,20 @@ class FrameStore:
         image_size: int,
         views: int,
         info: Mapping[str, Any] | None = None,
+        codec: str = "npy",
+        quality: int = DEFAULT_QUALITY,
     ) -> FrameStore:
         """Create an empty store, or open the existing one at `root` for resuming.
 
-        An existing store must agree on `source`, `image_size` and `views` (ValueError otherwise).
+        An existing store must agree on `source`, `image_size`, `views` and `codec` (ValueError
+        otherwise). `codec`: "npy" (raw uint8, memory-mapped) or "jpeg" (shards at `quality`).
         """
         if image_size <= 0 or views <= 0:
             raise ValueError(f"image_size and views must be positive, got {image_size}, {views}")
+        if codec not in CODECS:
+            raise ValueError(f"unknown store codec {codec!r}; expected one of {CODECS}")
+        if not 1 <= int(quality) <= 100:
+            raise ValueError(f"JPEG quality must be in [1, 100], got {quality}")
         root = Path(root)
         if (root / INDEX_NAME).is_file():
             store = cls(root)
@@ -160,6 +224,7 @@ class FrameStore:
                 ("source", source, store.source),
                 ("image_size", image_size, store.image_size),
                 ("views", views, store.views),
+                ("codec", codec, store.codec),
             ):
                 if want != have:
                     raise ValueError(f"frame store {root} has {key}={have!r}, requested {want!r}")
@@ -175,6 +240,7 @@ class FrameStore:
             "image_size": int(image_size),
             "views": int(views),
             "info": dict(info or {}),
+            **({"codec": codec, "quality": int(quality)} if codec != "npy" else {}),
             "videos": [],
         }
         atomic_write(root / INDEX_NAME, lambda f: f.write(json.dumps(index, indent=1).encode()))
@@ -199,10 +265,21 @@ class FrameStore:
         except KeyError:
             raise KeyError(f"video {name!r} is not in the frame store {self.root}") from None
 
-    def frames(self, name: str) -> np.ndarray:
-        """uint8 (T, V, H, W, 3), memory-mapped read-only."""
+    def frames(self, name: str) -> np.ndarray | JpegFrames:
+        """uint8 (T, V, H, W, 3): memory-mapped read-only (npy), or an array-like that decodes the
+        frames it is indexed with (jpeg)."""
         v = self.video(name)
         path = self.root / v.shard
+        if self.codec == "jpeg":
+            offsets = self._offsets.get(name)
+            if offsets is None:
+                idx = path.with_name(path.name + IDX_SUFFIX)
+                if not (path.is_file() and idx.is_file()):
+                    raise FileNotFoundError(f"frames of video {name!r} missing: {path}")
+                offsets = self._offsets[name] = load_offsets(idx)
+                while len(self._offsets) > 4096:  # tables are small; bound them for huge stores
+                    self._offsets.popitem(last=False)
+            return JpegFrames(str(path), offsets, self.image_size, self._fds)
         if not path.is_file():
             raise FileNotFoundError(f"frames of video {name!r} missing: {path}")
         return np.load(path, mmap_mode="r")
@@ -232,6 +309,15 @@ class FrameStore:
         fpath, mpath = self.root / v.shard, self.root / v.meta_file
         if not (fpath.is_file() and mpath.is_file()):
             return False
+        if self.codec == "jpeg":
+            try:
+                offsets = load_offsets(fpath.with_name(fpath.name + IDX_SUFFIX))
+            except (ValueError, OSError, EOFError):
+                return False
+            end = int((offsets[..., 0] + offsets[..., 1]).max()) if offsets.size else 0
+            if offsets.shape[:2] != (v.length, v.views) or fpath.stat().st_size < end:
+                return False
+            return not verify or file_sha256(fpath) == v.frames_sha256
         try:
             arr = np.load(fpath, mmap_mode="r")
         except (ValueError, OSError, EOFError):
@@ -271,7 +357,10 @@ class FrameStore:
             views=self.views,
             image_size=self.image_size,
             content_hash=content_hash,
+            codec=self.codec,
+            quality=self.quality,
         )
+        self._offsets.pop(name, None)
         self.add(v, commit=commit)
         return v
 
@@ -281,7 +370,10 @@ class FrameStore:
             raise ValueError(f"video {video.name!r} has {video.views} views, store has {self.views}")
         if not (self.root / video.shard).is_file():
             raise FileNotFoundError(f"frames of video {video.name!r} missing: {self.root / video.shard}")
+        if (video.shard, video.meta_file) != video_paths(video.name, self.codec):
+            raise ValueError(f"video {video.name!r} was written for another codec than this store's")
         self._videos.pop(video.name, None)
+        self._offsets.pop(video.name, None)
         self._videos[video.name] = video
         self._dirty = True
         if commit:
@@ -305,6 +397,7 @@ class FrameStore:
             "image_size": self.image_size,
             "views": self.views,
             "info": self.info,
+            **({"codec": self.codec, "quality": self.quality} if self.codec != "npy" else {}),
             "videos": [v.to_json() for v in self._videos.values()],
         }
         atomic_write(self.root / INDEX_NAME, lambda f: f.write(json.dumps(index, indent=1).encode()))
@@ -334,43 +427,126 @@ def write_video_files(
     views: int,
     image_size: int,
     content_hash: str | None = None,
+    codec: str = "npy",
+    quality: int = DEFAULT_QUALITY,
 ) -> VideoInfo:
     """Validate and atomically write one video's frames and meta files under `root`; returns the
     index entry (not yet listed: pass it to `FrameStore.add`). Safe to call from worker processes."""
-    if not isinstance(name, str) or not _NAME_RE.match(name):
-        raise ValueError(f"invalid video name {name!r}: use letters, digits, '_', '-', '.'")
     frames = np.asarray(frames)
     s = image_size
     if frames.dtype != np.uint8:
         raise ValueError(f"video {name!r}: frames must be uint8, got {frames.dtype}")
     if frames.ndim != 5 or frames.shape[1:] != (views, s, s, 3):
         raise ValueError(f"video {name!r}: frames shape {frames.shape}, expected (T, {views}, {s}, {s}, 3)")
-    t = frames.shape[0]
-    if t < 1:
-        raise ValueError(f"video {name!r}: no frames")
-    meta = dict(meta or {})
-    for k, a in meta.items():
-        a = np.asarray(a)
-        want = t - 1 if k in TRANSITION_KEYS else t
-        if a.ndim == 0 or a.shape[0] != want:
-            raise ValueError(f"video {name!r}: meta[{k!r}] has shape {a.shape}, first axis must be {want}")
-        meta[k] = a
-    root = Path(root)
-    vdir = root / VIDEO_DIR
-    vdir.mkdir(parents=True, exist_ok=True)
-    shard = f"{VIDEO_DIR}/{name}.frames.npy"
-    meta_file = f"{VIDEO_DIR}/{name}.meta.npz"
-    sha = array_sha256(frames)
-    atomic_write(root / meta_file, lambda f: np.savez(f, **meta))
-    atomic_write(root / shard, lambda f: np.save(f, np.ascontiguousarray(frames)))
-    fsync_dir(vdir)
-    return VideoInfo(
-        name=name,
-        length=t,
-        views=views,
-        hash=content_hash or sha,
-        shard=shard,
-        meta_file=meta_file,
-        frames_sha256=sha,
-        info=dict(info or {}),
-    )
+    w = VideoFileWriter(root, name, views=views, image_size=image_size, codec=codec, quality=quality)
+    try:
+        for f in frames:
+            w.append(f)
+        return w.finish(meta, info, content_hash=content_hash)
+    finally:
+        w.abort()
+
+
+class VideoFileWriter:
+    """Streams one video's frames to disk (so a long video is never held whole in memory), then
+    `finish` writes its meta and renames everything into place, frames file last.
+
+    Frames go to a hidden temporary file beside the final one (`.<name>...building`), which a
+    crash leaves behind unlisted and the next write of that video replaces."""
+
+    def __init__(self, root: str | os.PathLike[str], name: str, *, views: int, image_size: int,
+                 codec: str = "npy", quality: int = DEFAULT_QUALITY):
+        check_name(name)
+        if codec not in CODECS:
+            raise ValueError(f"unknown store codec {codec!r}; expected one of {CODECS}")
+        self.root, self.name, self.views, self.size = Path(root), name, views, image_size
+        self.codec, self.quality = codec, int(quality)
+        self.shard, self.meta_file = video_paths(name, codec)
+        self.final = self.root / self.shard
+        self.final.parent.mkdir(parents=True, exist_ok=True)
+        (self.root / VIDEO_DIR).mkdir(parents=True, exist_ok=True)
+        self.tmp = self.final.with_name(f".{self.final.name}.building")
+        self._f = open(self.tmp, "wb")  # noqa: SIM115 - closed in finish or abort
+        self._sha = hashlib.sha256()
+        self._offsets: list[np.ndarray] = []
+        self._tar = None
+        if codec == "jpeg":
+            self._tar = tarfile.open(fileobj=self._f, mode="w", format=tarfile.PAX_FORMAT)  # noqa: SIM115
+        self.length = 0
+
+    def append(self, frame: np.ndarray) -> None:
+        """One time step: uint8 (V, H, W, 3)."""
+        a = np.ascontiguousarray(frame)
+        if a.dtype != np.uint8 or a.shape != (self.views, self.size, self.size, 3):
+            raise ValueError(f"video {self.name!r}: frame {a.shape} {a.dtype}, expected "
+                             f"({self.views}, {self.size}, {self.size}, 3) uint8")
+        if self._tar is not None:
+            row = np.zeros((self.views, 2), np.int64)
+            for k in range(self.views):
+                data = encode_rgb(a[k], self.quality)
+                ti = tarfile.TarInfo(f"{self.name}/{self.length:06d}.v{k}.jpg")
+                ti.size, ti.mtime, ti.mode = len(data), 0, 0o644
+                self._tar.addfile(ti, io.BytesIO(data))
+                # addfile works on a copy of `ti`; the data ends the member, padded to 512-byte blocks
+                row[k] = (self._tar.offset - -(-len(data) // tarfile.BLOCKSIZE) * tarfile.BLOCKSIZE, len(data))
+            self._offsets.append(row)
+        else:
+            self._f.write(a.data)
+            self._sha.update(a.data)
+        self.length += 1
+
+    def finish(self, meta: Mapping[str, np.ndarray] | None, info: Mapping[str, Any] | None, *,
+               content_hash: str | None = None) -> VideoInfo:
+        t = self.length
+        if t < 1:
+            raise ValueError(f"video {self.name!r}: no frames")
+        checked: dict[str, np.ndarray] = {}
+        for k, a in dict(meta or {}).items():
+            a = np.asarray(a)
+            want = t - 1 if k in TRANSITION_KEYS else t
+            if a.ndim == 0 or a.shape[0] != want:
+                raise ValueError(
+                    f"video {self.name!r}: meta[{k!r}] has shape {a.shape}, first axis must be {want}"
+                )
+            checked[k] = a
+        atomic_write(self.root / self.meta_file, lambda f: np.savez(f, **checked))
+        if self._tar is not None:
+            self._tar.close()
+            self._f.flush()
+            os.fsync(self._f.fileno())
+            self._f.close()
+            offsets = np.stack(self._offsets)
+            atomic_write(self.root / (self.shard + IDX_SUFFIX), lambda f: np.save(f, offsets))
+            sha = file_sha256(self.tmp)
+            os.replace(self.tmp, self.final)
+        else:
+            self._f.close()
+            sha = self._sha.hexdigest()
+            header = {"descr": "|u1", "fortran_order": False,
+                      "shape": (t, self.views, self.size, self.size, 3)}
+
+            def write(f: Any) -> None:
+                np.lib.format.write_array_header_1_0(f, header)
+                with open(self.tmp, "rb") as src:
+                    shutil.copyfileobj(src, f, 1 << 22)
+
+            atomic_write(self.final, write)
+            self.tmp.unlink(missing_ok=True)
+        fsync_dir(self.final.parent)
+        fsync_dir(self.root / VIDEO_DIR)
+        return VideoInfo(
+            name=self.name,
+            length=t,
+            views=self.views,
+            hash=content_hash or sha,
+            shard=self.shard,
+            meta_file=self.meta_file,
+            frames_sha256=sha,
+            info=dict(info or {}),
+        )
+
+    def abort(self) -> None:
+        """Drop the temporary file (no-op after finish)."""
+        if not self._f.closed:
+            self._f.close()
+        self.tmp.unlink(missing_ok=True)
