@@ -9,21 +9,36 @@ kept frames as one video (views = 1, RGB) with meta `time_s` and `frame_index`.
 A manifest (store info `manifest`, and `<out_dir>/manifest.json`) records per file: name, size,
 sha256, duration, fps, frames sampled and kept, drops per reason, and status (`ingested`,
 `resumed`, `skipped` with the reason). Bad files (corrupt, truncated, empty, not a video, zero
-fps, shorter than one sample interval) are skipped with a warning naming the file and the reason;
-unreadable folders likewise. Resume: a file whose content hash is already stored is not decoded
-again. Nothing here reads walkthrough sidecars (`*.traj.json`).
+fps, shorter than one sample interval, a decoder that crashes, a write that fails) are skipped
+with a warning naming the file and the reason; unreadable folders likewise; symlinked folders are
+followed once (cycles are not) and listed. Resume: a file whose content hash is already stored is
+not decoded again. Nothing here reads walkthrough sidecars (`*.traj.json`).
+
+Each file is one unit of work (`ingest_file`): hash it, decode it, stream the kept frames into
+the store's files. Units run in worker processes (`workers`, joblib's loky executor), so a file
+that crashes the decoder (a segfault in FFmpeg or OpenCV) costs only its own manifest line; the
+parent enters each finished video in the index. File names that are not valid UTF-8 (or not
+ASCII) reach the decoder through a symlink with an ASCII name in a private temporary folder.
+The same unit runs as one part of a cluster job (`part`/`parts`, `vlv.data.ingest_jobs`): parts
+enter their videos under a file lock and each writes its own manifest part, merged into
+`manifest.json`.
+
+CLI: `python -m vlv.data.ingest VIDEO_DIR OUT_DIR [key=value ...]` (see `main`).
 """
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import json
 import logging
 import math
 import os
 import re
+import tempfile
 import warnings
-from collections.abc import Iterable
-from dataclasses import asdict
+from collections.abc import Iterable, Iterator
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -33,7 +48,7 @@ from tqdm.auto import tqdm
 
 from vlv.data.fileio import atomic_write, config_hash, file_sha256
 from vlv.data.filters import DROP_REASONS, FilterConfig, FrameFilter, PersonDetector
-from vlv.data.store import FrameStore
+from vlv.data.store import FrameStore, VideoFileWriter, VideoInfo
 
 log = logging.getLogger(__name__)
 VIDEO_EXTENSIONS: tuple[str, ...] = (".mp4", ".avi", ".mov", ".mkv", ".webm")
@@ -53,11 +68,19 @@ def square_resize(bgr_or_rgb: np.ndarray, size: int) -> np.ndarray:
     return cv2.resize(crop, (size, size), interpolation=interp)
 
 
+def display_name(path: str | os.PathLike[str]) -> str:
+    """A path as printable text: bytes that are not UTF-8 appear as backslash escapes (`\\xff`)."""
+    return os.fsencode(path).decode("utf-8", "backslashreplace")
+
+
 def find_videos(
-    video_dir: str | os.PathLike[str], extensions: Iterable[str] = VIDEO_EXTENSIONS
+    video_dir: str | os.PathLike[str],
+    extensions: Iterable[str] = VIDEO_EXTENSIONS,
+    symlinks: list[dict[str, str]] | None = None,
 ) -> tuple[list[Path], list[dict[str, str]]]:
     """Video files under `video_dir` (recursive, sorted; hidden files such as unfinished writes are
-    ignored) and the folders that could not be read."""
+    ignored) and the folders that could not be read. Symlinked folders are followed unless they
+    lead back to a folder already walked; each is appended to `symlinks` (folder, target, followed)."""
     root = Path(video_dir)
     if not root.exists():
         raise FileNotFoundError(f"video_dir {root} does not exist")
@@ -71,8 +94,21 @@ def find_videos(
         warnings.warn(f"skipping unreadable folder {err.filename}: {err.strerror or err}", stacklevel=2)
 
     found: list[Path] = []
-    for dirpath, dirnames, filenames in os.walk(root, onerror=onerror):
+    seen = {os.path.realpath(root)}
+    for dirpath, dirnames, filenames in os.walk(root, onerror=onerror, followlinks=True):
         dirnames.sort()
+        for d in list(dirnames):
+            full = os.path.join(dirpath, d)
+            if os.path.islink(full):
+                real = os.path.realpath(full)
+                followed = real not in seen and not any(real.startswith(s + os.sep) for s in seen)
+                if symlinks is not None:
+                    symlinks.append({"folder": display_name(os.path.relpath(full, root)),
+                                     "target": display_name(real), "followed": followed})
+                if not followed:
+                    dirnames.remove(d)
+                    continue
+            seen.add(os.path.realpath(full))
         found.extend(
             Path(dirpath) / f
             for f in sorted(filenames)
@@ -87,12 +123,13 @@ def video_name(rel: str, sha: str) -> str:
     return f"{stem[:150]}-{sha[:10]}"
 
 
-def sample_video(
-    path: Path, image_size: int, sample_every_s: float, frame_filter: FrameFilter
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
-    """Decode `path` sequentially and return kept frames (T, S, S, 3) RGB, their times and indices,
-    and stats (fps, duration_s, frames_decoded, sampled, dropped per reason, truncated)."""
-    cap = cv2.VideoCapture(str(path))
+def iter_samples(
+    path: str, image_size: int, sample_every_s: float, frame_filter: FrameFilter, stats: dict[str, Any]
+) -> Iterator[tuple[np.ndarray, float, int]]:
+    """Decode `path` sequentially and yield each kept frame (S, S, 3) RGB with its time and index,
+    one frame in memory at a time; `stats` is filled in (fps, duration_s, frames_decoded, sampled,
+    dropped per reason, truncated) and is complete when the iterator is exhausted."""
+    cap = cv2.VideoCapture(path)
     try:
         if not cap.isOpened():
             raise SkipVideo("cannot be opened as a video (corrupt, truncated or not a video file)")
@@ -102,7 +139,6 @@ def sample_video(
         declared = int(cap.get(cv2.CAP_PROP_FRAME_COUNT) or 0)
         step = sample_every_s * fps
         frame_filter.reset()
-        kept, times, idx = [], [], []
         dropped = dict.fromkeys(DROP_REASONS, 0)
         n, k, sampled = 0, 0, 0
         next_wanted = 0
@@ -117,9 +153,7 @@ def sample_video(
                     crop = rgb[(h - s) // 2 : (h - s) // 2 + s, (w - s) // 2 : (w - s) // 2 + s]
                     reason = frame_filter.check(crop)
                     if reason is None:
-                        kept.append(square_resize(crop, image_size))
-                        times.append(n / fps)
-                        idx.append(n)
+                        yield square_resize(crop, image_size), n / fps, n
                     else:
                         dropped[reason] += 1
                 k += 1
@@ -132,18 +166,198 @@ def sample_video(
     duration = n / fps
     if duration < sample_every_s:
         raise SkipVideo(f"duration {duration:.2f} s is shorter than one sample interval ({sample_every_s} s)")
-    stats = {
-        "fps": fps,
-        "duration_s": duration,
-        "frames_decoded": n,
-        "sampled": sampled,
-        "dropped": dropped,
-        "truncated": bool(declared > 0 and n < 0.95 * declared),
-    }
-    if stats["truncated"]:
-        warnings.warn(f"{path}: decoded {n} of {declared} declared frames (truncated?)", stacklevel=2)
+    stats.update(
+        fps=fps,
+        duration_s=duration,
+        frames_decoded=n,
+        sampled=sampled,
+        dropped=dropped,
+        truncated=bool(declared > 0 and n < 0.95 * declared),
+        declared_frames=declared,
+    )
+
+
+@contextlib.contextmanager
+def decodable_path(path: str | bytes | os.PathLike[Any]) -> Iterator[str]:
+    """A path the decoder can open. OpenCV passes the name on as UTF-8 and crashes on names that are
+    not valid UTF-8 (`tour\\xff.mkv`), so any name that is not plain ASCII is opened through a symlink
+    with an ASCII name in a private temporary folder."""
+    raw = os.fsencode(path)
+    try:
+        text = raw.decode("ascii")
+    except UnicodeDecodeError:
+        text = None
+    if text is not None and text.isprintable():
+        yield text
+        return
+    ext = re.sub(rb"[^A-Za-z0-9]", b"", os.path.splitext(raw)[1]).decode() or "bin"
+    with tempfile.TemporaryDirectory(prefix="vlv-ingest-") as d:
+        link = os.path.join(d, f"video.{ext.lower()}")
+        os.symlink(os.path.abspath(raw), os.fsencode(link))
+        yield link
+
+
+def sample_video(
+    path: Path, image_size: int, sample_every_s: float, frame_filter: FrameFilter
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+    """All kept frames of `path` (T, S, S, 3) RGB with their times and indices, and the stats of
+    `iter_samples` (holds the frames in memory; ingestion streams them instead)."""
+    stats: dict[str, Any] = {}
+    kept, times, idx = [], [], []
+    with decodable_path(path) as p:
+        for rgb, t, n in iter_samples(p, image_size, sample_every_s, frame_filter, stats):
+            kept.append(rgb)
+            times.append(t)
+            idx.append(n)
     frames = np.stack(kept) if kept else np.zeros((0, image_size, image_size, 3), np.uint8)
     return frames, np.asarray(times, np.float32), np.asarray(idx, np.int32), stats
+
+
+@dataclass(frozen=True)
+class IngestParams:
+    """What every unit of work needs besides its file (picklable, sent to the workers)."""
+
+    out_dir: str
+    image_size: int
+    sample_every_s: float
+    filters: FilterConfig
+    person_detector: PersonDetector | None
+    min_frames: int
+    codec: str
+    quality: int
+    done: dict[str, dict[str, Any]] = field(default_factory=dict)  # content hash -> stored video
+
+    def key_params(self) -> dict[str, Any]:
+        """The settings a stored video's content hash covers (the store's codec is fixed per store)."""
+        return {
+            "image_size": self.image_size,
+            "sample_every_s": self.sample_every_s,
+            "filters": asdict(self.filters),
+            "person_detector": getattr(self.person_detector, "__qualname__", None)
+            if self.person_detector
+            else None,
+        }
+
+
+def ingest_file(path: bytes, rel: str, params: IngestParams) -> tuple[dict[str, Any], VideoInfo | None]:
+    """One unit of work: the manifest record of one file and, when it was ingested, the index entry
+    of the video written under `params.out_dir` (not yet listed; the caller enters it)."""
+    rec: dict[str, Any] = {"file": rel}
+    try:
+        rec["size"] = os.stat(path).st_size
+        if rec["size"] == 0:
+            raise SkipVideo("empty file (0 bytes)")
+        sha = file_sha256(path)
+    except OSError as e:
+        rec.update(status="skipped", reason=f"unreadable: {e.strerror or e}")
+        return rec, None
+    except SkipVideo as e:
+        rec.update(status="skipped", reason=str(e))
+        return rec, None
+    rec["sha256"] = sha
+    key = config_hash({"file_sha256": sha, **params.key_params()})
+    rec["content_hash"] = key
+    old = params.done.get(key)
+    if old is not None:
+        rec.update(status="resumed", name=old["name"],
+                   **{k: old["info"].get(k) for k in ("fps", "duration_s", "sampled", "kept", "dropped")})
+        return rec, None
+    name = video_name(rel, sha)
+    frame_filter = FrameFilter(params.filters, params.person_detector)
+    stats: dict[str, Any] = {}
+    times: list[float] = []
+    idx: list[int] = []
+    writer: VideoFileWriter | None = None
+    try:
+        with decodable_path(path) as p:
+            for rgb, t, n in iter_samples(p, params.image_size, params.sample_every_s, frame_filter, stats):
+                if writer is None:
+                    writer = VideoFileWriter(params.out_dir, name, views=1, image_size=params.image_size,
+                                             codec=params.codec, quality=params.quality)
+                writer.append(rgb[None])
+                times.append(t)
+                idx.append(n)
+        kept = len(times)
+        if kept < params.min_frames:
+            rec.update(status="skipped", kept=kept, **stats,
+                       reason=f"only {kept} frame(s) kept after filtering "
+                       f"(dropped {stats['dropped']}); need {params.min_frames}")
+            return rec, None
+        assert writer is not None
+        info = {"file": rel, "size": rec["size"], "sha256": sha, "kept": kept, **stats}
+        meta = {"time_s": np.asarray(times, np.float32), "frame_index": np.asarray(idx, np.int32)}
+        video = writer.finish(meta, info, content_hash=key)
+        rec.update(status="ingested", name=name, kept=kept, **stats)
+        return rec, video
+    except SkipVideo as e:
+        rec.update(status="skipped", reason=str(e))
+    except cv2.error as e:
+        rec.update(status="skipped", reason=f"decoder error: {e}")
+    except OSError as e:  # a full disk or a file-size limit while writing: this video is not stored
+        rec.update(status="skipped", reason=f"write failed: {e.strerror or e}")
+    finally:
+        if writer is not None:
+            writer.abort()
+    return rec, None
+
+
+def _run_units(
+    tasks: list[tuple[int, bytes, str]], params: IngestParams, workers: int
+) -> Iterator[tuple[int, dict[str, Any], VideoInfo | None]]:
+    """Run `ingest_file` over tasks, yielding (task index, record, video) as units finish.
+
+    workers = 0 runs inline. Otherwise units run in loky worker processes with at most `workers` in
+    flight; when a worker dies (a segfault in the decoder), the units that were in flight are run
+    again one at a time, and the one that kills its worker alone is reported as a crash."""
+    if workers <= 0:
+        for i, path, rel in tasks:
+            yield (i, *ingest_file(path, rel, params))
+        return
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    from joblib.externals.loky import get_reusable_executor
+    from joblib.externals.loky.process_executor import BrokenProcessPool
+
+    pending = list(reversed(tasks))
+    suspects: list[tuple[int, bytes, str]] = []
+    while pending or suspects:
+        solo = bool(suspects)
+        queue = [suspects.pop()] if solo else pending
+        ex = get_reusable_executor(max_workers=1 if solo else workers, timeout=60)
+        running: dict[Any, tuple[int, bytes, str]] = {}
+        crashed = False
+        while (queue or running) and not crashed:
+            while queue and len(running) < (1 if solo else workers):
+                t = queue.pop()
+                running[ex.submit(ingest_file, t[1], t[2], params)] = t
+            done, _ = wait(list(running), return_when=FIRST_COMPLETED)
+            for fut in done:
+                t = running.pop(fut)
+                try:
+                    rec, video = fut.result()
+                except BrokenProcessPool as e:
+                    crashed = True
+                    if solo:
+                        yield t[0], {"file": t[2], "status": "skipped",
+                                     "reason": f"decoder crashed (worker process died: {e})"}, None
+                    else:
+                        suspects.append(t)
+                    continue
+                yield t[0], rec, video
+        if crashed:
+            suspects.extend(running.values())  # in flight when the pool broke: retried one at a time
+            suspects.sort(key=lambda t: -t[0])
+
+
+@contextlib.contextmanager
+def index_lock(out_dir: Path) -> Iterator[None]:
+    """An exclusive lock on a store's index, for jobs that add to one store at once."""
+    with open(out_dir / ".index.lock", "a+b") as f:
+        fcntl.flock(f.fileno(), fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(f.fileno(), fcntl.LOCK_UN)
 
 
 def ingest_videos(
@@ -156,9 +370,18 @@ def ingest_videos(
     person_detector: PersonDetector | None = None,
     extensions: Iterable[str] = VIDEO_EXTENSIONS,
     min_frames: int = 2,
+    workers: int = 1,
+    codec: str = "npy",
+    quality: int = 90,
+    part: int = 0,
+    parts: int = 1,
+    progress: bool = True,
 ) -> FrameStore:
     """Ingest every video under `video_dir` into the frame store at `out_dir` (see module doc).
 
+    `workers`: decoding processes (0 = in this process, no crash isolation). `codec`/`quality`:
+    the store format (`FrameStore.create`). `part`/`parts`: this job ingests files
+    `part, part + parts, ...` of the sorted listing, for a cluster sweep over one store.
     Raises FileNotFoundError for a missing `video_dir` and ValueError when no video is found or
     no frames at all are kept (after writing the manifest; earlier videos stay intact).
     """
@@ -166,89 +389,124 @@ def ingest_videos(
         raise ValueError(f"sample_every_s must be positive, got {sample_every_s}")
     if image_size <= 0:
         raise ValueError(f"image_size must be positive, got {image_size}")
+    if not 0 <= part < parts:
+        raise ValueError(f"part must be in [0, parts), got part={part} parts={parts}")
     filters = filters or FilterConfig()
-    files, unreadable = find_videos(video_dir, extensions)
+    links: list[dict[str, str]] = []
+    files, unreadable = find_videos(video_dir, extensions, links)
     root = Path(video_dir)
-    params = {
-        "image_size": image_size,
-        "sample_every_s": sample_every_s,
-        "filters": asdict(filters),
-        "person_detector": getattr(person_detector, "__qualname__", None) if person_detector else None,
-    }
-    store = FrameStore.create(out_dir, source="yt", image_size=image_size, views=1)
-    by_hash = {v.hash: v for v in store.videos}
-    frame_filter = FrameFilter(filters, person_detector)
-    records: list[dict[str, Any]] = []
-    seen: set[str] = set()
-    bar = tqdm(files, desc="ingest videos", unit="video", dynamic_ncols=True)
-    for path in bar:
-        rel = str(path.relative_to(root))
-        rec: dict[str, Any] = {"file": rel}
-        try:
-            rec["size"] = path.stat().st_size
-            if rec["size"] == 0:
-                raise SkipVideo("empty file (0 bytes)")
-            sha = file_sha256(path)
-        except OSError as e:
-            rec.update(status="skipped", reason=f"unreadable: {e.strerror or e}")
-        except SkipVideo as e:
-            rec.update(status="skipped", reason=str(e))
-        else:
-            rec["sha256"] = sha
-            key = config_hash({"file_sha256": sha, **params})
-            name = video_name(rel, sha)
-            old = by_hash.get(key)
-            if key in seen:
-                rec.update(status="skipped", reason="duplicate of another file in this folder")
-            elif old is not None and store.has(old.name, key):
-                rec.update(
-                    status="resumed",
-                    name=old.name,
-                    **{k: old.info.get(k) for k in ("fps", "duration_s", "sampled", "kept", "dropped")},
-                )
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    with index_lock(out):
+        store = FrameStore.create(
+            out, source="yt", image_size=image_size, views=1, codec=codec, quality=quality
+        )
+    done = {v.hash: {"name": v.name, "info": v.info} for v in store.videos if store.has(v.name, v.hash)}
+    params = IngestParams(str(out), image_size, sample_every_s, filters, person_detector, min_frames,
+                          codec, quality, done)
+    mine = [(i, os.fsencode(p), display_name(p.relative_to(root))) for i, p in enumerate(files)
+            if i % parts == part]
+    records: dict[int, dict[str, Any]] = {}
+    owner: dict[str, int] = {}  # content hash -> index of the file it was first taken from
+    bar = tqdm(total=len(mine), desc="ingest videos", unit="video", dynamic_ncols=True, disable=not progress)
+    for i, rec, video in _run_units(mine, params, workers):
+        key, first = rec.get("content_hash"), None
+        if key is not None and rec["status"] in ("ingested", "resumed"):
+            first = owner.get(key)
+            if first is not None and first < i:  # a copy of an earlier file: drop it
+                if video is not None:
+                    _remove_video_files(out, video)
+                rec.update(status="skipped", reason=f"duplicate of {records[first]['file']}", name=None)
+                video = None
+            elif first is not None:  # this file comes first: the later copy yields to it
+                records[first].update(status="skipped", reason=f"duplicate of {rec['file']}")
+                owner[key] = i
             else:
-                try:
-                    frames, times, idx, stats = sample_video(path, image_size, sample_every_s, frame_filter)
-                except SkipVideo as e:
-                    rec.update(status="skipped", reason=str(e))
-                except cv2.error as e:
-                    rec.update(status="skipped", reason=f"decoder error: {e}")
-                else:
-                    if len(frames) < min_frames:
-                        rec.update(
-                            status="skipped",
-                            kept=0,
-                            **stats,
-                            reason=f"only {len(frames)} frame(s) kept after filtering "
-                            f"(dropped {stats['dropped']}); need {min_frames}",
-                        )
-                    else:
-                        info = {"file": rel, "size": rec["size"], "sha256": sha, "kept": len(frames), **stats}
-                        store.write_video(
-                            name,
-                            frames[:, None],
-                            {"time_s": times, "frame_index": idx},
-                            info,
-                            content_hash=key,
-                        )
-                        rec.update(status="ingested", name=name, kept=len(frames), **stats)
-            seen.add(key)
+                owner[key] = i
+        if video is not None:
+            if first is not None and first > i:
+                _unlist(store, out, parts, records[first].get("name"))
+            _enter(store, out, parts, video)
+        records[i] = rec
         if rec["status"] == "skipped":
-            warnings.warn(f"skipping video {path}: {rec['reason']}", stacklevel=2)
-        records.append(rec)
+            warnings.warn(f"skipping video {rec['file']}: {rec['reason']}", stacklevel=2)
+        elif rec.get("truncated"):
+            warnings.warn(f"{rec['file']}: decoded {rec.get('frames_decoded')} of "
+                          f"{rec.get('declared_frames')} declared frames (truncated?)", stacklevel=2)
+        bar.update(1)
         bar.set_postfix(frames=store.total_frames)
     bar.close()
-    manifest = _manifest(root, params, records, unreadable)
-    store.set_info(manifest=manifest)
-    atomic_write(Path(out_dir) / "manifest.json", lambda f: f.write(json.dumps(manifest, indent=1).encode()))
+    ordered = [records[i] for i, _, _ in mine]
+    for r in ordered:
+        r.pop("content_hash", None)
+        if r.get("name") is None:
+            r.pop("name", None)
+    manifest = _manifest(root, params.key_params(), ordered, unreadable)
+    manifest["symlinked_folders"] = links
+    manifest["store"] = {"codec": codec, **({"quality": quality} if codec != "npy" else {})}
+    if parts > 1:
+        manifest = _merge_parts(out, root, params.key_params(), manifest, part, parts)
+        store = FrameStore(out)
+    with index_lock(out):
+        if parts > 1:
+            store = FrameStore(out)
+        store.set_info(manifest=manifest)
+        atomic_write(out / "manifest.json", lambda f: f.write(json.dumps(manifest, indent=1).encode()))
     if not files:
         raise ValueError(f"no video files ({', '.join(VIDEO_EXTENSIONS)}) found under {root}")
     if store.total_frames == 0:
         raise ValueError(
             f"no frames kept from the {len(files)} video file(s) under {root}; "
-            f"see {Path(out_dir) / 'manifest.json'}"
+            f"see {out / 'manifest.json'}"
         )
     return store
+
+
+def _enter(store: FrameStore, out: Path, parts: int, video: VideoInfo) -> None:
+    if parts == 1:
+        store.add(video)
+        return
+    with index_lock(out):  # other parts add to the same index: merge with what is on disk
+        fresh = FrameStore(out)
+        fresh.add(video)
+        store._videos = fresh._videos
+
+
+def _unlist(store: FrameStore, out: Path, parts: int, name: str | None) -> None:
+    if name is None or name not in store:
+        return
+    v = store.video(name)
+    store._videos.pop(name)
+    store._dirty = True
+    store.commit()
+    _remove_video_files(out, v)
+
+
+def _remove_video_files(out: Path, video: VideoInfo) -> None:
+    from vlv.data.jpegshard import IDX_SUFFIX
+
+    for rel in (video.shard, video.shard + IDX_SUFFIX, video.meta_file):
+        (out / rel).unlink(missing_ok=True)
+
+
+def _merge_parts(out: Path, root: Path, params: dict[str, Any], manifest: dict[str, Any], part: int,
+                 parts: int) -> dict[str, Any]:
+    """Write this part's manifest and return the merge of every part written so far."""
+    pdir = out / "manifests"
+    pdir.mkdir(exist_ok=True)
+    atomic_write(pdir / f"part-{part:05d}-of-{parts:05d}.json",
+                 lambda f: f.write(json.dumps(manifest, indent=1).encode()))
+    records: list[dict[str, Any]] = []
+    found = []
+    for p in sorted(pdir.glob(f"part-*-of-{parts:05d}.json")):
+        m = json.loads(p.read_text())
+        found.append(int(p.name.split("-")[1]))
+        records.extend(m["files"])
+    records.sort(key=lambda r: r["file"])
+    merged = _manifest(root, params, records, manifest["unreadable_folders"])
+    merged.update(symlinked_folders=manifest["symlinked_folders"], store=manifest["store"],
+                  parts={"of": parts, "done": sorted(found)})
+    return merged
 
 
 def _manifest(
