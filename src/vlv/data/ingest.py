@@ -529,3 +529,106 @@ def _manifest(
         "frames_kept": sum(int(r.get("kept") or 0) for r in records),
         "dropped": dropped,
     }
+
+
+CLI_DEFAULTS: dict[str, Any] = {
+    "image_size": 64,  # scale=small; 224 is the paper's
+    "workers": 1,
+    "codec": "npy",
+    "quality": 90,
+    "part": 0,
+    "parts": 1,
+    "progress": True,
+}
+
+
+def cli_config(overrides: list[str]) -> dict[str, Any]:
+    """`conf/dataset/yt.yaml` (less `name`/`video_dir`) plus CLI_DEFAULTS, with `key=value` overrides
+    (OmegaConf dotlist syntax: `filters.blur_threshold=0`, `extensions=[mp4,mkv]`)."""
+    from omegaconf import OmegaConf
+
+    conf = Path(__file__).resolve().parents[3] / "conf" / "dataset" / "yt.yaml"
+    base = OmegaConf.to_container(OmegaConf.load(conf)) if conf.is_file() else {}
+    assert isinstance(base, dict)
+    for k in ("name", "video_dir", "split"):
+        base.pop(k, None)
+    cfg = OmegaConf.merge({**base, **CLI_DEFAULTS}, OmegaConf.from_dotlist(overrides))
+    out = OmegaConf.to_container(cfg)
+    assert isinstance(out, dict)
+    unknown = sorted(set(out) - set(base) - set(CLI_DEFAULTS))
+    if unknown:
+        known = sorted(set(base) | set(CLI_DEFAULTS))
+        raise SystemExit(f"unknown option(s) {unknown}; expected some of {known}")
+    return out  # type: ignore[return-value]
+
+
+def summary_table(manifest: dict[str, Any], seconds: float) -> str:
+    """The end-of-run table: one line per file (status, kept frames, duration, reason) and totals."""
+    rows = [("file", "status", "kept", "video s", "reason")]
+    for r in manifest["files"]:
+        dur = r.get("duration_s")
+        rows.append((r["file"], r["status"], str(r.get("kept", "")), f"{dur:.1f}" if dur else "",
+                     str(r.get("reason", ""))[:80]))
+    for u in manifest["unreadable_folders"]:
+        rows.append((u["folder"] + "/", "skipped", "", "", f"unreadable folder: {u['reason']}"))
+    widths = [min(max(len(row[c]) for row in rows), 60) for c in range(4)]
+    lines = ["  ".join(row[c][:60].ljust(widths[c]) for c in range(4)) + "  " + row[4] for row in rows]
+    video_s = sum(float(r.get("duration_s") or 0) for r in manifest["files"] if r["status"] == "ingested")
+    counts = ", ".join(f"{k} {v}" for k, v in sorted(manifest["counts"].items()))
+    lines.append(f"{counts}; {manifest['frames_kept']} frames kept; dropped {manifest['dropped']}; "
+                 f"{seconds:.1f} s wall, {video_s / max(seconds, 1e-9):.1f} video-seconds per second")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """`python -m vlv.data.ingest VIDEO_DIR OUT_DIR [key=value ...]`: ingest a folder of videos into
+    a frame store (options of `conf/dataset/yt.yaml` plus image_size, workers, codec=npy|jpeg,
+    quality, part/parts), print a summary table, and write OUT_DIR/manifest.json. Exit status 0 when
+    any frame is stored, 1 otherwise. Point an experiment at the result with `dataset.store_dir=OUT_DIR`."""
+    import argparse
+    import sys
+    import time
+
+    from vlv.data.filters import load_person_detector
+
+    ap = argparse.ArgumentParser(prog="python -m vlv.data.ingest", description=main.__doc__)
+    ap.add_argument("video_dir", type=os.fsencode)
+    ap.add_argument("out_dir", type=os.fsencode)
+    ap.add_argument("overrides", nargs="*", help="key=value options, e.g. image_size=224 workers=2")
+    args = ap.parse_args(argv)
+    cfg = cli_config(args.overrides)
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the table below gives every reason once
+        try:
+            ingest_videos(
+                os.fsdecode(args.video_dir),
+                os.fsdecode(args.out_dir),
+                image_size=int(cfg["image_size"]),
+                sample_every_s=float(cfg["sample_every_s"]),
+                filters=FilterConfig.from_mapping(cfg.get("filters")),
+                person_detector=load_person_detector(cfg.get("person_detector")),
+                extensions=tuple(cfg["extensions"]),
+                min_frames=int(cfg["min_frames"]),
+                workers=int(cfg["workers"]),
+                codec=str(cfg["codec"]),
+                quality=int(cfg["quality"]),
+                part=int(cfg["part"]),
+                parts=int(cfg["parts"]),
+                progress=bool(cfg["progress"]) and sys.stderr.isatty(),
+            )
+            failed = None
+        except (ValueError, FileNotFoundError, NotADirectoryError) as e:
+            failed = str(e)
+    manifest_path = Path(os.fsdecode(args.out_dir)) / "manifest.json"
+    if manifest_path.is_file():
+        print(summary_table(json.loads(manifest_path.read_text()), time.perf_counter() - t0))
+        print(f"manifest: {manifest_path}")
+    if failed:
+        print(f"error: {failed}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,90 @@
+"""`python -m vlv.data.ingest`: the issue's acceptance folder, hostile names, options, and the table."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tests.ffmpeg_videos import acceptance_folder, vp9
+from vlv.data.ingest import cli_config, ingest_videos
+from vlv.data.store import FrameStore
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def run_cli(*args: str | bytes) -> subprocess.CompletedProcess[str]:
+    env = {**os.environ, "PYTHONPATH": str(REPO / "src") + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    return subprocess.run([sys.executable, "-m", "vlv.data.ingest", *args], capture_output=True, text=True,
+                          env=env, timeout=300, cwd=REPO)
+
+
+def test_acceptance_folder_keeps_120_and_40_frames_and_skips_the_broken(tmp_path):
+    src = acceptance_folder(tmp_path / "videos")  # the issue's sizes: 180 s H.264 and 60 s VP9
+    r = run_cli(str(src), str(tmp_path / "out"))
+    assert r.returncode == 0, r.stderr
+    man = json.loads((tmp_path / "out" / "manifest.json").read_text())
+    files = {f["file"]: f for f in man["files"]}
+    assert files["tour_h264.mp4"]["status"] == "ingested" and files["tour_h264.mp4"]["kept"] == 120
+    assert files["tour_vp9.webm"]["status"] == "ingested" and files["tour_vp9.webm"]["kept"] == 40
+    assert files["tour_h264.mp4"]["duration_s"] == pytest.approx(180, abs=0.1)
+    assert "empty" in files["empty.mp4"]["reason"]
+    for bad in ("tour_h264_truncated.mp4", "notes.mp4"):
+        assert files[bad]["status"] == "skipped" and "cannot be opened" in files[bad]["reason"], bad
+    assert man["counts"] == {"ingested": 2, "skipped": 3}
+    # the summary table names every file and the totals
+    for name in files:
+        assert name in r.stdout
+    assert "160 frames kept" in r.stdout
+    st = FrameStore(tmp_path / "out")
+    assert st.total_frames == 160 and st.image_size == 64
+    times = st.meta(st.videos[0].name)["time_s"]
+    np.testing.assert_allclose(np.diff(times), 1.5, atol=1e-4)
+
+
+def test_non_utf8_name_is_ingested_through_a_safe_path_and_options_apply(tmp_path):
+    src = tmp_path / "v"
+    src.mkdir()
+    vp9(src / "a.webm", 6)
+    raw = os.fsencode(src) + b"/tour\xff.mkv"
+    vp9(Path(os.fsdecode(raw)), 4.5, size="96x96")  # different content: not a duplicate
+    r = run_cli(str(src), str(tmp_path / "out"), "image_size=32", "codec=jpeg", "sample_every_s=0.75",
+                "filters.duplicate_threshold=0")
+    assert r.returncode == 0, r.stderr
+    st = FrameStore(tmp_path / "out")
+    files = {f["file"]: f for f in st.info["manifest"]["files"]}
+    assert files["tour\\xff.mkv"]["status"] == "ingested" and files["tour\\xff.mkv"]["kept"] == 6
+    assert files["a.webm"]["kept"] == 8 and st.codec == "jpeg" and st.image_size == 32
+    assert st.frames(files["tour\\xff.mkv"]["name"])[5].shape == (1, 32, 32, 3)
+
+
+def test_symlinked_folders_are_followed_once_and_recorded(tmp_path):
+    src = tmp_path / "v"
+    (src / "real").mkdir(parents=True)
+    vp9(src / "real" / "a.webm", 4.5)
+    other = tmp_path / "elsewhere"
+    other.mkdir()
+    vp9(other / "b.webm", 4.5, size="96x96")
+    os.symlink(other, src / "linked")
+    os.symlink(src, src / "real" / "loop")  # a cycle back to the root
+    st = ingest_videos(src, tmp_path / "out", image_size=16, workers=0, progress=False)
+    links = {d["folder"]: d for d in st.info["manifest"]["symlinked_folders"]}
+    assert links[os.path.join("linked")]["followed"] and not links[os.path.join("real", "loop")]["followed"]
+    assert sorted(v.info["file"] for v in st.videos) == [os.path.join("linked", "b.webm"),
+                                                          os.path.join("real", "a.webm")]
+
+
+def test_cli_rejects_unknown_options_and_reports_failure(tmp_path):
+    with pytest.raises(SystemExit, match="unknown option"):
+        cli_config(["no_such_option=1"])
+    assert cli_config(["filters.blur_threshold=0"])["filters"]["blur_threshold"] == 0
+    (tmp_path / "v").mkdir()
+    shutil.copy(__file__, tmp_path / "v" / "x.mp4")
+    r = run_cli(str(tmp_path / "v"), str(tmp_path / "out"))
+    assert r.returncode == 1 and "no frames kept" in r.stderr and "x.mp4" in r.stdout
