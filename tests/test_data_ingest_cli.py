@@ -88,3 +88,29 @@ def test_cli_rejects_unknown_options_and_reports_failure(tmp_path):
     shutil.copy(__file__, tmp_path / "v" / "x.mp4")
     r = run_cli(str(tmp_path / "v"), str(tmp_path / "out"))
     assert r.returncode == 1 and "no frames kept" in r.stderr and "x.mp4" in r.stdout
+
+
+def test_an_experiment_points_at_an_ingested_store(tmp_path, tiny_cfg):
+    from vlv.pipeline.stages import Pipeline
+
+    size = int(tiny_cfg().scale.image_size)
+    src = tmp_path / "v"
+    src.mkdir()
+    vp9(src / "a.webm", 6)
+    ingest_videos(src, tmp_path / "store", image_size=size, codec="jpeg", progress=False)
+    cfg = tiny_cfg("dataset=yt", f"+dataset.store_dir={tmp_path / 'store'}")
+    data = Pipeline(cfg, tmp_path / "run").get("data")
+    st = FrameStore(data)
+    assert [v.name for v in st.videos] == [v.name for v in FrameStore(tmp_path / "store").videos]
+    assert st.codec == "jpeg" and np.asarray(st.frames(st.videos[0].name)).shape == (4, 1, size, size, 3)
+    # a moved store is the same input; a store with another video is a new one
+    shutil.copytree(tmp_path / "store", tmp_path / "moved")
+    moved = Pipeline(tiny_cfg("dataset=yt", f"+dataset.store_dir={tmp_path / 'moved'}"), tmp_path / "run")
+    assert moved.get("data") == data
+    vp9(src / "b.webm", 4.5, size="96x96")
+    ingest_videos(src, tmp_path / "moved", image_size=size, codec="jpeg", progress=False)
+    again = Pipeline(tiny_cfg("dataset=yt", f"+dataset.store_dir={tmp_path / 'moved'}"), tmp_path / "run")
+    assert again.get("data") != data and len(FrameStore(again.get("data"))) == 2
+    with pytest.raises(ValueError, match="image_size"):
+        Pipeline(tiny_cfg("dataset=yt", f"+dataset.store_dir={tmp_path / 'store'}", "scale.image_size=8"),
+                 tmp_path / "run").get("data")

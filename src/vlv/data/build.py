@@ -5,6 +5,11 @@
 - `walkthrough` -> `generate_walkthrough` (a folder of .mp4 files; returns that Path),
 - `yt` -> `ingest_videos` of `video_dir` (keyword or config); when both are null the walkthrough
   corpus of `conf/dataset/walkthrough.yaml` is built first, in `<out_dir>/../walkthrough_<hash>`.
+  With `store_dir` (a store `python -m vlv.data.ingest` made) that store is linked in instead.
+
+Optional keys of the store-building sources (absent from `conf/dataset/*.yaml`, so default stage
+keys are unchanged): `codec: jpeg` and `quality` for a compressed store (`vlv.data.store`),
+`workers` for yt ingestion processes.
 
 Configs are the `conf/dataset/*.yaml` files (DictConfig or plain mappings, resolved here).
 Unknown keys raise a ValueError that names them.
@@ -37,6 +42,8 @@ KEYS: dict[str, set[str]] = {
         "episode_len",
         "seed",
         "workers",
+        "codec",
+        "quality",
     },
     "syn": {
         "name",
@@ -49,6 +56,8 @@ KEYS: dict[str, set[str]] = {
         "visible_fraction",
         "seed",
         "workers",
+        "codec",
+        "quality",
     },
     "walkthrough": {
         "name",
@@ -73,6 +82,10 @@ KEYS: dict[str, set[str]] = {
         "filters",
         "person_detector",
         "split",
+        "workers",
+        "codec",
+        "quality",
+        "store_dir",
     },
 }
 
@@ -139,6 +152,13 @@ def build_dataset(
     grid_res = float(sim.get("grid_resolution", 0.05))
     common = {"workers": int(ds.get("workers", 2)), "renderer": renderer, "grid_resolution": grid_res,
               **house_options(sim)}
+    codec, quality = ds.get("codec"), ds.get("quality")
+    if codec is not None and name in ("interaction", "syn"):  # the generators fill a store made here
+        from vlv.data import interaction, tours
+
+        src_name, views = (interaction.SOURCE, 1) if name == "interaction" else (tours.SOURCE, 4)
+        FrameStore.create(out_dir, source=src_name, image_size=image_size, views=views, codec=str(codec),
+                          quality=None if quality is None else int(quality))
     if name == "interaction":
         return generate_interaction(
             out_dir,
@@ -187,6 +207,8 @@ def build_dataset(
             **common,
         )
     # yt
+    if ds.get("store_dir"):
+        return link_store(ds["store_dir"], out_dir, image_size)
     src = video_dir if video_dir is not None else ds.get("video_dir")
     if src is None:
         wt = dataset_config("walkthrough", scale)
@@ -201,4 +223,44 @@ def build_dataset(
         person_detector=load_person_detector(ds.get("person_detector")),
         extensions=tuple(ds.get("extensions") or (".mp4", ".avi", ".mov", ".mkv", ".webm")),
         min_frames=int(ds.get("min_frames", 2)),
+        workers=int(ds.get("workers", 1)),
+        codec=str(codec or "npy"),
+        quality=int(quality or 90),
     )
+
+
+def store_key(store_dir: str | os.PathLike[str]) -> dict[str, Any]:
+    """What names an existing store in a stage key: its videos (names, lengths, content and frames
+    hashes) and format, not its path, so a moved store is the same input and a re-ingested one is not."""
+    st = FrameStore(store_dir)
+    videos = [[v.name, v.length, v.hash, v.frames_sha256] for v in st.videos]
+    return {"codec": st.codec, "image_size": st.image_size, "views": st.views, "videos": config_hash(videos)}
+
+
+def link_store(
+    store_dir: str | os.PathLike[str], out_dir: str | os.PathLike[str], image_size: int
+) -> FrameStore:
+    """Make `out_dir` a copy of the store at `store_dir` by hard links (a copy where the two are on
+    different file systems): the cached stage then holds exactly the frames it was keyed by, even if
+    the user's store is ingested into again later (store writes replace files, never edit them)."""
+    import shutil
+
+    src = FrameStore(store_dir)
+    if src.image_size != image_size:
+        raise ValueError(
+            f"store {store_dir} has image_size {src.image_size}, the run's scale has {image_size}; "
+            f"ingest again with image_size={image_size} or pick that scale"
+        )
+    out = Path(out_dir)
+    for v in src.videos:
+        for rel in (v.shard, v.meta_file, *((v.shard + ".idx.npy",) if src.codec == "jpeg" else ())):
+            dst = out / rel
+            dst.parent.mkdir(parents=True, exist_ok=True)
+            if dst.exists():
+                continue
+            try:
+                os.link(src.root / rel, dst)
+            except OSError:
+                shutil.copy2(src.root / rel, dst)
+    shutil.copy2(src.root / "index.json", out / "index.json")  # last: the commit point
+    return FrameStore(out)

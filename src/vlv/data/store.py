@@ -203,23 +203,26 @@ class FrameStore:
         image_size: int,
         views: int,
         info: Mapping[str, Any] | None = None,
-        codec: str = "npy",
-        quality: int = DEFAULT_QUALITY,
+        codec: str | None = None,
+        quality: int | None = None,
     ) -> FrameStore:
         """Create an empty store, or open the existing one at `root` for resuming.
 
         An existing store must agree on `source`, `image_size`, `views` and `codec` (ValueError
-        otherwise). `codec`: "npy" (raw uint8, memory-mapped) or "jpeg" (shards at `quality`).
+        otherwise). `codec`: "npy" (raw uint8, memory-mapped) or "jpeg" (shards at `quality`); None
+        keeps an existing store's codec (so a caller can create the store with a codec first and a
+        generator that names none then fills it), and means "npy" for a new one.
         """
         if image_size <= 0 or views <= 0:
             raise ValueError(f"image_size and views must be positive, got {image_size}, {views}")
-        if codec not in CODECS:
+        if codec is not None and codec not in CODECS:
             raise ValueError(f"unknown store codec {codec!r}; expected one of {CODECS}")
-        if not 1 <= int(quality) <= 100:
+        if quality is not None and not 1 <= int(quality) <= 100:
             raise ValueError(f"JPEG quality must be in [1, 100], got {quality}")
         root = Path(root)
         if (root / INDEX_NAME).is_file():
             store = cls(root)
+            codec = store.codec if codec is None else codec
             for key, want, have in (
                 ("source", source, store.source),
                 ("image_size", image_size, store.image_size),
@@ -240,7 +243,8 @@ class FrameStore:
             "image_size": int(image_size),
             "views": int(views),
             "info": dict(info or {}),
-            **({"codec": codec, "quality": int(quality)} if codec != "npy" else {}),
+            **({"codec": codec, "quality": int(quality or DEFAULT_QUALITY)} if codec not in (None, "npy")
+               else {}),
             "videos": [],
         }
         atomic_write(root / INDEX_NAME, lambda f: f.write(json.dumps(index, indent=1).encode()))
@@ -427,24 +431,44 @@ def write_video_files(
     views: int,
     image_size: int,
     content_hash: str | None = None,
-    codec: str = "npy",
-    quality: int = DEFAULT_QUALITY,
+    codec: str | None = None,
+    quality: int | None = None,
 ) -> VideoInfo:
     """Validate and atomically write one video's frames and meta files under `root`; returns the
-    index entry (not yet listed: pass it to `FrameStore.add`). Safe to call from worker processes."""
+    index entry (not yet listed: pass it to `FrameStore.add`). Safe to call from worker processes.
+    `codec`/`quality` None: those of the store at `root` (npy when there is none yet)."""
     frames = np.asarray(frames)
     s = image_size
     if frames.dtype != np.uint8:
         raise ValueError(f"video {name!r}: frames must be uint8, got {frames.dtype}")
     if frames.ndim != 5 or frames.shape[1:] != (views, s, s, 3):
         raise ValueError(f"video {name!r}: frames shape {frames.shape}, expected (T, {views}, {s}, {s}, 3)")
-    w = VideoFileWriter(root, name, views=views, image_size=image_size, codec=codec, quality=quality)
+    if codec is None:
+        codec, q = store_codec(root)
+        quality = q if quality is None else quality
+    w = VideoFileWriter(root, name, views=views, image_size=image_size, codec=codec,
+                        quality=DEFAULT_QUALITY if quality is None else quality)
     try:
         for f in frames:
             w.append(f)
         return w.finish(meta, info, content_hash=content_hash)
     finally:
         w.abort()
+
+
+_CODECS: dict[tuple[str, int], tuple[str, int]] = {}
+
+
+def store_codec(root: str | os.PathLike[str]) -> tuple[str, int]:
+    """(codec, quality) of the store at `root`, read once per process (a store never changes codec)."""
+    index = Path(root) / INDEX_NAME
+    if not index.is_file():
+        return "npy", DEFAULT_QUALITY
+    key = (os.path.abspath(root), os.stat(root).st_ino)  # a store made anew at the same path is another
+    if key not in _CODECS:
+        data = json.loads(index.read_text())
+        _CODECS[key] = (str(data.get("codec", "npy")), int(data.get("quality", DEFAULT_QUALITY)))
+    return _CODECS[key]
 
 
 class VideoFileWriter:
@@ -488,7 +512,8 @@ class VideoFileWriter:
                 ti.size, ti.mtime, ti.mode = len(data), 0, 0o644
                 self._tar.addfile(ti, io.BytesIO(data))
                 # addfile works on a copy of `ti`; the data ends the member, padded to 512-byte blocks
-                row[k] = (self._tar.offset - -(-len(data) // tarfile.BLOCKSIZE) * tarfile.BLOCKSIZE, len(data))
+                padded = -(-len(data) // tarfile.BLOCKSIZE) * tarfile.BLOCKSIZE
+                row[k] = (self._tar.offset - padded, len(data))
             self._offsets.append(row)
         else:
             self._f.write(a.data)

@@ -143,6 +143,12 @@ class Pipeline:
             "dataset": _c(self.cfg, "dataset"),
             "image_size": _c(self.cfg, "scale.image_size"),
         }
+        if ds.get("store_dir"):  # a store `python -m vlv.data.ingest` made: named by its videos, not its path
+            from vlv.data.build import store_key
+
+            deps["dataset"] = {k: v for k, v in deps["dataset"].items() if k != "store_dir"}
+            deps["store"] = store_key(ds["store_dir"])
+            return self.cached(f"data_{ds['name']}", deps, lambda out: self._build_source(ds, out))
         kw: dict[str, Any] = {}
         if ds["name"] == "yt":
             video_dir = ds.get("video_dir")
