@@ -9,7 +9,14 @@
   on disk, against the same dataset held in memory with no workers (`loader_over_memory`).
 - Projection: seconds to generate every source at scale=small (interaction, V_syn, walkthrough,
   yt ingestion) from the rates measured here, with 2 workers.
-The last printed line is one JSON object.
+- Compressed store at 224 px (`--parts store`): JPEG bytes per frame of V_syn tours rendered at
+  224 px and of frames ingested from a textured 854x480 video (`store_bytes_per_frame_224` is the
+  larger), and `loader_samples_s_224`: QuadrupleDataset (front view) samples per second through
+  DataLoader(batch 32, 2 workers, shuffled) from the jpeg store, beside the raw store's rate.
+- Parallel ingestion (`--parts ingest_workers`): video-seconds ingested per second with 1 and 2
+  worker processes over a folder of 4 one-minute 320x240 videos; and the projected size of the
+  paper-scale stores (V_syn 85 x 300 tours x ~40 steps x 4 views; 550K V_yt frames) raw and jpeg.
+`--parts` picks which (comma-separated; default all). The last printed line is one JSON object.
 """
 
 from __future__ import annotations
@@ -155,20 +162,111 @@ def bench_loader(n_videos: int = 20, length: int = 100, batches: int = 60) -> di
     }
 
 
-def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(prog="python -m vlv.bench data", description=__doc__.splitlines()[0])
-    ap.add_argument("--houses", type=int, default=2, help="E_video houses for the V_syn timing")
-    ap.add_argument("--tours", type=int, default=2, help="tours per house for the V_syn timing")
-    ap.add_argument("--minutes", type=float, default=10.0, help="length of the ingestion test video")
-    ap.add_argument(
-        "--cache", default=os.environ.get("VLV_BENCH_CACHE", str(Path.home() / ".cache/vlv/bench"))
-    )
-    args = ap.parse_args(argv)
-    if args.houses < 1 or args.tours < 1 or args.minutes <= 0:
-        raise SystemExit("--houses, --tours and --minutes must be positive")
-    cache = Path(args.cache)
-    cache.mkdir(parents=True, exist_ok=True)
-    houses = make_split(0, "video", args.houses, progress=False)
+def _syn_frames_224(houses: list[Any], tours: int) -> tuple[np.ndarray, float]:
+    """V_syn tour frames (N, 4, 224, 224, 3) rendered here, and their mean steps per tour."""
+    with tempfile.TemporaryDirectory() as d:
+        st = generate_syn(d, 0, len(houses), tours, 224, seed=7, workers=2, houses=houses)
+        frames = np.concatenate([np.asarray(st.frames(v.name)) for v in st.videos])
+        steps = float(np.mean([v.length - 1 for v in st.videos]))
+    return frames, steps
+
+
+def _store_bytes(root: Path) -> int:
+    return sum(p.stat().st_size for p in root.rglob("*") if p.is_file())
+
+
+def _quadruple_rate(store: Path, labels: Path, seconds: float = 6.0, workers: int = 2) -> float:
+    import torch
+
+    from vlv.data.datasets import QuadrupleDataset
+    from vlv.data.parallel import loader_context
+
+    ds = QuadrupleDataset(store, labels)
+    sampler = torch.utils.data.RandomSampler(ds, replacement=True, num_samples=10**7,
+                                             generator=torch.Generator().manual_seed(0))
+    dl = DataLoader(ds, batch_size=32, sampler=sampler, num_workers=workers, persistent_workers=True,
+                    multiprocessing_context=loader_context(workers), prefetch_factor=4)
+    it = iter(dl)
+    for _ in range(4):  # start-up
+        next(it)
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        n += len(next(it)["action"])
+    rate = n / (time.perf_counter() - t0)
+    del it, dl
+    return rate
+
+
+def bench_store(houses: list[Any], cache: Path, tours: int = 2) -> dict[str, Any]:
+    """Bytes per 224-px frame in the jpeg store, and quadruples/s through a 2-worker DataLoader."""
+    from vlv.data.ingest import ingest_videos
+
+    out: dict[str, Any] = {}
+    frames, steps = _syn_frames_224(houses, tours)
+    rng = np.random.default_rng(0)
+    with tempfile.TemporaryDirectory() as d:
+        root = Path(d)
+        rates = {}
+        for codec in ("jpeg", "npy"):
+            st = FrameStore.create(root / codec, source="bench", image_size=224, views=4, codec=codec)
+            labels = root / "labels"
+            labels.mkdir(exist_ok=True)
+            n_videos, length = 24, 64  # 1,536 steps drawn from the rendered tours: more than one batch holds
+            for k in range(n_videos):
+                pick = rng.integers(0, len(frames), length)
+                st.write_video(f"v{k:03d}", frames[pick], commit=False)
+                np.savez(labels / f"v{k:03d}.npz", action=rng.integers(0, 3, length - 1),
+                         action_conf=np.ones(length - 1, np.float32),
+                         reward=(rng.random((length, 5)) < 0.1).astype(np.float32))
+            st.commit()
+            size = sum(_store_bytes(root / codec / sub) for sub in ("videos", "shards")
+                       if (root / codec / sub).is_dir())
+            out[f"store_{codec}_syn_bytes_per_frame_224"] = round(size / (st.total_frames * 4), 1)
+            rates[codec] = _quadruple_rate(root / codec, labels)
+        # a textured real-video-like source: the panning pattern, ingested at 224 px
+        video = cache / "store224" / "pattern_v2_1min_854x480.mp4"
+        if not video.is_file():
+            write_pattern_video(video, 60, 30.0, (854, 480))
+        yt = ingest_videos(video.parent, root / "yt", image_size=224, codec="jpeg", progress=False)
+        wanted = yt.videos
+        yt_bytes = sum((root / "yt" / p).stat().st_size for v in wanted
+                       for p in (v.shard, v.shard + ".idx.npy"))
+        out["store_jpeg_video_bytes_per_frame_224"] = round(yt_bytes / sum(v.length for v in wanted), 1)
+    out["store_bytes_per_frame_224"] = max(out["store_jpeg_syn_bytes_per_frame_224"],
+                                           out["store_jpeg_video_bytes_per_frame_224"])
+    out["loader_samples_s_224"] = round(rates["jpeg"], 1)
+    out["loader_raw_samples_s_224"] = round(rates["npy"], 1)
+    out["syn_steps_per_tour_224"] = round(steps, 1)
+    raw = 224 * 224 * 3
+    syn_frames = 85 * 300 * (PAPER_STEPS_PER_TOUR + 1) * 4
+    out["paper_vsyn_raw_gb"] = round(syn_frames * raw / 1e9, 1)
+    out["paper_vsyn_jpeg_gb"] = round(syn_frames * out["store_jpeg_syn_bytes_per_frame_224"] / 1e9, 1)
+    out["paper_vyt_raw_gb"] = round(550_000 * raw / 1e9, 1)
+    out["paper_vyt_jpeg_gb"] = round(550_000 * out["store_jpeg_video_bytes_per_frame_224"] / 1e9, 1)
+    return out
+
+
+def bench_ingest_workers(cache: Path, videos: int = 4, seconds: float = 60.0) -> dict[str, float]:
+    """Video-seconds ingested per wall second with 1 and 2 worker processes (64 px, npy store)."""
+    from vlv.data.ingest import ingest_videos
+
+    src = cache / f"ingest_{videos}x{seconds:g}s_320x240"
+    for k in range(videos):
+        if not (src / f"v{k}.mp4").is_file():
+            write_pattern_video(src / f"v{k}.mp4", seconds, 30.0, (320, 240), seed=k)
+    out: dict[str, float] = {}
+    for workers in (1, 2):
+        with tempfile.TemporaryDirectory() as d:
+            ingest_videos(src, d, image_size=64, workers=workers, progress=False)  # warm the pool
+        with tempfile.TemporaryDirectory() as d:
+            t0 = time.perf_counter()
+            ingest_videos(src, d, image_size=64, workers=workers, progress=False)
+            out[f"ingest_video_s_per_s_{workers}w"] = round(videos * seconds / (time.perf_counter() - t0), 1)
+    out["ingest_speedup_2w"] = round(out["ingest_video_s_per_s_2w"] / out["ingest_video_s_per_s_1w"], 3)
+    return out
+
+
+def _bench_sources(houses: list[Any], args: argparse.Namespace) -> dict[str, Any]:
     out: dict[str, Any] = {}
     syn1, steps = bench_syn(houses, args.tours, 1)
     syn2, _ = bench_syn(houses, args.tours, 2)
@@ -185,16 +283,13 @@ def main(argv: list[str] | None = None) -> None:
     wt = bench_walkthrough(houses[0], 10.0)
     out.update({"interaction_frames_s_1w": round(inter, 1), "walkthrough_video_s_per_s_1w": round(wt, 3)})
     print(f"interaction: {inter:.1f} frames/s; walkthrough: {wt:.2f} video-seconds per second (1 worker)")
-    out.update(bench_ingest(cache, args.minutes))
-    print(
-        f"ingestion: {out['ingest_sampled_fps']} sampled frames/s, "
-        f"{out['ingest_decoded_fps']} decoded frames/s"
-    )
-    out.update(bench_loader())
-    print(
-        f"loader: {out['loader_disk_2w_samples_s']} samples/s (disk, 2 workers) vs "
-        f"{out['loader_memory_samples_s']} (memory): {out['loader_over_memory']}x"
-    )
+    return out
+
+
+def _projection(out: dict[str, Any]) -> dict[str, Any]:
+    """Seconds to generate every source at scale=small from the measured rates (2 workers)."""
+    syn1, syn2, steps = out["syn_frames_s_1w"], out["syn_frames_s_2w"], out["syn_steps_per_tour"]
+    inter, wt = out["interaction_frames_s_1w"], out["walkthrough_video_s_per_s_1w"]
     par = max(syn2 / syn1, 1.0)
     proj = {
         "interaction": SMALL["interaction_frames"] / (inter * par),
@@ -207,9 +302,59 @@ def main(argv: list[str] | None = None) -> None:
         * (SMALL["wt_width"] * SMALL["wt_height"])
         / (854 * 480),
     }
-    out.update({f"small_{k}_s": round(v, 1) for k, v in proj.items()})
-    out["small_all_sources_s"] = round(sum(proj.values()), 1)
+    res: dict[str, Any] = {f"small_{k}_s": round(v, 1) for k, v in proj.items()}
+    res["small_all_sources_s"] = round(sum(proj.values()), 1)
     print("projection at scale=small (2 workers): " + ", ".join(f"{k} {v:.0f} s" for k, v in proj.items()))
+    return res
+
+
+PAPER_STEPS_PER_TOUR = 40  # the paper's V_syn tours (the issue's ~40 steps; our tours here are shorter)
+PARTS = ("sources", "ingest", "loader", "store", "ingest_workers")
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(prog="python -m vlv.bench data", description=__doc__.splitlines()[0])
+    ap.add_argument("--houses", type=int, default=2, help="E_video houses for the V_syn timing")
+    ap.add_argument("--tours", type=int, default=2, help="tours per house for the V_syn timing")
+    ap.add_argument("--minutes", type=float, default=10.0, help="length of the ingestion test video")
+    ap.add_argument(
+        "--cache", default=os.environ.get("VLV_BENCH_CACHE", str(Path.home() / ".cache/vlv/bench"))
+    )
+    ap.add_argument("--parts", default=",".join(PARTS), help=f"comma-separated subset of {PARTS}")
+    args = ap.parse_args(argv)
+    parts = {p.strip() for p in args.parts.split(",") if p.strip()}
+    if parts - set(PARTS):
+        raise SystemExit(f"unknown --parts {sorted(parts - set(PARTS))}; choose from {PARTS}")
+    if args.houses < 1 or args.tours < 1 or args.minutes <= 0:
+        raise SystemExit("--houses, --tours and --minutes must be positive")
+    cache = Path(args.cache)
+    cache.mkdir(parents=True, exist_ok=True)
+    houses = make_split(0, "video", args.houses, progress=False)
+    out: dict[str, Any] = {}
+    if "sources" in parts:
+        out.update(_bench_sources(houses, args))
+    if "ingest" in parts:
+        out.update(bench_ingest(cache, args.minutes))
+        print(f"ingestion: {out['ingest_sampled_fps']} sampled frames/s, "
+              f"{out['ingest_decoded_fps']} decoded frames/s")
+    if "loader" in parts:
+        out.update(bench_loader())
+        print(f"loader: {out['loader_disk_2w_samples_s']} samples/s (disk, 2 workers) vs "
+              f"{out['loader_memory_samples_s']} (memory): {out['loader_over_memory']}x")
+    if {"sources", "ingest"} <= parts:
+        out.update(_projection(out))
+    if "ingest_workers" in parts:
+        out.update(bench_ingest_workers(cache))
+        print(f"ingestion: {out['ingest_video_s_per_s_1w']} video-s/s (1 worker), "
+              f"{out['ingest_video_s_per_s_2w']} (2 workers)")
+    if "store" in parts:
+        out.update(bench_store(houses[:1], cache))
+        print(f"jpeg store at 224 px: {out['store_bytes_per_frame_224']} bytes/frame (V_syn "
+              f"{out['store_jpeg_syn_bytes_per_frame_224']}, video "
+              f"{out['store_jpeg_video_bytes_per_frame_224']}); loader {out['loader_samples_s_224']} "
+              f"quadruples/s (raw store {out['loader_raw_samples_s_224']}); "
+              f"paper-scale V_syn {out['paper_vsyn_jpeg_gb']} GB (raw {out['paper_vsyn_raw_gb']}), "
+              f"V_yt {out['paper_vyt_jpeg_gb']} GB (raw {out['paper_vyt_raw_gb']})")
     print(json.dumps(out))
 
 
