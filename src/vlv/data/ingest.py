@@ -338,8 +338,10 @@ def _run_units(
                 except BrokenProcessPool as e:
                     crashed = True
                     if solo:
+                        codes = re.search(r"exit codes of the workers are (\{[^}]*\})", str(e))
+                        how = codes.group(1) if codes else str(e).splitlines()[0]
                         yield t[0], {"file": t[2], "status": "skipped",
-                                     "reason": f"decoder crashed (worker process died: {e})"}, None
+                                     "reason": f"decoder crashed (worker process died: {how})"}, None
                     else:
                         suspects.append(t)
                     continue
@@ -444,11 +446,9 @@ def ingest_videos(
     manifest = _manifest(root, params.key_params(), ordered, unreadable)
     manifest["symlinked_folders"] = links
     manifest["store"] = {"codec": codec, **({"quality": quality} if codec != "npy" else {})}
-    if parts > 1:
-        manifest = _merge_parts(out, root, params.key_params(), manifest, part, parts)
-        store = FrameStore(out)
-    with index_lock(out):
+    with index_lock(out):  # under the lock, so the last part to finish merges every part
         if parts > 1:
+            manifest = _merge_parts(out, root, params.key_params(), manifest, part, parts)
             store = FrameStore(out)
         store.set_info(manifest=manifest)
         atomic_write(out / "manifest.json", lambda f: f.write(json.dumps(manifest, indent=1).encode()))
@@ -539,6 +539,8 @@ CLI_DEFAULTS: dict[str, Any] = {
     "part": 0,
     "parts": 1,
     "progress": True,
+    "launcher": None,  # local | slurm: submit the parts as jobs (vlv.data.ingest_jobs)
+    "slurm": {},       # submitit executor parameters, e.g. slurm_partition, timeout_min, cpus_per_task
 }
 
 
@@ -583,7 +585,8 @@ def summary_table(manifest: dict[str, Any], seconds: float) -> str:
 def main(argv: list[str] | None = None) -> int:
     """`python -m vlv.data.ingest VIDEO_DIR OUT_DIR [key=value ...]`: ingest a folder of videos into
     a frame store (options of `conf/dataset/yt.yaml` plus image_size, workers, codec=npy|jpeg,
-    quality, part/parts), print a summary table, and write OUT_DIR/manifest.json. Exit status 0 when
+    quality, part/parts, launcher=local|slurm with slurm.* executor options to submit the parts as
+    jobs), print a summary table, and write OUT_DIR/manifest.json. Exit status 0 when
     any frame is stored, 1 otherwise. Point an experiment at the result with `dataset.store_dir=OUT_DIR`."""
     import argparse
     import sys
@@ -598,25 +601,31 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     cfg = cli_config(args.overrides)
     t0 = time.perf_counter()
+    kwargs: dict[str, Any] = {
+        "image_size": int(cfg["image_size"]),
+        "sample_every_s": float(cfg["sample_every_s"]),
+        "filters": FilterConfig.from_mapping(cfg.get("filters")),
+        "person_detector": load_person_detector(cfg.get("person_detector")),
+        "extensions": tuple(cfg["extensions"]),
+        "min_frames": int(cfg["min_frames"]),
+        "workers": int(cfg["workers"]),
+        "codec": str(cfg["codec"]),
+        "quality": int(cfg["quality"]),
+    }
+    video_dir, out_dir = os.fsdecode(args.video_dir), os.fsdecode(args.out_dir)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the table below gives every reason once
         try:
-            ingest_videos(
-                os.fsdecode(args.video_dir),
-                os.fsdecode(args.out_dir),
-                image_size=int(cfg["image_size"]),
-                sample_every_s=float(cfg["sample_every_s"]),
-                filters=FilterConfig.from_mapping(cfg.get("filters")),
-                person_detector=load_person_detector(cfg.get("person_detector")),
-                extensions=tuple(cfg["extensions"]),
-                min_frames=int(cfg["min_frames"]),
-                workers=int(cfg["workers"]),
-                codec=str(cfg["codec"]),
-                quality=int(cfg["quality"]),
-                part=int(cfg["part"]),
-                parts=int(cfg["parts"]),
-                progress=bool(cfg["progress"]) and sys.stderr.isatty(),
-            )
+            if cfg["launcher"]:
+                from vlv.data.ingest_jobs import submit_ingest
+
+                submit_ingest(video_dir, out_dir, int(cfg["parts"]), cluster=str(cfg["launcher"]),
+                              executor_params=dict(cfg["slurm"] or {}), **kwargs)
+                if FrameStore(out_dir).total_frames == 0:
+                    raise ValueError(f"no frames kept from the videos under {video_dir}")
+            else:
+                ingest_videos(video_dir, out_dir, part=int(cfg["part"]), parts=int(cfg["parts"]),
+                              progress=bool(cfg["progress"]) and sys.stderr.isatty(), **kwargs)
             failed = None
         except (ValueError, FileNotFoundError, NotADirectoryError) as e:
             failed = str(e)
