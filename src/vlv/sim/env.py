@@ -69,6 +69,8 @@ class ObjectNavEnv(gym.Env):
     otherwise each reset samples a house, a target class present in it and a start 1-15 m from it
     with the env's `np_random`. Worlds are built lazily, the last one is kept.
     info: pose, distance_to_goal, collided, success, episode.
+    The class needs its houses named; the registered id `gym.make("vlv/ObjectNav-v0")` defaults to
+    the 15 E_train houses of world seed 0 (`vlv.sim.ENV_DEFAULTS`).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
