@@ -8,6 +8,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -69,4 +70,25 @@ def test_a_crashing_worker_costs_only_its_file(tmp_path):
                        person_detector=crash_on_red)
     files = {r["file"]: r for r in st.info["manifest"]["files"]}
     assert files["red.mp4"]["status"] == "skipped" and "crashed" in files["red.mp4"]["reason"]
+    assert sum(r["status"] == "ingested" for r in files.values()) == 5 and len(st.videos) == 5
+
+
+def hang_on_red(rgb: np.ndarray) -> float:
+    """A person detector (a user hook) that never returns on a red frame, as a stuck decoder would."""
+    if rgb[..., 0].mean() > 200 and rgb[..., 1].mean() < 50:
+        time.sleep(3600)
+    return 0.0
+
+
+def test_a_hanging_file_times_out_and_the_rest_is_ingested(tmp_path):
+    src = corpus(tmp_path / "v")
+    with Mp4Writer(src / "red.mp4", 30, (64, 64)) as w:
+        for _ in range(120):
+            w.write(np.tile(np.array([250, 10, 10], np.uint8), (64, 64, 1)))
+    t0 = time.monotonic()
+    st = ingest_videos(src, tmp_path / "out", image_size=16, workers=2, progress=False, filters=NO_FILTERS,
+                       person_detector=hang_on_red, file_timeout_s=8)
+    assert time.monotonic() - t0 < 60
+    files = {r["file"]: r for r in st.info["manifest"]["files"]}
+    assert files["red.mp4"]["status"] == "skipped" and "timed out after 8 s" in files["red.mp4"]["reason"]
     assert sum(r["status"] == "ingested" for r in files.values()) == 5 and len(st.videos) == 5

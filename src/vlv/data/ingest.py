@@ -36,6 +36,7 @@ import math
 import os
 import re
 import tempfile
+import time
 import warnings
 from collections.abc import Iterable, Iterator
 from dataclasses import asdict, dataclass, field
@@ -302,13 +303,14 @@ def ingest_file(path: bytes, rel: str, params: IngestParams) -> tuple[dict[str, 
 
 
 def _run_units(
-    tasks: list[tuple[int, bytes, str]], params: IngestParams, workers: int
+    tasks: list[tuple[int, bytes, str]], params: IngestParams, workers: int, file_timeout_s: float = 0.0
 ) -> Iterator[tuple[int, dict[str, Any], VideoInfo | None]]:
     """Run `ingest_file` over tasks, yielding (task index, record, video) as units finish.
 
     workers = 0 runs inline. Otherwise units run in loky worker processes with at most `workers` in
     flight; when a worker dies (a segfault in the decoder), the units that were in flight are run
-    again one at a time, and the one that kills its worker alone is reported as a crash."""
+    again one at a time, and the one that kills its worker alone is reported as a crash. A unit
+    running longer than `file_timeout_s` (> 0) has its worker killed and is reported as timed out."""
     if workers <= 0:
         for i, path, rel in tasks:
             yield (i, *ingest_file(path, rel, params))
@@ -325,12 +327,26 @@ def _run_units(
         queue = [suspects.pop()] if solo else pending
         ex = get_reusable_executor(max_workers=1 if solo else workers, timeout=60)
         running: dict[Any, tuple[int, bytes, str]] = {}
+        started: dict[Any, float] = {}
         crashed = False
         while (queue or running) and not crashed:
             while queue and len(running) < (1 if solo else workers):
                 t = queue.pop()
-                running[ex.submit(ingest_file, t[1], t[2], params)] = t
-            done, _ = wait(list(running), return_when=FIRST_COMPLETED)
+                fut = ex.submit(ingest_file, t[1], t[2], params)
+                running[fut], started[fut] = t, time.monotonic()
+            limit = None
+            if file_timeout_s > 0:
+                limit = max(0.0, min(started[f] for f in running) + file_timeout_s - time.monotonic())
+            done, _ = wait(list(running), timeout=limit, return_when=FIRST_COMPLETED)
+            if not done and limit is not None:  # a unit ran past its time: kill the workers
+                late = min(running, key=lambda f: started[f])
+                t = running.pop(late)
+                ex.shutdown(wait=False, kill_workers=True)
+                yield t[0], {"file": t[2], "status": "skipped",
+                             "reason": f"decoder timed out after {file_timeout_s:g} s"}, None
+                pending.extend(sorted(running.values(), key=lambda t: -t[0]))  # innocent: run again
+                running.clear()
+                break
             for fut in done:
                 t = running.pop(fut)
                 try:
@@ -378,12 +394,14 @@ def ingest_videos(
     part: int = 0,
     parts: int = 1,
     progress: bool = True,
+    file_timeout_s: float = 0.0,
 ) -> FrameStore:
     """Ingest every video under `video_dir` into the frame store at `out_dir` (see module doc).
 
     `workers`: decoding processes (0 = in this process, no crash isolation). `codec`/`quality`:
     the store format (`FrameStore.create`). `part`/`parts`: this job ingests files
     `part, part + parts, ...` of the sorted listing, for a cluster sweep over one store.
+    `file_timeout_s` > 0: a file whose decoding takes longer is skipped (its worker is killed).
     Raises FileNotFoundError for a missing `video_dir` and ValueError when no video is found or
     no frames at all are kept (after writing the manifest; earlier videos stay intact).
     """
@@ -403,6 +421,8 @@ def ingest_videos(
         store = FrameStore.create(
             out, source="yt", image_size=image_size, views=1, codec=codec, quality=quality
         )
+        if parts == 1:  # no other job writes here: drop what a killed run left half-written
+            store.remove_partial_files()
     done = {v.hash: {"name": v.name, "info": v.info} for v in store.videos if store.has(v.name, v.hash)}
     params = IngestParams(str(out), image_size, sample_every_s, filters, person_detector, min_frames,
                           codec, quality, done)
@@ -411,7 +431,7 @@ def ingest_videos(
     records: dict[int, dict[str, Any]] = {}
     owner: dict[str, int] = {}  # content hash -> index of the file it was first taken from
     bar = tqdm(total=len(mine), desc="ingest videos", unit="video", dynamic_ncols=True, disable=not progress)
-    for i, rec, video in _run_units(mine, params, workers):
+    for i, rec, video in _run_units(mine, params, workers, file_timeout_s):
         key, first = rec.get("content_hash"), None
         if key is not None and rec["status"] in ("ingested", "resumed"):
             first = owner.get(key)
@@ -426,9 +446,12 @@ def ingest_videos(
             else:
                 owner[key] = i
         if video is not None:
-            if first is not None and first > i:
-                _unlist(store, out, parts, records[first].get("name"))
-            _enter(store, out, parts, video)
+            with index_lock(out) if parts > 1 else contextlib.nullcontext():
+                if parts > 1:  # other parts add to the same index: start from what is on disk
+                    store = FrameStore(out)
+                if first is not None and first > i:
+                    _unlist(store, out, records[first].get("name"))
+                store.add(video)
         records[i] = rec
         if rec["status"] == "skipped":
             warnings.warn(f"skipping video {rec['file']}: {rec['reason']}", stacklevel=2)
@@ -462,24 +485,9 @@ def ingest_videos(
     return store
 
 
-def _enter(store: FrameStore, out: Path, parts: int, video: VideoInfo) -> None:
-    if parts == 1:
-        store.add(video)
-        return
-    with index_lock(out):  # other parts add to the same index: merge with what is on disk
-        fresh = FrameStore(out)
-        fresh.add(video)
-        store._videos = fresh._videos
-
-
-def _unlist(store: FrameStore, out: Path, parts: int, name: str | None) -> None:
-    if name is None or name not in store:
-        return
-    v = store.video(name)
-    store._videos.pop(name)
-    store._dirty = True
-    store.commit()
-    _remove_video_files(out, v)
+def _unlist(store: FrameStore, out: Path, name: str | None) -> None:
+    if name is not None and name in store:
+        _remove_video_files(out, store.remove(name))
 
 
 def _remove_video_files(out: Path, video: VideoInfo) -> None:
@@ -539,6 +547,7 @@ CLI_DEFAULTS: dict[str, Any] = {
     "part": 0,
     "parts": 1,
     "progress": True,
+    "file_timeout_s": 0.0,  # > 0: skip a file whose decoding takes longer (needs workers >= 1)
     "launcher": None,  # local | slurm: submit the parts as jobs (vlv.data.ingest_jobs)
     "slurm": {},       # submitit executor parameters, e.g. slurm_partition, timeout_min, cpus_per_task
 }
@@ -611,6 +620,7 @@ def main(argv: list[str] | None = None) -> int:
         "workers": int(cfg["workers"]),
         "codec": str(cfg["codec"]),
         "quality": int(cfg["quality"]),
+        "file_timeout_s": float(cfg["file_timeout_s"]),
     }
     video_dir, out_dir = os.fsdecode(args.video_dir), os.fsdecode(args.out_dir)
     with warnings.catch_warnings():

@@ -383,6 +383,29 @@ class FrameStore:
         if commit:
             self.commit()
 
+    def remove(self, name: str, *, commit: bool = True) -> VideoInfo:
+        """Un-list a video (its files stay until the caller deletes them); returns its entry."""
+        v = self.video(name)
+        del self._videos[name]
+        self._offsets.pop(name, None)
+        self._dirty = True
+        if commit:
+            self.commit()
+        return v
+
+    def remove_partial_files(self) -> list[str]:
+        """Delete the temporary files of writes that never finished (a killed writer leaves them).
+        Only safe while no other process writes to this store."""
+        gone = []
+        for sub in (VIDEO_DIR, SHARD_DIR):
+            d = self.root / sub
+            if d.is_dir():
+                for p in d.iterdir():
+                    if p.name.startswith(".") and p.name.endswith((".building", ".tmp")):
+                        p.unlink(missing_ok=True)
+                        gone.append(p.name)
+        return gone
+
     def sort_videos(self) -> None:
         """Order the index by video name (generators call it so that the order is deterministic)."""
         order = sorted(self._videos)
