@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -92,3 +93,19 @@ def test_a_hanging_file_times_out_and_the_rest_is_ingested(tmp_path):
     files = {r["file"]: r for r in st.info["manifest"]["files"]}
     assert files["red.mp4"]["status"] == "skipped" and "timed out after 8 s" in files["red.mp4"]["reason"]
     assert sum(r["status"] == "ingested" for r in files.values()) == 5 and len(st.videos) == 5
+
+
+def test_duplicates_resolve_to_the_first_file_whatever_finishes_first(tmp_path):
+    src = tmp_path / "v"
+    write_pattern_video(src / "a.mp4", seconds=12, fps=30, size=(160, 120), seed=3)
+    shutil.copy(src / "a.mp4", src / "b_copy.mp4")
+    (src / "c.mp4").write_bytes(b"")
+    ingest_videos(src, tmp_path / "seq", image_size=16, workers=0, progress=False)
+    for k in range(3):  # the two copies race in two workers
+        ingest_videos(src, tmp_path / f"par{k}", image_size=16, workers=2, progress=False)
+        assert summary(tmp_path / f"par{k}") == summary(tmp_path / "seq")
+        assert sorted(p.name for p in (tmp_path / f"par{k}" / "videos").iterdir()) == sorted(
+            p.name for p in (tmp_path / "seq" / "videos").iterdir())
+    man = json.loads((tmp_path / "seq" / "manifest.json").read_text())
+    files = {r["file"]: r["status"] for r in man["files"]}
+    assert files == {"a.mp4": "ingested", "b_copy.mp4": "skipped", "c.mp4": "skipped"}

@@ -86,8 +86,8 @@ def test_sigkill_during_ingestion_then_rerun_equals_one_run(tmp_path, codec):
     assert store_state(out) == store_state(tmp_path / "once")
     statuses = [f["status"] for f in json.loads((out / "manifest.json").read_text())["files"]]
     assert statuses.count("resumed") >= 2
-    for sub in ("videos", "shards"):  # what the killed run left half-written is gone
-        assert not [p for p in (out / sub).glob(".*")] if (out / sub).is_dir() else True
+    leftovers = [p for sub in ("videos", "shards") if (out / sub).is_dir() for p in (out / sub).glob(".*")]
+    assert not leftovers  # what the killed run left half-written is gone
 
 
 WRITER = textwrap.dedent("""

@@ -441,7 +441,13 @@ def ingest_videos(
                 rec.update(status="skipped", reason=f"duplicate of {records[first]['file']}", name=None)
                 video = None
             elif first is not None:  # this file comes first: the later copy yields to it
-                records[first].update(status="skipped", reason=f"duplicate of {rec['file']}")
+                old_name = records[first].get("name")
+                records[first].update(status="skipped", reason=f"duplicate of {rec['file']}", name=None)
+                if video is not None and old_name is not None and old_name != rec.get("name"):
+                    with index_lock(out) if parts > 1 else contextlib.nullcontext():
+                        if parts > 1:
+                            store = FrameStore(out)
+                        _unlist(store, out, old_name)
                 owner[key] = i
             else:
                 owner[key] = i
@@ -449,8 +455,6 @@ def ingest_videos(
             with index_lock(out) if parts > 1 else contextlib.nullcontext():
                 if parts > 1:  # other parts add to the same index: start from what is on disk
                     store = FrameStore(out)
-                if first is not None and first > i:
-                    _unlist(store, out, records[first].get("name"))
                 store.add(video)
         records[i] = rec
         if rec["status"] == "skipped":
