@@ -146,3 +146,25 @@ def test_more_videos_than_the_open_file_limit(tmp_path, codec):
     assert r.returncode == 0 and r.stdout.startswith("ok 32"), r.stderr
     unbounded = walk(10**6)  # the same walk holding every video open runs out of descriptors
     assert unbounded.returncode != 0 and "Too many open files" in unbounded.stderr
+
+
+@pytest.mark.parametrize("codec", ["npy", "jpeg"])
+def test_writer_streams_frames_to_disk_and_matches_write_video(tmp_path, codec):
+    from vlv.data.store import VideoFileWriter
+
+    frames = smooth_frames(40, 1, 64, seed=3)
+    st = FrameStore.create(tmp_path / "s", source="yt", image_size=64, views=1, codec=codec)
+    w = VideoFileWriter(st.root, "long", views=1, image_size=64, codec=codec)
+    sizes = []
+    for f in frames:
+        w.append(f)
+        w._f.flush()
+        sizes.append(w.tmp.stat().st_size)
+    assert sizes[-1] > sizes[len(sizes) // 2] > sizes[0] > 0  # on disk as it goes, not held until the end
+    st.add(w.finish({"time_s": np.arange(40, dtype=np.float32)}, {"file": "x"}))
+    st.write_video("whole", frames, {"time_s": np.arange(40, dtype=np.float32)})
+    np.testing.assert_array_equal(np.asarray(st.frames("long")), np.asarray(st.frames("whole")))
+    if codec == "npy":
+        assert st.video("long").frames_sha256 == st.video("whole").frames_sha256
+        np.testing.assert_array_equal(np.load(st.root / st.video("long").shard), frames)
+    assert not w.tmp.exists()

@@ -1,10 +1,13 @@
 """vlv.data: every video source of the paper as frames on disk, and torch Datasets over them.
 
-- `store`: the frame store format (`FrameStore`, `VideoInfo`), shared by all sources.
+- `store`: the frame store format (`FrameStore`, `VideoInfo`), shared by all sources; raw or
+  `codec="jpeg"` (`jpegshard`: one WebDataset-layout tar of JPEGs per video, random access).
 - `interaction`: random-action data in E_train (`generate_interaction`).
 - `tours`: V_syn shortest-path tours with 20% random actions, 4 views (`generate_syn`).
 - `walkthrough`: .mp4 house tours filmed like a person, the YouTube stand-in (`generate_walkthrough`).
-- `ingest`: any folder of videos -> frame store, sampled every 1.5 s and filtered (`ingest_videos`).
+- `ingest`: any folder of videos -> frame store, sampled every 1.5 s and filtered (`ingest_videos`;
+  `python -m vlv.data.ingest`); `ingest_jobs`: the same as a sweep of submitit jobs.
+- `fetch`: video links -> files with yt-dlp, then ingestion (`python -m vlv.data.fetch`).
 - `datasets`: `PairDataset`, `TrajectoryDataset`, `QuadrupleDataset`.
 - `build`: `build_dataset(cfg_dataset, cfg_scale, cfg_sim, out_dir)`, what the pipeline calls.
 

@@ -51,7 +51,7 @@ class _StoreReader:
         self._pid = os.getpid()
         self.in_memory = in_memory
         if in_memory:
-            self._maps = OrderedDict((i, np.asarray(st.frames(n))) for i, n in enumerate(self.names))
+            self._maps = OrderedDict((i, np.array(st.frames(n))) for i, n in enumerate(self.names))
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
