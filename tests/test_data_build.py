@@ -57,6 +57,23 @@ def test_build_syn_on_generated_houses(tmp_path):
     assert all(v.length >= 2 for v in st.videos)
 
 
+@pytest.mark.parametrize("name", ["syn", "interaction"])
+def test_codec_jpeg_builds_a_compressed_store_close_to_the_raw_one(tmp_path, name):
+    over = [f"dataset={name}", "scale=tiny", "dataset.n_houses=1", "dataset.workers=1", "scale.image_size=64",
+            "dataset.tours_per_house=1" if name == "syn" else "dataset.n_frames=30"]
+    plain = compose_cfg(over)
+    raw = build_dataset(plain.dataset, plain.scale, plain.sim, tmp_path / "raw")
+    cfg = compose_cfg([*over, "+dataset.codec=jpeg", "+dataset.quality=95"])
+    jpg = build_dataset(cfg.dataset, cfg.scale, cfg.sim, tmp_path / "jpg")
+    assert raw.codec == "npy" and jpg.codec == "jpeg" and jpg.quality == 95
+    assert [v.hash for v in jpg.videos] == [v.hash for v in raw.videos]  # same videos, another encoding
+    for v in raw.videos:
+        a, b = np.asarray(raw.frames(v.name)).astype(int), np.asarray(jpg.frames(v.name)).astype(int)
+        assert a.shape == b.shape and np.abs(a - b).mean() < 4.0
+    assert sum(f.stat().st_size for f in (tmp_path / "jpg" / "shards").iterdir()) < sum(
+        f.stat().st_size for f in (tmp_path / "raw" / "videos").glob("*.npy")) / 2  # tar+JPEG headers ~1 KB
+
+
 def test_one_finish_changes_the_look_of_the_tours_not_their_paths(tmp_path):
     over = ["dataset=syn", "scale=tiny", "dataset.n_houses=1", "dataset.tours_per_house=1",
             "dataset.workers=1", "scale.image_size=24"]
