@@ -114,3 +114,22 @@ def test_an_experiment_points_at_an_ingested_store(tmp_path, tiny_cfg):
     with pytest.raises(ValueError, match="image_size"):
         Pipeline(tiny_cfg("dataset=yt", f"+dataset.store_dir={tmp_path / 'store'}", "scale.image_size=8"),
                  tmp_path / "run").get("data")
+
+
+def test_hostile_entries_are_manifest_lines(tmp_path):
+    src = tmp_path / "v"
+    src.mkdir()
+    vp9(src / "good.webm", 4.5)
+    os.mkfifo(src / "pipe.mp4")  # reading it would block forever
+    os.symlink(src / "nowhere.mp4", src / "dangling.mp4")
+    shutil.copy(src / "good.webm", src / "line\nbreak.webm")  # same bytes: a duplicate, opened safely
+    (src / "folder.mp4").mkdir()
+    st = ingest_videos(src, tmp_path / "out", image_size=16, progress=False)
+    files = {f["file"]: f for f in st.info["manifest"]["files"]}
+    assert set(files) == {"good.webm", "pipe.mp4", "dangling.mp4", "line\nbreak.webm"}
+    assert files["good.webm"]["status"] == "ingested"
+    assert files["pipe.mp4"]["reason"] == "not a regular file"
+    assert files["dangling.mp4"]["reason"].startswith("unreadable")
+    odd = files["line\nbreak.webm"]  # decoded through the safe path, then found to be a copy
+    assert odd["status"] == "skipped" and "duplicate" in odd["reason"]
+    assert odd["kept"] == files["good.webm"]["kept"]

@@ -35,6 +35,7 @@ import logging
 import math
 import os
 import re
+import stat
 import tempfile
 import time
 import warnings
@@ -245,7 +246,10 @@ def ingest_file(path: bytes, rel: str, params: IngestParams) -> tuple[dict[str, 
     of the video written under `params.out_dir` (not yet listed; the caller enters it)."""
     rec: dict[str, Any] = {"file": rel}
     try:
-        rec["size"] = os.stat(path).st_size
+        st = os.stat(path)
+        rec["size"] = st.st_size
+        if not stat.S_ISREG(st.st_mode):  # a FIFO or device named like a video: reading could block
+            raise SkipVideo("not a regular file")
         if rec["size"] == 0:
             raise SkipVideo("empty file (0 bytes)")
         sha = file_sha256(path)
