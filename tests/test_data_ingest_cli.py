@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.ffmpeg_videos import acceptance_folder, vp9
+from tests.ffmpeg_videos import acceptance_folder, ffmpeg, h264_with_bframes_and_audio, vp9
 from vlv.data.ingest import cli_config, ingest_videos
 from vlv.data.store import FrameStore
 
@@ -133,3 +133,18 @@ def test_hostile_entries_are_manifest_lines(tmp_path):
     odd = files["line\nbreak.webm"]  # decoded through the safe path, then found to be a copy
     assert odd["status"] == "skipped" and "duplicate" in odd["reason"]
     assert odd["kept"] == files["good.webm"]["kept"]
+
+
+def test_truncated_streamable_file_keeps_what_decodes_and_says_so(tmp_path):
+    src = tmp_path / "v"
+    src.mkdir()
+    h264_with_bframes_and_audio(tmp_path / "full.mp4", 30)
+    ffmpeg("-i", str(tmp_path / "full.mp4"), "-c", "copy", "-movflags", "+faststart",
+           str(tmp_path / "fast.mp4"))
+    data = (tmp_path / "fast.mp4").read_bytes()
+    (src / "cut.mp4").write_bytes(data[: len(data) // 2])  # index first: the front half still plays
+    r = run_cli(str(src), str(tmp_path / "out"))
+    assert r.returncode == 0, r.stderr
+    (rec,) = json.loads((tmp_path / "out" / "manifest.json").read_text())["files"]
+    assert rec["status"] == "ingested" and rec["truncated"] and 5 <= rec["kept"] < 20
+    assert rec["declared_frames"] == 900 and rec["frames_decoded"] < 900 and "truncated?" in r.stdout

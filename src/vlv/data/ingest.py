@@ -241,6 +241,10 @@ class IngestParams:
         }
 
 
+RESUMED_KEYS = ("fps", "duration_s", "sampled", "kept", "dropped", "frames_decoded", "truncated",
+                "declared_frames")
+
+
 def ingest_file(path: bytes, rel: str, params: IngestParams) -> tuple[dict[str, Any], VideoInfo | None]:
     """One unit of work: the manifest record of one file and, when it was ingested, the index entry
     of the video written under `params.out_dir` (not yet listed; the caller enters it)."""
@@ -265,7 +269,7 @@ def ingest_file(path: bytes, rel: str, params: IngestParams) -> tuple[dict[str, 
     old = params.done.get(key)
     if old is not None:
         rec.update(status="resumed", name=old["name"],
-                   **{k: old["info"].get(k) for k in ("fps", "duration_s", "sampled", "kept", "dropped")})
+                   **{k: old["info"].get(k) for k in RESUMED_KEYS if k in old["info"]})
         return rec, None
     name = video_name(rel, sha)
     frame_filter = FrameFilter(params.filters, params.person_detector)
@@ -586,8 +590,11 @@ def summary_table(manifest: dict[str, Any], seconds: float) -> str:
     rows = [("file", "status", "kept", "video s", "reason")]
     for r in manifest["files"]:
         dur = r.get("duration_s")
+        reason = str(r.get("reason", ""))
+        if not reason and r.get("truncated"):  # kept what decodes, but say so
+            reason = f"truncated? decoded {r.get('frames_decoded')} of {r.get('declared_frames')} frames"
         rows.append((r["file"], r["status"], str(r.get("kept", "")), f"{dur:.1f}" if dur else "",
-                     str(r.get("reason", ""))[:80]))
+                     reason[:80]))
     for u in manifest["unreadable_folders"]:
         rows.append((u["folder"] + "/", "skipped", "", "", f"unreadable folder: {u['reason']}"))
     widths = [min(max(len(row[c]) for row in rows), 60) for c in range(4)]
