@@ -7,7 +7,6 @@ import json
 import numpy as np
 import pytest
 
-from vlv.data import store as store_mod
 from vlv.data.fileio import config_hash
 from vlv.data.store import FrameStore
 
@@ -76,21 +75,14 @@ def test_clear_errors(tmp_path):
         st.frames("nope")
 
 
-def test_crash_mid_write_leaves_no_complete_looking_video(tmp_path, monkeypatch):
+def test_crash_mid_write_leaves_no_complete_looking_video(tmp_path):
     st = FrameStore.create(tmp_path, source="syn", image_size=8, views=1)
     st.write_video("good", _frames(4, seed=1), content_hash="g")
-    real_copy = store_mod.shutil.copyfileobj
-
-    def crashing_copy(src, dst, *a, **k):  # write half the frame bytes, then die like a killed process
-        dst.write(src.read()[:100])
-        raise KeyboardInterrupt("simulated crash")
-
-    monkeypatch.setattr(store_mod.shutil, "copyfileobj", crashing_copy)
-    with pytest.raises(KeyboardInterrupt):
-        st.write_video("new", _frames(6, seed=2), content_hash="n")
-    with pytest.raises(KeyboardInterrupt):  # overwriting an existing video crashes too
-        st.write_video("good", _frames(6, seed=3), content_hash="g2")
-    monkeypatch.setattr(store_mod.shutil, "copyfileobj", real_copy)
+    bad_meta = {"action": np.zeros(9, np.int8)}  # found wrong after the frames have been streamed to disk
+    with pytest.raises(ValueError, match="meta"):
+        st.write_video("new", _frames(6, seed=2), bad_meta, content_hash="n")
+    with pytest.raises(ValueError, match="meta"):  # overwriting an existing video fails the same way
+        st.write_video("good", _frames(6, seed=3), bad_meta, content_hash="g2")
     reopened = FrameStore(tmp_path)
     assert [v.name for v in reopened.videos] == []  # "good" was un-listed before its files were replaced
     assert not reopened.has("new") and not (tmp_path / "videos" / "new.frames.npy").exists()

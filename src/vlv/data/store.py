@@ -49,7 +49,7 @@ import io
 import json
 import os
 import re
-import shutil
+import struct
 import tarfile
 from collections import OrderedDict
 from collections.abc import Iterable, Mapping
@@ -397,11 +397,12 @@ class FrameStore:
         """Delete the temporary files of writes that never finished (a killed writer leaves them).
         Only safe while no other process writes to this store."""
         gone = []
-        for sub in (VIDEO_DIR, SHARD_DIR):
+        for sub in (VIDEO_DIR, SHARD_DIR, "."):
             d = self.root / sub
             if d.is_dir():
                 for p in d.iterdir():
-                    if p.name.startswith(".") and p.name.endswith((".building", ".tmp")):
+                    partial = p.name.endswith((".building", ".tmp"))
+                    if p.name.startswith(".") and partial and (sub != "." or p.name.startswith(".index.json.")):
                         p.unlink(missing_ok=True)
                         gone.append(p.name)
         return gone
@@ -480,6 +481,30 @@ def write_video_files(
 
 
 _CODECS: dict[tuple[str, int], tuple[str, int]] = {}
+NPY_HEADER_BYTES = 128  # an .npy v1.0 header for a 5-d uint8 array, padded as numpy pads it
+
+
+def npy_header(shape: tuple[int, ...]) -> bytes:
+    """The .npy v1.0 header of a C-order uint8 array of `shape`, exactly NPY_HEADER_BYTES long."""
+    body = f"{{'descr': '|u1', 'fortran_order': False, 'shape': {tuple(int(n) for n in shape)!r}, }}".encode()
+    pad = NPY_HEADER_BYTES - 10 - len(body) - 1
+    if pad < 0:
+        raise ValueError(f"shape {shape} does not fit an .npy header of {NPY_HEADER_BYTES} bytes")
+    return b"\x93NUMPY\x01\x00" + struct.pack("<H", NPY_HEADER_BYTES - 10) + body + b" " * pad + b"\n"
+
+
+def _replace_into(path: Path, write: Any) -> None:
+    """Write via `write(fileobj)` to `.<name>.building` beside `path`, fsync, rename over `path`."""
+    tmp = path.with_name(f".{path.name}.building")
+    try:
+        with open(tmp, "wb") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def store_codec(root: str | os.PathLike[str]) -> tuple[str, int]:
@@ -514,6 +539,8 @@ class VideoFileWriter:
         (self.root / VIDEO_DIR).mkdir(parents=True, exist_ok=True)
         self.tmp = self.final.with_name(f".{self.final.name}.building")
         self._f = open(self.tmp, "wb")  # noqa: SIM115 - closed in finish or abort
+        if codec == "npy":  # room for the header, written in place once the length is known
+            self._f.write(b"\0" * NPY_HEADER_BYTES)
         self._sha = hashlib.sha256()
         self._offsets: list[np.ndarray] = []
         self._tar = None
@@ -557,29 +584,20 @@ class VideoFileWriter:
                     f"video {self.name!r}: meta[{k!r}] has shape {a.shape}, first axis must be {want}"
                 )
             checked[k] = a
-        atomic_write(self.root / self.meta_file, lambda f: np.savez(f, **checked))
+        # temporary names are fixed per video, so a rerun of a killed write replaces its leftovers
+        _replace_into(self.root / self.meta_file, lambda f: np.savez(f, **checked))
         if self._tar is not None:
             self._tar.close()
-            self._f.flush()
-            os.fsync(self._f.fileno())
-            self._f.close()
             offsets = np.stack(self._offsets)
-            atomic_write(self.root / (self.shard + IDX_SUFFIX), lambda f: np.save(f, offsets))
-            sha = file_sha256(self.tmp)
-            os.replace(self.tmp, self.final)
+            _replace_into(self.root / (self.shard + IDX_SUFFIX), lambda f: np.save(f, offsets))
         else:
-            self._f.close()
-            sha = self._sha.hexdigest()
-            header = {"descr": "|u1", "fortran_order": False,
-                      "shape": (t, self.views, self.size, self.size, 3)}
-
-            def write(f: Any) -> None:
-                np.lib.format.write_array_header_1_0(f, header)
-                with open(self.tmp, "rb") as src:
-                    shutil.copyfileobj(src, f, 1 << 22)
-
-            atomic_write(self.final, write)
-            self.tmp.unlink(missing_ok=True)
+            self._f.seek(0)
+            self._f.write(npy_header((t, self.views, self.size, self.size, 3)))
+        self._f.flush()
+        os.fsync(self._f.fileno())
+        self._f.close()
+        sha = file_sha256(self.tmp) if self._tar is not None else self._sha.hexdigest()
+        os.replace(self.tmp, self.final)
         fsync_dir(self.final.parent)
         fsync_dir(self.root / VIDEO_DIR)
         return VideoInfo(
