@@ -401,8 +401,8 @@ class FrameStore:
             d = self.root / sub
             if d.is_dir():
                 for p in d.iterdir():
-                    partial = p.name.endswith((".building", ".tmp"))
-                    if p.name.startswith(".") and partial and (sub != "." or p.name.startswith(".index.json.")):
+                    ours = sub != "." or p.name.startswith(".index.json.")
+                    if p.name.startswith(".") and p.name.endswith((".building", ".tmp")) and ours:
                         p.unlink(missing_ok=True)
                         gone.append(p.name)
         return gone
