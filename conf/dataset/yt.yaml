@@ -12,3 +12,7 @@ filters:
   person_threshold: 0.5      # score at which the person detector drops a frame
   analysis_size: 160
 person_detector: null        # 'package.module:function' returning a person score for an RGB frame
+# Optional keys, absent here so that default stage keys stay as they are (add them with +):
+#   +dataset.store_dir=DIR   learn from a store `python -m vlv.data.ingest` (or vlv.data.fetch) made
+#   +dataset.codec=jpeg      compressed frame store (+dataset.quality=90); the default is raw uint8
+#   +dataset.workers=2       decoding processes (default 1; each file in its own worker, so a crash skips it)

@@ -12,7 +12,8 @@
 - Compressed store at 224 px (`--parts store`): JPEG bytes per frame of V_syn tours rendered at
   224 px and of frames ingested from a textured 854x480 video (`store_bytes_per_frame_224` is the
   larger), and `loader_samples_s_224`: QuadrupleDataset (front view) samples per second through
-  DataLoader(batch 32, 2 workers, shuffled) from the jpeg store, beside the raw store's rate.
+  DataLoader(batch 32, 2 workers, shuffled) from the jpeg store, beside the raw store's rate and
+  the jpeg rate in one process with no workers (what each loader core adds).
 - Parallel ingestion (`--parts ingest_workers`): video-seconds ingested per second with 1 and 2
   worker processes over a folder of 4 one-minute 320x240 videos; and the projected size of the
   paper-scale stores (V_syn 85 x 300 tours x ~40 steps x 4 views; 550K V_yt frames) raw and jpeg.
@@ -184,15 +185,22 @@ def _quadruple_rate(store: Path, labels: Path, seconds: float = 6.0, workers: in
     ds = QuadrupleDataset(store, labels)
     sampler = torch.utils.data.RandomSampler(ds, replacement=True, num_samples=10**7,
                                              generator=torch.Generator().manual_seed(0))
-    dl = DataLoader(ds, batch_size=32, sampler=sampler, num_workers=workers, persistent_workers=True,
-                    multiprocessing_context=loader_context(workers), prefetch_factor=4)
-    it = iter(dl)
-    for _ in range(4):  # start-up
-        next(it)
-    n, t0 = 0, time.perf_counter()
-    while time.perf_counter() - t0 < seconds:
-        n += len(next(it)["action"])
-    rate = n / (time.perf_counter() - t0)
+    extra: dict[str, Any] = {"persistent_workers": True, "prefetch_factor": 4} if workers else {}
+    dl = DataLoader(ds, batch_size=32, sampler=sampler, num_workers=workers,
+                    multiprocessing_context=loader_context(workers), **extra)
+    threads = torch.get_num_threads()
+    if workers == 0:  # collate in this process with one thread, as a loader worker does
+        torch.set_num_threads(1)
+    try:
+        it = iter(dl)
+        for _ in range(4):  # start-up
+            next(it)
+        n, t0 = 0, time.perf_counter()
+        while time.perf_counter() - t0 < seconds:
+            n += len(next(it)["action"])
+        rate = n / (time.perf_counter() - t0)
+    finally:
+        torch.set_num_threads(threads)
     del it, dl
     return rate
 
@@ -223,6 +231,8 @@ def bench_store(houses: list[Any], cache: Path, tours: int = 2) -> dict[str, Any
                        if (root / codec / sub).is_dir())
             out[f"store_{codec}_syn_bytes_per_frame_224"] = round(size / (st.total_frames * 4), 1)
             rates[codec] = _quadruple_rate(root / codec, labels)
+            if codec == "jpeg":  # one process, no workers: what each loader core adds
+                rates["jpeg_0w"] = _quadruple_rate(root / codec, labels, seconds=4.0, workers=0)
         # a textured real-video-like source: the panning pattern, ingested at 224 px
         video = cache / "store224" / "pattern_v2_1min_854x480.mp4"
         if not video.is_file():
@@ -236,6 +246,7 @@ def bench_store(houses: list[Any], cache: Path, tours: int = 2) -> dict[str, Any
                                            out["store_jpeg_video_bytes_per_frame_224"])
     out["loader_samples_s_224"] = round(rates["jpeg"], 1)
     out["loader_raw_samples_s_224"] = round(rates["npy"], 1)
+    out["loader_samples_s_224_in_process"] = round(rates["jpeg_0w"], 1)
     out["syn_steps_per_tour_224"] = round(steps, 1)
     raw = 224 * 224 * 3
     syn_frames = 85 * 300 * (PAPER_STEPS_PER_TOUR + 1) * 4

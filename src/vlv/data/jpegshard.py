@@ -19,26 +19,26 @@ from collections import OrderedDict
 from pathlib import Path
 from typing import Any
 
-import cv2
 import numpy as np
+import simplejpeg
 
 DEFAULT_QUALITY = 90
 IDX_SUFFIX = ".idx.npy"
 
 
 def encode_rgb(rgb: np.ndarray, quality: int = DEFAULT_QUALITY) -> bytes:
-    bgr = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)
-    ok, buf = cv2.imencode(".jpg", bgr, [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
-    if not ok:
-        raise ValueError(f"JPEG encoding failed for a frame of shape {rgb.shape}")
-    return buf.tobytes()
+    """JPEG bytes of an RGB uint8 (H, W, 3) frame (4:2:0 chroma, as video codecs keep it)."""
+    return simplejpeg.encode_jpeg(np.ascontiguousarray(rgb), quality=int(quality), colorspace="RGB",
+                                  colorsubsampling="420")
 
 
 def decode_rgb(data: bytes) -> np.ndarray:
-    bgr = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
-    if bgr is None:
-        raise ValueError("corrupt JPEG frame in shard")
-    return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+    """RGB uint8 (H, W, 3) of JPEG bytes. simplejpeg (libjpeg-turbo) decodes a 224-px frame in about
+    half the time OpenCV takes, to the same pixels; the loader's rate is mostly this call."""
+    try:
+        return simplejpeg.decode_jpeg(data, colorspace="RGB")
+    except ValueError as e:
+        raise ValueError(f"corrupt JPEG frame in shard: {e}") from None
 
 
 class FdCache:
