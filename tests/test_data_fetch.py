@@ -91,7 +91,7 @@ def test_fetch_records_every_failure_then_ingests_and_resumes(server, tmp_path):
     assert "not found" in by["removed.mp4"]["reason"]
     assert by["truncated.mp4"]["status"] == "failed" and "truncated" in by["truncated.mp4"]["reason"]
     assert by["gone.mp4"]["status"] == "failed" and "unreachable" in by["gone.mp4"]["reason"]
-    assert man["counts"] == {"fetched": 2, "failed": 4}
+    assert man["counts"] == {"fetched": 2, "failed": 4} and man["done"]
     assert json.loads((tmp_path / "out" / "fetch_manifest.json").read_text()) == man
     videos = sorted(p.name for p in (tmp_path / "out" / "videos").iterdir() if p.is_file())
     complete = [v for v in videos if not v.endswith(".part")]  # a .part file is kept for a resume

@@ -172,16 +172,20 @@ def fetch_urls(urls_file: str | os.PathLike[str], out_dir: str | os.PathLike[str
     videos = out / "videos"
     videos.mkdir(parents=True, exist_ok=True)
     urls = read_urls(urls_file)
-    records = []
+    records: list[dict[str, Any]] = []
+    manifest: dict[str, Any] = {}
     for k, url in enumerate(tqdm(urls, desc="fetch videos", unit="link", disable=not progress)):
         if k and float(opts["sleep_s"]) > 0:
             time.sleep(float(opts["sleep_s"]))
         records.append(fetch_one(url, videos, out / "archive.txt", opts))
-    counts: dict[str, int] = {}
-    for r in records:
-        counts[r["status"]] = counts.get(r["status"], 0) + 1
-    manifest = {"urls_file": str(urls_file), "links": records, "counts": counts}
-    atomic_write(out / "fetch_manifest.json", lambda f: f.write(json.dumps(manifest, indent=1).encode()))
+        counts: dict[str, int] = {}
+        for r in records:
+            counts[r["status"]] = counts.get(r["status"], 0) + 1
+        manifest = {"urls_file": str(urls_file), "links": records, "counts": counts,
+                    "done": len(records) == len(urls)}
+        # after every link, so an interrupted run still says what it fetched
+        blob = json.dumps(manifest, indent=1).encode()
+        atomic_write(out / "fetch_manifest.json", lambda f, b=blob: f.write(b))
     return manifest
 
 
