@@ -173,7 +173,9 @@ def fetch_urls(urls_file: str | os.PathLike[str], out_dir: str | os.PathLike[str
     videos.mkdir(parents=True, exist_ok=True)
     urls = read_urls(urls_file)
     records: list[dict[str, Any]] = []
-    manifest: dict[str, Any] = {}
+    manifest: dict[str, Any] = {"urls_file": str(urls_file), "links": [], "counts": {}, "done": not urls}
+    if not urls:
+        atomic_write(out / "fetch_manifest.json", lambda f: f.write(json.dumps(manifest, indent=1).encode()))
     for k, url in enumerate(tqdm(urls, desc="fetch videos", unit="link", disable=not progress)):
         if k and float(opts["sleep_s"]) > 0:
             time.sleep(float(opts["sleep_s"]))
