@@ -114,3 +114,24 @@ def test_top_detections_rewards_the_top_of_each_class_s_detections() -> None:
         reward_settings({"source": "detector", "rule": "median"})
     with pytest.raises(ValueError, match="one value per class"):
         detector_rewards(scores, {**cfg, "rule": "fixed", "thresholds": [0.5]})
+
+
+def test_labels_report_tables_each_rule(tmp_path) -> None:
+    """`vlv.labels.report` prints each rule's precision and recall per class from a labels summary, and a
+    summary without ground truth is an error that says why."""
+    import json
+
+    from vlv.labels.report import load_summary, main, quality_rows
+
+    q = {c: {"precision": 0.5, "recall": 0.25, "rate": 0.1, "agreement": 0.9}
+         for c in ("bed", "chair", "couch", "dining_table", "toilet")}
+    summary = {"frames": 40, "reward_quality": {"top_detections": q, "top_frames": q},
+               "true_visible_rate": dict.fromkeys(q, 0.2)}
+    (tmp_path / "summary.json").write_text(json.dumps(summary))
+    rows = quality_rows(load_summary(tmp_path))
+    assert len(rows) == 10 and rows[0] == ["top_detections", "bed", "0.500", "0.250", "0.100", "0.200"]
+    main([str(tmp_path), "--json", str(tmp_path / "q.json")])
+    assert json.loads((tmp_path / "q.json").read_text())["frames"] == 40
+    (tmp_path / "summary.json").write_text(json.dumps({"frames": 3}))
+    with pytest.raises(ValueError, match="no reward_quality"):
+        load_summary(tmp_path)
