@@ -56,6 +56,12 @@ class Run:
 DEFAULT_TRUNK = "seg"
 
 
+def _has_trunk(model: dict[str, Any]) -> bool:
+    """Whether the trunk's start can change a run's result: a learner with a ResNet trunk, or BC + RL,
+    which starts from a BC policy with one."""
+    return takes_trunk(model) or (model.get("name") == "ppo" and model.get("init") == "bc")
+
+
 def _read_yaml(path: Path) -> Any:
     return yaml.safe_load(path.read_text()) if path.is_file() else None
 
@@ -163,7 +169,7 @@ def load_run(metrics_path: Path) -> Run:
     pretrain = (config.get("pretrain") or {}).get("name") or "none"  # runs older than the option: random
     if pretrain == "none" and (config.get("model") or {}).get("pretrained_path"):
         pretrain = "file"  # a trunk from a weights file (model.pretrained_path)
-    if not takes_trunk(config.get("model") or {"name": "none"}):
+    if not _has_trunk(config.get("model") or {}):
         pretrain = DEFAULT_TRUNK  # no trunk to start: the option changes nothing, so it splits no row
     ablation = (config.get("ablation") or {}).get("name") or _override_value(overrides, "ablation") or "none"
     seed = int(config.get("seed", _override_value(overrides, "seed") or 0))
