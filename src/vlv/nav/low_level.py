@@ -37,6 +37,9 @@ class Status(enum.Enum):
     STUCK = "stuck"
 
 
+BAND_SLACK_M = 0.5  # a replan's band reaches this far past the best remaining distance so far
+
+
 def step_budget(d0: float) -> int:
     """Steps allowed for a goal first estimated `d0` metres away (turns included)."""
     return int(math.ceil(2.0 * d0 / FORWARD_M + 6))
@@ -71,6 +74,9 @@ class LowLevelPolicy:
         self._best = math.inf
         self._since_progress = 0
         self._agent_cache: tuple[tuple, DistanceField] | None = None
+        self._remaining = math.inf  # the field's value at the agent on the last step
+        self._band = math.inf  # the narrow band of the current field (< the give-up limit: a tight one)
+        self._planned_at: tuple[float, float] = (0.0, 0.0)  # the agent's position when it was planned
 
     # ------------------------------------------------------------------ goals
     def agent_field(
@@ -113,19 +119,38 @@ class LowLevelPolicy:
                 self._field = None
                 self._best = math.inf
                 self._since_progress = 0
+                self._band = self._remaining = math.inf
                 return True
         return False
 
+    def _limit(self) -> float:
+        """Beyond the give-up distance nothing matters: the field's values stop there."""
+        return self.too_far_ratio * self.d0 + 1.0
+
+    def _plan(self, x: float, y: float, band: float) -> DistanceField:
+        assert self.goal is not None
+        with self.timers("planning"):
+            field = distance_field(self.omap, self.goal, [(x, y)], self.radius, agent=(x, y), narrow=band)
+        self._band, self._planned_at = band, (x, y)
+        return field
+
     def _replan(self, x: float, y: float) -> Status | None:
         assert self.goal is not None
-        # beyond the give-up distance nothing matters: a narrow band keeps the replanning local
-        limit = self.too_far_ratio * self.d0 + 1.0
-        with self.timers("planning"):
-            field = distance_field(self.omap, self.goal, [(x, y)], self.radius, agent=(x, y), narrow=limit)
+        limit = self._limit()
+        # Fast marching in a band of half-width L gives exactly the values below L of a wider band (and
+        # inf above), and its cost grows with the band's area. Acting from a cell whose value is below L
+        # reads only cells below L or chooses the same way whatever they hold (see `step`), so a band
+        # just wider than the last remaining distance plans as the give-up-limit band does; where the
+        # agent's value is not below it, the wide band is planned instead.
+        hint = self._remaining if math.isfinite(self._remaining) else self.d0
+        field = self._plan(x, y, min(limit, hint + BAND_SLACK_M))
         self._version = self.omap.version
         if not field.free_at(*self.goal):
             return Status.INFEASIBLE
         remaining = field.at(x, y)
+        if self._band < limit and not remaining < self._band:
+            field = self._plan(x, y, limit)
+            remaining = field.at(x, y)
         if not math.isfinite(remaining) or remaining > self.too_far_ratio * self.d0 + 0.5:
             return Status.TOO_FAR
         self._field = field
@@ -146,6 +171,11 @@ class LowLevelPolicy:
                 return status
         assert self._field is not None
         remaining = self._field.at(x, y)
+        if self._band < self._limit() and not remaining < self._band:
+            # moved out of the tight band since it was planned: the same plan with the wide band
+            self._field = self._plan(*self._planned_at, self._limit())
+            remaining = self._field.at(x, y)
+        self._remaining = remaining
         if remaining < self._best - 1e-3:
             self._best, self._since_progress = remaining, 0
         else:

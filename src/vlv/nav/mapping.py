@@ -83,6 +83,11 @@ class OccupancyMap:
     # ---------------------------------------------------------------- coordinates
     def world_to_cell(self, x: float | np.ndarray, y: float | np.ndarray) -> tuple:
         """Cell indices (i, j) = (row from y, column from x); may lie outside the map."""
+        if type(x) is float and type(y) is float and math.isfinite(x) and math.isfinite(y):
+            # the planner asks for single points tens of thousands of times per episode: plain float
+            # arithmetic is the same IEEE double computation as the array path, 20x cheaper
+            ox, oy = float(self.origin[0]), float(self.origin[1])
+            return math.floor((y - oy) / self.resolution), math.floor((x - ox) / self.resolution)
         j = np.floor((np.asarray(x) - self.origin[0]) / self.resolution).astype(np.int64)
         i = np.floor((np.asarray(y) - self.origin[1]) / self.resolution).astype(np.int64)
         if j.ndim == 0:

@@ -110,9 +110,16 @@ def planning_window(
 ) -> tuple[int, int, int, int]:
     """The known part of the map plus `points`, padded by `pad_m`, clipped to the map."""
     i0, j0, i1, j1 = omap.known_bbox()
-    for x, y in points:
-        i, j = omap.world_to_cell(x, y)
-        i0, j0, i1, j1 = min(i0, i), min(j0, j), max(i1, i), max(j1, j)
+    if points and all(type(c) is float for p in points for c in p):
+        # hundreds of direction points per rescore: one array conversion (python floats are doubles,
+        # so the cells are those of the per-point conversion)
+        ii, jj = omap.world_to_cell(np.array([p[0] for p in points]), np.array([p[1] for p in points]))
+        i0, j0 = min(i0, int(ii.min())), min(j0, int(jj.min()))
+        i1, j1 = max(i1, int(ii.max())), max(j1, int(jj.max()))
+    else:
+        for x, y in points:
+            i, j = omap.world_to_cell(x, y)
+            i0, j0, i1, j1 = min(i0, i), min(j0, j), max(i1, i), max(j1, j)
     pad = int(math.ceil(pad_m / omap.resolution))
     n = omap.n
     return max(i0 - pad, 0), max(j0 - pad, 0), min(i1 + pad, n - 1), min(j1 + pad, n - 1)
@@ -163,10 +170,17 @@ def _wrap(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
-def _step_clear(field: DistanceField, x: float, y: float, heading: float) -> bool:
-    """Whether a forward step along `heading` stays on traversible cells of the field's map."""
-    c, s = math.cos(heading), math.sin(heading)
-    return all(field.free_at(x + t * c, y + t * s) for t in np.linspace(0.05, FORWARD_M, 6))
+_STEP_TS = np.linspace(0.05, FORWARD_M, 6)  # points checked along a forward step
+
+
+def _cells(field: DistanceField, px: np.ndarray, py: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Window-local cells of world points and whether each lies inside the window (array version of
+    `DistanceField.local`: the same floor of the same double arithmetic)."""
+    i, j = field.omap.world_to_cell(px, py)
+    a, b = i - field.window[0], j - field.window[1]
+    h, w = field.values.shape
+    inside = (a >= 0) & (a < h) & (b >= 0) & (b < w)
+    return np.where(inside, a, 0), np.where(inside, b, 0), inside
 
 
 def choose_action(field: DistanceField, x: float, y: float, yaw: float, lookahead: float = 0.5) -> int:
@@ -181,13 +195,20 @@ def choose_action(field: DistanceField, x: float, y: float, yaw: float, lookahea
     here = field.at(x, y)
     step = math.radians(TURN_DEG)
     n = int(round(360.0 / TURN_DEG))
+    ks = list(range(-(n // 2) + 1, n // 2 + 1))  # -5..6: each heading once
+    # math.cos/sin per heading (not np.cos): the same libm values the scalar formulation used
+    cs = np.array([math.cos(yaw + k * step) for k in ks])
+    sn = np.array([math.sin(yaw + k * step) for k in ks])
+    # clear: all 6 points along the step on traversible cells of the window; score: the value at the step
+    a, b, inside = _cells(field, x + _STEP_TS[None, :] * cs[:, None], y + _STEP_TS[None, :] * sn[:, None])
+    clear = (inside & field.traversible[a, b]).all(axis=1)
+    a, b, inside = _cells(field, x + FORWARD_M * cs, y + FORWARD_M * sn)
+    v = np.where(inside, field.values[a, b], math.inf)
     best: tuple[float, int, int] | None = None
-    for k in range(-(n // 2) + 1, n // 2 + 1):  # -5..6: each heading once
-        heading = yaw + k * step
-        if not _step_clear(field, x, y, heading):
+    for idx, k in enumerate(ks):
+        if not clear[idx]:
             continue
-        v = field.at(x + FORWARD_M * math.cos(heading), y + FORWARD_M * math.sin(heading))
-        cand = (v, abs(k), -k)
+        cand = (float(v[idx]), abs(k), -k)
         if best is None or cand < best:
             best = cand
     if best is not None and best[0] < here - 1e-3:
