@@ -5,7 +5,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help install test test-fast lint format run bench clean
+.PHONY: help install test test-fast lint format run bench gpu-check clean
 
 help: ## show this help
 	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  \033[36m%-10s\033[0m %s\n", $$1, $$2}'
@@ -18,11 +18,14 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP) ## create .venv and install vlv (editable) with the dev extra
 
-test: install ## run the whole test suite (tiny scale, includes slow end-to-end smoke runs)
-	WANDB_MODE=offline $(BIN)/pytest -q
+# Two worker processes (pytest-xdist); tests sharing a module fixture stay on one worker (loadgroup).
+PYTEST_PAR := -n 2 --dist loadgroup --durations=25
+
+test: install ## run the whole test suite (tiny scale, includes slow end-to-end smoke runs), slowest printed
+	WANDB_MODE=offline $(BIN)/pytest -q $(PYTEST_PAR)
 
 test-fast: install ## run the tests not marked slow
-	WANDB_MODE=offline $(BIN)/pytest -q -m "not slow"
+	WANDB_MODE=offline $(BIN)/pytest -q -m "not slow" $(PYTEST_PAR)
 
 lint: install ## ruff check of src/ and tests/
 	$(BIN)/ruff check src tests
@@ -35,6 +38,9 @@ run: install ## the main job: vlv_yt end to end at scale=small
 
 bench: install ## all benchmarks (sim, data, labels, learn, nav)
 	$(BIN)/python -m vlv.bench all
+
+gpu-check: install ## on a CUDA machine: learner benchmark on the GPU + a short scale=paper learner run
+	PY=$(BIN)/python bash scripts/gpu_check.sh
 
 clean: ## remove caches and run outputs (keeps .venv)
 	rm -rf outputs multirun/* .cache wandb

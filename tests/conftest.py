@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import json
 import logging
 import os
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -14,6 +16,30 @@ CONF_DIR = str(Path(__file__).resolve().parents[1] / "conf")
 
 os.environ.setdefault("WANDB_MODE", "offline")
 os.environ.setdefault("WANDB_SILENT", "true")
+
+
+# The files whose tests take longest (`make test` prints the slowest), slowest first: they start first,
+# so the two xdist workers of `make test` finish close together instead of one waiting on a long tail.
+SLOW_FIRST = ("test_reliability", "test_experiments_e2e", "test_learn_dqn", "test_rl_ppo",
+              "test_rl_experiments", "test_learn_branching", "test_tracking")
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Slow files first (a stable sort: each file's tests stay together and in order), and under
+    `--dist loadgroup` the tests of a file that share a module-scoped fixture on one worker, so what the
+    fixture builds is built once."""
+    rank = {name: i for i, name in enumerate(SLOW_FIRST)}
+
+    def module_name(item: pytest.Item) -> str:
+        mod = getattr(item, "module", None)
+        return mod.__name__.rsplit(".", 1)[-1] if mod is not None else ""
+
+    items.sort(key=lambda item: rank.get(module_name(item), len(rank)))
+    for item in items:
+        info = getattr(item, "_fixtureinfo", None)
+        if info is not None and any(defs and defs[-1].scope == "module"
+                                    for defs in info.name2fixturedefs.values()):
+            item.add_marker(pytest.mark.xdist_group(module_name(item)))
 
 
 @pytest.fixture(autouse=True)
@@ -59,3 +85,64 @@ def tiny_cfg(tmp_path: Path):
         )
 
     return make
+
+
+def shared_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A folder every pytest-xdist worker of this session sees (the workers' temp roots share a parent)."""
+    base = tmp_path_factory.getbasetemp()
+    return base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+
+
+def build_once(tmp_path_factory: pytest.TempPathFactory, name: str, build: Callable[[Path], None]) -> Path:
+    """`<shared>/<name>`, filled by `build(folder)` exactly once per session: the first worker to ask
+    builds it under a file lock, the others wait for it and reuse it. Readers must not write into it."""
+    from filelock import FileLock
+
+    folder = shared_dir(tmp_path_factory) / name
+    with FileLock(str(folder) + ".lock"):
+        if not (folder / ".built").is_file():
+            folder.mkdir(parents=True, exist_ok=True)
+            import torch
+
+            n = torch.get_num_threads()
+            torch.set_num_threads(1)  # as every test runs (one_torch_thread): same-seed comparisons hold
+            try:
+                build(folder)
+            finally:
+                torch.set_num_threads(n)
+            (folder / ".built").write_text("")
+    return folder
+
+
+def tiny_run_overrides(experiment: str, root: Path) -> list[str]:
+    """The overrides of a scale=tiny run of `experiment` with its cache under `root`, output in root/run."""
+    return [f"+experiment={experiment}", "scale=tiny", f"paths.root={root}",
+            f"paths.output_dir={root / 'run'}", "logger=csv", "eval.workers=1",
+            "trainer.enable_progress_bar=false"]
+
+
+def cold_run(tmp_path_factory: pytest.TempPathFactory, experiment: str) -> Path:
+    """The root of one `experiment` run at scale=tiny from an empty cache (`tiny_run_overrides`), made
+    once per session and shared by the tests that need a cold run of it. Under `<root>/run` are what
+    the run wrote (metrics.json, artifacts.json, ...) and `returned.json`, the metrics `train` returned.
+    Read it or copy it; never write into it."""
+
+    def build(root: Path) -> None:
+        from vlv.train import train
+
+        metrics = train(compose_cfg(tiny_run_overrides(experiment, root)))
+        (root / "run" / "returned.json").write_text(json.dumps(metrics))
+
+    return build_once(tmp_path_factory, f"cold_{experiment}", build)
+
+
+@pytest.fixture(scope="session")
+def cold_vlv_yt(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """`cold_run` of vlv_yt: every stage (inverse model, detector, Q-learner) built from scratch."""
+    return cold_run(tmp_path_factory, "vlv_yt")
+
+
+@pytest.fixture(scope="session")
+def cold_detection_seeker(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """`cold_run` of detection_seeker."""
+    return cold_run(tmp_path_factory, "detection_seeker")

@@ -1,5 +1,7 @@
 """Every experiment runs end to end at scale=tiny through `vlv.train.train`, sharing one stage cache
-(so the later runs also exercise cache reuse), and writes a metrics.json of the documented schema."""
+(so the later runs also exercise cache reuse), and writes a metrics.json of the documented schema.
+The rows in COLD are the session's cold runs (tests/conftest.py `cold_run`), shared with the reliability
+tests that compare a second cold run against them."""
 
 from __future__ import annotations
 
@@ -8,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.conftest import CONF_DIR, compose_cfg
+from tests.conftest import CONF_DIR, compose_cfg, tiny_run_overrides
 from vlv.train import train
 
 pytestmark = pytest.mark.slow
@@ -35,14 +37,24 @@ def _check_nav_metrics(m: dict, n_episodes: int, modes: tuple[str, ...]) -> None
         assert ep["oracle_stop"]["failure_mode"] in ("success", "stopped_wrong", "out_of_steps", "stuck")
 
 
+# Rows the reliability tests also run from a cold cache: their session-wide cold run is checked here
+COLD = ("detection_seeker", "vlv_yt")
+
+
 @pytest.mark.parametrize("name", EXPERIMENTS)
-def test_experiment_runs_end_to_end(name: str, root: Path):
-    run_dir = root / "runs" / name
-    cfg = compose_cfg(
-        [f"+experiment={name}", "scale=tiny", f"paths.root={root}", f"paths.output_dir={run_dir}",
-         "logger=csv", "eval.workers=1", "trainer.enable_progress_bar=false"]
-    )
-    metrics = train(cfg)
+def test_experiment_runs_end_to_end(name: str, root: Path, request: pytest.FixtureRequest):
+    if name in COLD:
+        cold = request.getfixturevalue(f"cold_{name}")
+        run_dir = cold / "run"
+        cfg = compose_cfg(tiny_run_overrides(name, cold))
+        metrics = json.loads((run_dir / "returned.json").read_text())
+    else:
+        run_dir = root / "runs" / name
+        cfg = compose_cfg(
+            [f"+experiment={name}", "scale=tiny", f"paths.root={root}", f"paths.output_dir={run_dir}",
+             "logger=csv", "eval.workers=1", "trainer.enable_progress_bar=false"]
+        )
+        metrics = train(cfg)
     on_disk = json.loads((run_dir / "metrics.json").read_text())
     assert on_disk == json.loads(json.dumps(metrics))
     if name == "branching":

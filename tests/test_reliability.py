@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from tests.conftest import compose_cfg
+from tests.conftest import build_once, compose_cfg, tiny_run_overrides
 from vlv.train import train
 
 pytestmark = pytest.mark.slow
@@ -45,11 +45,35 @@ def _last_ckpts(root: Path) -> list[Path]:
     return list((root / ".cache" / "vlv" / "learner").glob("*.partial/checkpoints/last.ckpt"))
 
 
+# 300 steps: the kill lands within about 20 steps of the first checkpoint (step 10) on this 2-core
+# machine, a few seconds before the end even on a machine several times faster
+KILL_ARGS = ["+experiment=strong_sup", "model.steps=300", "model.ckpt_every=10", "model.num_workers=0",
+             "stages=[learner]"]
+
+
+@pytest.fixture(scope="session")
+def strong_sup_upstream(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A cache holding every stage the killed learner depends on (its V_syn data), built once: what the
+    kill tests exercise is the learner's resume, and each copies this cache to start from."""
+
+    def build(root: Path) -> None:
+        from vlv.pipeline.stages import Pipeline
+
+        cfg = compose_cfg([*KILL_ARGS, "scale=tiny", "logger=csv", "eval.workers=1", f"paths.root={root}",
+                           f"paths.output_dir={root / 'run'}"])
+        Pipeline(cfg, root / "run").get("data")
+
+    return build_once(tmp_path_factory, "strong_sup_upstream", build) / ".cache"
+
+
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT])
-def test_killed_training_resumes_from_last_ckpt(tmp_path: Path, sig: signal.Signals):
-    steps = 600  # several seconds at tiny even on an idle machine: the kill lands mid-training
-    args = ["+experiment=strong_sup", f"model.steps={steps}", "model.ckpt_every=10", "model.num_workers=0",
-            "stages=[learner]"]
+def test_killed_training_resumes_from_last_ckpt(tmp_path: Path, sig: signal.Signals,
+                                                strong_sup_upstream: Path):
+    import shutil
+
+    shutil.copytree(strong_sup_upstream, tmp_path / ".cache")
+    assert not (tmp_path / ".cache" / "vlv" / "learner").exists()
+    steps, args = 300, KILL_ARGS
     proc = _vlv_train(tmp_path, *args, wait=False)
     deadline = time.time() + 300
     while not _last_ckpts(tmp_path) and time.time() < deadline and proc.poll() is None:
@@ -71,23 +95,34 @@ def test_killed_training_resumes_from_last_ckpt(tmp_path: Path, sig: signal.Sign
     assert torch.load(final, map_location="cpu", weights_only=False)["global_step"] == steps
 
 
+def _tiny_metrics(root: Path) -> dict:
+    """The comparable part of the metrics a tiny run wrote under `root` (tiny_run_overrides)."""
+    m = json.loads((root / "run" / "metrics.json").read_text())
+    return {k: m[k] for k in ("summary", "by_difficulty", "by_class", "per_episode")}
+
+
+def _tiny_weights(root: Path) -> dict:
+    arts = json.loads((root / "run" / "artifacts.json").read_text())
+    ckpt = torch.load(Path(arts["learner"]) / "value.ckpt", map_location="cpu", weights_only=False)
+    return ckpt["state_dict"]
+
+
 @pytest.mark.parametrize("experiment", ["detection_seeker", "vlv_yt"])
-def test_same_seed_same_config_same_metrics(tmp_path: Path, experiment: str):
+def test_same_seed_same_config_same_metrics(tmp_path: Path, experiment: str, request: pytest.FixtureRequest):
     """Two cold caches, the same command: identical metrics (vlv_yt trains its inverse model, detector
-    and Q-learner, each from scratch)."""
-    results = []
-    for k in range(2):
-        root = tmp_path / f"r{k}"
-        cfg = compose_cfg([f"+experiment={experiment}", "scale=tiny", f"paths.root={root}",
-                           f"paths.output_dir={root / 'run'}", "logger=csv", "eval.workers=1"])
-        m = train(cfg)
-        results.append({k: m[k] for k in ("summary", "by_difficulty", "by_class", "per_episode")})
+    and Q-learner, each from scratch). The first run is the session's cold run of the experiment."""
+    first = request.getfixturevalue(f"cold_{experiment}")
+    train(compose_cfg(tiny_run_overrides(experiment, tmp_path)))
+    results = [_tiny_metrics(r) for r in (first, tmp_path)]
     assert json.dumps(results[0], sort_keys=True) == json.dumps(results[1], sort_keys=True)
 
 
-def test_a_moved_cache_is_still_a_hit(tmp_path: Path):
+def test_a_moved_cache_is_still_a_hit(tmp_path: Path, cold_vlv_yt: Path):
     """Cache keys name inputs by their stage keys, not by paths: moving the whole root (another
-    `VLV_ROOT`, a renamed checkout) reuses the V_yt data built from the walkthrough corpus."""
+    `VLV_ROOT`, a renamed checkout) reuses the V_yt data built from the walkthrough corpus. The cache
+    built by the cold vlv_yt run is copied to a new root, then that root is renamed."""
+    import shutil
+
     from vlv.pipeline.cache import stage_info
     from vlv.pipeline.stages import Pipeline
 
@@ -96,8 +131,11 @@ def test_a_moved_cache_is_still_a_hit(tmp_path: Path):
                            f"paths.output_dir={root / 'run'}", "logger=csv"])
         return Pipeline(cfg, root / "run").get("data")
 
+    built_in = json.loads((cold_vlv_yt / "run" / "artifacts.json").read_text())["data"]
+    built = stage_info(Path(built_in))
+    shutil.copytree(cold_vlv_yt / ".cache", tmp_path / "a" / ".cache")
     first = data_of(tmp_path / "a")
-    built = stage_info(first)
+    assert first == tmp_path / "a" / Path(built_in).relative_to(cold_vlv_yt)   # copied: a hit
     (tmp_path / "a").rename(tmp_path / "b")
     again = data_of(tmp_path / "b")
     assert again == tmp_path / "b" / first.relative_to(tmp_path / "a")     # the same key
@@ -105,23 +143,13 @@ def test_a_moved_cache_is_still_a_hit(tmp_path: Path):
     assert [p.name for p in again.parent.iterdir() if p.is_dir()] == [again.name]
 
 
-def test_what_was_cached_before_does_not_change_a_learner(tmp_path: Path):
-    """A learner built after a cold start of every upstream stage, and the same learner built where
-    those stages come from the cache, have the same weights and give the same metrics (each build is
-    seeded from its own key, not by what ran before it in the process)."""
+def test_what_was_cached_before_does_not_change_a_learner(tmp_path: Path, cold_vlv_yt: Path):
+    """A learner built after a cold start of every upstream stage (the session's cold vlv_yt run), and
+    the same learner built where those stages come from the cache, have the same weights and give the
+    same metrics (each build is seeded from its own key, not by what ran before it in the process)."""
     import shutil
 
-    def run(root: Path) -> tuple[dict, dict]:
-        cfg = compose_cfg(["+experiment=vlv_yt", "scale=tiny", f"paths.root={root}",
-                           f"paths.output_dir={root / 'run'}", "logger=csv", "eval.workers=1"])
-        m = train(cfg)
-        arts = json.loads((root / "run" / "artifacts.json").read_text())
-        weights = torch.load(Path(arts["learner"]) / "value.ckpt", map_location="cpu",
-                             weights_only=False)["state_dict"]
-        return {k: m[k] for k in ("summary", "per_episode")}, weights
-
-    cold, cold_w = run(tmp_path / "cold")
-    shutil.copytree(tmp_path / "cold" / ".cache", tmp_path / "warm" / ".cache")
+    shutil.copytree(cold_vlv_yt / ".cache", tmp_path / "warm" / ".cache")
     cache = tmp_path / "warm" / ".cache" / "vlv"
     for stage in ("labels", "learner", "calibrate"):        # rebuilt; everything upstream is reused
         shutil.rmtree(cache / stage)
@@ -129,8 +157,11 @@ def test_what_was_cached_before_does_not_change_a_learner(tmp_path: Path):
                  (cache / s).iterdir() if d.is_dir()]
     for s in sentinels:
         s.write_text("a rebuild would replace this folder")
-    warm, warm_w = run(tmp_path / "warm")
+    train(compose_cfg(tiny_run_overrides("vlv_yt", tmp_path / "warm")))
     assert all(s.is_file() for s in sentinels)                                   # reused, not rebuilt
+    cold_w, warm_w = _tiny_weights(cold_vlv_yt), _tiny_weights(tmp_path / "warm")
     assert sorted(cold_w) == sorted(warm_w)
     assert all(torch.equal(cold_w[k], warm_w[k]) for k in cold_w)
+    cold, warm = ({k: _tiny_metrics(r)[k] for k in ("summary", "per_episode")}
+                  for r in (cold_vlv_yt, tmp_path / "warm"))
     assert json.dumps(cold, sort_keys=True) == json.dumps(warm, sort_keys=True)

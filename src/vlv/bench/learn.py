@@ -1,10 +1,14 @@
-"""`python -m vlv.bench learn [--steps N] [--gpu]`: Double-DQN training throughput (samples/s).
+"""`python -m vlv.bench learn [--steps N] [--settings ...] [--gpu]`: Double-DQN training throughput.
 
 Trains `DQNLearner` with Lightning for a few steps on (a) the real frame loader, `QuadrupleDataset`
 over a frame store written with `vlv.data.store` (2 workers), and (b) the same quadruples held in
-memory (`VideoQuadruples`), at the `small` and `paper` network sizes. `loader_over_memory` is (a)/(b):
-near 1 means the loader keeps up with training. `--gpu`: on a GPU machine, mixed precision,
-channels_last, uint8 batches moved to the device before conversion. The last line is JSON.
+memory (`VideoQuadruples`), at the `small` and `paper` network sizes, in samples/s. `loader_over_memory`
+is (a)/(b): near 1 means the loader keeps up with training. Each of `--settings` (eager, channels_last,
+compile, channels_last+compile: `model.channels_last`, `model.compile`) is measured in the same
+interleaved rounds, and `<arch>_<setting>_over_<first>` gives its speed as a ratio to the first setting.
+Batches stay uint8 up to the network, which moves them to its device and normalises there.
+`--gpu`: mixed precision (bf16 where supported) and pinned memory on a CUDA device; without one it says
+so and measures on the CPU. The last line is JSON.
 """
 
 from __future__ import annotations
@@ -12,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -67,9 +72,14 @@ def _write_store(root: Path, videos: int, length: int, size: int, seed: int = 0)
     return root / "store", labels, frames_all
 
 
+SETTINGS = {"eager": (False, False), "channels_last": (True, False), "compile": (False, True),
+            "channels_last+compile": (True, True)}  # name: (model.channels_last, model.compile)
+
+
 def _train_rate(learner: DQNLearner, loader: Any, steps: int, warmup: int,
                 trainer_kw: dict[str, Any]) -> float:
-    """Samples/s over `steps` Lightning training steps after `warmup` untimed ones."""
+    """Samples/s over `steps` Lightning training steps after `warmup` untimed ones (compiling, if any,
+    happens in the warm-up steps)."""
     timer = _StepTimer(warmup)
     trainer = pl.Trainer(max_steps=warmup + steps, max_epochs=-1, logger=False, enable_checkpointing=False,
                          enable_model_summary=False, enable_progress_bar=False, callbacks=[timer],
@@ -89,18 +99,29 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     ap.add_argument("--workers", type=int, default=2, help="DataLoader workers over the frame store")
     ap.add_argument("--threads", type=int, default=1,
                     help="torch threads; 1 beats 2 on 2 shared cores with 2 loader workers (10x under load)")
-    ap.add_argument("--gpu", action="store_true", help="GPU: 16-mixed (bf16 if supported), channels_last")
+    ap.add_argument("--gpu", action="store_true",
+                    help="CUDA: mixed precision (bf16 if supported), pinned memory; falls back to the CPU")
+    ap.add_argument("--settings", default="eager,channels_last",
+                    help=f"comma list of {', '.join(SETTINGS)}; ratios are to the first")
     args = ap.parse_args(argv)
+    settings = [x.strip() for x in args.settings.split(",") if x.strip()]
+    if not settings or any(x not in SETTINGS for x in settings):
+        raise SystemExit(f"--settings: expected a comma list of {list(SETTINGS)}, got {args.settings!r}")
     logging.getLogger("lightning.pytorch").setLevel(logging.ERROR)
     torch.set_num_threads(max(1, args.threads))
-    if args.gpu and not torch.cuda.is_available():
-        raise SystemExit("--gpu given but torch.cuda.is_available() is False")
-    trainer_kw: dict[str, Any] = {"accelerator": "gpu" if args.gpu else "cpu", "devices": 1}
-    if args.gpu:
+    gpu = bool(args.gpu)
+    if gpu and not torch.cuda.is_available():
+        print("--gpu: no CUDA device here (torch.cuda.is_available() is False): measuring on the CPU instead",
+              file=sys.stderr, flush=True)
+        gpu = False
+    trainer_kw: dict[str, Any] = {"accelerator": "gpu" if gpu else "cpu", "devices": 1}
+    if gpu:
         trainer_kw["precision"] = "bf16-mixed" if torch.cuda.is_bf16_supported() else "16-mixed"
     total = (args.warmup + args.steps) * args.batch
-    result: dict[str, Any] = {"bench": "learn", "device": "cuda" if args.gpu else "cpu", "batch": args.batch,
+    result: dict[str, Any] = {"bench": "learn", "device": torch.cuda.get_device_name(0) if gpu else "cpu",
+                              "gpu_requested": bool(args.gpu), "batch": args.batch,
                               "image_size": args.image_size, "steps": args.steps, "workers": args.workers,
+                              "threads": torch.get_num_threads(), "settings": settings,
                               "precision": trainer_kw.get("precision", "32-true")}
     from vlv.data.datasets import QuadrupleDataset
 
@@ -116,22 +137,31 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         result["loader_alone_sps"] = round(n / (time.perf_counter() - t0), 1)
         print(f"frame loader alone: {result['loader_alone_sps']:8.1f} samples/s")
         for arch in [a.strip() for a in args.archs.split(",") if a.strip()]:
-            rates: dict[str, float] = {"memory": 0.0, "loader": 0.0}
+            rates = {(st, kind): 0.0 for st in settings for kind in ("memory", "loader")}
             for _ in range(args.rounds):  # interleaved rounds, best of each: shared cores make timings noisy
-                for kind, ds, workers in (("memory", memory, 0), ("loader", real, args.workers)):
-                    torch.manual_seed(0)
-                    learner = DQNLearner(arch=arch, image_size=args.image_size, channels_last=args.gpu)
-                    loader = make_loader(ds, args.batch, args.warmup + args.steps + 1, workers)
-                    if args.gpu:
-                        loader = torch.utils.data.DataLoader(
-                            ds, batch_size=args.batch, sampler=loader.sampler, num_workers=workers,
-                            pin_memory=True, drop_last=True, persistent_workers=workers > 0)
-                    rate = _train_rate(learner, loader, args.steps, args.warmup, trainer_kw)
-                    rates[kind] = max(rates[kind], rate)
-                    print(f"{arch:>5} {kind:>6}: {rate:8.1f} samples/s")
-            result[f"{arch}_memory_sps"] = round(rates["memory"], 1)
-            result[f"{arch}_loader_sps"] = round(rates["loader"], 1)
-            result[f"{arch}_loader_over_memory"] = round(rates["loader"] / max(rates["memory"], 1e-9), 3)
+                for st in settings:
+                    channels_last, compiled = SETTINGS[st]
+                    for kind, ds, workers in (("memory", memory, 0), ("loader", real, args.workers)):
+                        torch.manual_seed(0)
+                        learner = DQNLearner(arch=arch, image_size=args.image_size,
+                                             channels_last=channels_last, compile=compiled)
+                        loader = make_loader(ds, args.batch, args.warmup + args.steps + 1, workers)
+                        if gpu:
+                            loader = torch.utils.data.DataLoader(
+                                ds, batch_size=args.batch, sampler=loader.sampler, num_workers=workers,
+                                pin_memory=True, drop_last=True, persistent_workers=workers > 0)
+                        rate = _train_rate(learner, loader, args.steps, args.warmup, trainer_kw)
+                        rates[st, kind] = max(rates[st, kind], rate)
+                        print(f"{arch:>5} {st:>21} {kind:>6}: {rate:8.1f} samples/s", flush=True)
+            for i, st in enumerate(settings):
+                name = arch if i == 0 else f"{arch}_{st}"
+                result[f"{name}_memory_sps"] = round(rates[st, "memory"], 1)
+                result[f"{name}_loader_sps"] = round(rates[st, "loader"], 1)
+                result[f"{name}_loader_over_memory"] = round(
+                    rates[st, "loader"] / max(rates[st, "memory"], 1e-9), 3)
+                if i:
+                    base = max(rates[settings[0], "memory"], 1e-9)
+                    result[f"{arch}_{st}_over_{settings[0]}"] = round(rates[st, "memory"] / base, 3)
     print(json.dumps(result))
     return result
 

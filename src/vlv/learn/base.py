@@ -51,6 +51,7 @@ class ValueLearner(pl.LightningModule):
         channels_last: bool = False,
         pretrained_path: str | None = None,
         fusion: str = "early",
+        compile: bool = False,
         **extra: Any,
     ) -> None:
         super().__init__()
@@ -70,6 +71,16 @@ class ValueLearner(pl.LightningModule):
             self.target_net.requires_grad_(False)
         if channels_last:
             self.to(memory_format=torch.channels_last)
+
+    def setup(self, stage: str) -> None:
+        """`compile=True`: torch.compile the online and target nets for training (compiled in place, so
+        state-dict keys and checkpoints are unchanged). Only for fitting: a value function loaded for
+        evaluation runs eager, with no compile time in each evaluation worker."""
+        if stage == "fit" and self.hparams.get("compile", False) and not getattr(self, "_compiled", False):
+            self.net.compile()
+            if self.target_net is not None:
+                self.target_net.compile()
+            self._compiled = True
 
     # ---- the value-function API -------------------------------------------------------------------
     @property

@@ -36,7 +36,7 @@ LEARNERS: dict[str, type[pl.LightningModule]] = {
 # Model-config keys handed to the learner's constructor (the rest: name, batch_size, steps, ...).
 LEARNER_KEYS = ("arch", "width", "views", "fusion", "lr", "gamma", "target_sync", "tau", "loss",
                 "channels_last", "pretrained_path", "double", "return_bound", "n_step", "vlv_weight",
-                "bc_horizon", "hidden", "with_stop")
+                "bc_horizon", "hidden", "with_stop", "compile")
 
 
 def learner_class(name: str) -> type[pl.LightningModule]:
