@@ -85,3 +85,22 @@ def test_channels_last_gives_the_same_values():
     b.to(memory_format=torch.channels_last)
     x = torch.randint(0, 256, (2, 3, 16, 16), dtype=torch.uint8)
     assert torch.allclose(a(x), b(x), atol=1e-5)
+
+
+def test_compile_option_compiles_only_for_fitting_and_keeps_checkpoint_keys():
+    """`model.compile`: the nets are compiled in place at fit start (nothing compiles until a forward),
+    so the state dict a checkpoint stores has the eager learner's keys; other stages stay eager."""
+    from vlv.bench.learn import parse_setting
+    from vlv.learn.dqn import DQNLearner
+
+    eager = DQNLearner(arch="small", image_size=32)
+    learner = DQNLearner(arch="small", image_size=32, compile=True)
+    learner.setup("validate")
+    assert learner.net._compiled_call_impl is None
+    learner.setup("fit")
+    assert learner.net._compiled_call_impl is not None and learner.target_net._compiled_call_impl is not None
+    assert list(learner.state_dict()) == list(eager.state_dict())
+    assert parse_setting("eager") == set()
+    assert parse_setting("channels_last+bf16") == {"channels_last", "bf16"}
+    with pytest.raises(ValueError, match="flags joined"):
+        parse_setting("channels_last+fast")

@@ -15,7 +15,7 @@ double: true              # false: vanilla DQN max target
 return_bound: false       # the Q-learning stream's options, as in dqn.yaml
 n_step: 1                 # > 1: its targets bootstrap n frames along the video
 channels_last: false      # true on a GPU (with trainer.precision=16-mixed)
-compile: false            # true: torch.compile the nets for training (CPU: 1.3-1.4x with channels_last, ~20-80 s to compile)
+compile: false            # true: torch.compile the nets for training (~20-80 s to compile; vlv.bench learn)
 pretrained_path: null     # local ResNet-18 state dict (torch.load, weights_only); null: random init
 ckpt_every: 500           # steps between checkpoints/last.ckpt (resume continues the step count)
 snapshots: []             # steps at which to keep the weights too: <learner>/snapshots/step_N.ckpt

@@ -3,9 +3,10 @@
 Trains `DQNLearner` with Lightning for a few steps on (a) the real frame loader, `QuadrupleDataset`
 over a frame store written with `vlv.data.store` (2 workers), and (b) the same quadruples held in
 memory (`VideoQuadruples`), at the `small` and `paper` network sizes, in samples/s. `loader_over_memory`
-is (a)/(b): near 1 means the loader keeps up with training. Each of `--settings` (eager, channels_last,
-compile, channels_last+compile: `model.channels_last`, `model.compile`) is measured in the same
-interleaved rounds, and `<arch>_<setting>_over_<first>` gives its speed as a ratio to the first setting.
+is (a)/(b): near 1 means the loader keeps up with training. Each of `--settings` (`eager`,
+or flags joined by '+' from channels_last, compile, bf16: `model.channels_last`, `model.compile`,
+`trainer.precision=bf16-mixed`, which autocasts on the CPU as well: AMX / AVX512-BF16 run it fast) is
+measured in the same interleaved rounds, and `<arch>_<setting>_over_<first>` is its speed over the first.
 Batches stay uint8 up to the network, which moves them to its device and normalises there.
 `--gpu`: mixed precision (bf16 where supported) and pinned memory on a CUDA device; without one it says
 so and measures on the CPU. The last line is JSON.
@@ -72,8 +73,16 @@ def _write_store(root: Path, videos: int, length: int, size: int, seed: int = 0)
     return root / "store", labels, frames_all
 
 
-SETTINGS = {"eager": (False, False), "channels_last": (True, False), "compile": (False, True),
-            "channels_last+compile": (True, True)}  # name: (model.channels_last, model.compile)
+# model.channels_last, model.compile, trainer.precision=bf16-mixed
+FLAGS = ("channels_last", "compile", "bf16")
+
+
+def parse_setting(name: str) -> set[str]:
+    """`eager` (none) or flags joined by '+', e.g. `channels_last+compile`; a ValueError otherwise."""
+    flags = set() if name == "eager" else set(name.split("+"))
+    if not flags <= set(FLAGS) or (name != "eager" and "" in name.split("+")):
+        raise ValueError(f"setting {name!r}: expected 'eager' or flags joined by '+' from {FLAGS}")
+    return flags
 
 
 def _train_rate(learner: DQNLearner, loader: Any, steps: int, warmup: int,
@@ -102,11 +111,15 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     ap.add_argument("--gpu", action="store_true",
                     help="CUDA: mixed precision (bf16 if supported), pinned memory; falls back to the CPU")
     ap.add_argument("--settings", default="eager,channels_last",
-                    help=f"comma list of {', '.join(SETTINGS)}; ratios are to the first")
+                    help=f"comma list of 'eager' or '+'-joined flags from {FLAGS}; ratios are to the first")
     args = ap.parse_args(argv)
     settings = [x.strip() for x in args.settings.split(",") if x.strip()]
-    if not settings or any(x not in SETTINGS for x in settings):
-        raise SystemExit(f"--settings: expected a comma list of {list(SETTINGS)}, got {args.settings!r}")
+    try:
+        flags_of = {st: parse_setting(st) for st in settings}
+    except ValueError as e:
+        raise SystemExit(f"--settings: {e}") from None
+    if not settings:
+        raise SystemExit("--settings: give at least one setting")
     logging.getLogger("lightning.pytorch").setLevel(logging.ERROR)
     torch.set_num_threads(max(1, args.threads))
     gpu = bool(args.gpu)
@@ -115,7 +128,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
               file=sys.stderr, flush=True)
         gpu = False
     trainer_kw: dict[str, Any] = {"accelerator": "gpu" if gpu else "cpu", "devices": 1}
-    if gpu:
+    if gpu:  # the GPU path always trains in mixed precision; on the CPU it is the bf16 flag
         trainer_kw["precision"] = "bf16-mixed" if torch.cuda.is_bf16_supported() else "16-mixed"
     total = (args.warmup + args.steps) * args.batch
     result: dict[str, Any] = {"bench": "learn", "device": torch.cuda.get_device_name(0) if gpu else "cpu",
@@ -140,17 +153,21 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             rates = {(st, kind): 0.0 for st in settings for kind in ("memory", "loader")}
             for _ in range(args.rounds):  # interleaved rounds, best of each: shared cores make timings noisy
                 for st in settings:
-                    channels_last, compiled = SETTINGS[st]
+                    flags = flags_of[st]
+                    kw = dict(trainer_kw)
+                    if "bf16" in flags and not gpu:
+                        kw["precision"] = "bf16-mixed"
                     for kind, ds, workers in (("memory", memory, 0), ("loader", real, args.workers)):
                         torch.manual_seed(0)
                         learner = DQNLearner(arch=arch, image_size=args.image_size,
-                                             channels_last=channels_last, compile=compiled)
+                                             channels_last="channels_last" in flags,
+                                             compile="compile" in flags)
                         loader = make_loader(ds, args.batch, args.warmup + args.steps + 1, workers)
                         if gpu:
                             loader = torch.utils.data.DataLoader(
                                 ds, batch_size=args.batch, sampler=loader.sampler, num_workers=workers,
                                 pin_memory=True, drop_last=True, persistent_workers=workers > 0)
-                        rate = _train_rate(learner, loader, args.steps, args.warmup, trainer_kw)
+                        rate = _train_rate(learner, loader, args.steps, args.warmup, kw)
                         rates[st, kind] = max(rates[st, kind], rate)
                         print(f"{arch:>5} {st:>21} {kind:>6}: {rate:8.1f} samples/s", flush=True)
             for i, st in enumerate(settings):
