@@ -269,3 +269,22 @@ def test_egl_renderer_agrees_with_tiny_or_fails_clearly() -> None:
     assert a.depth[24, 23:25].mean() == pytest.approx(5.1, abs=0.1)
     assert (a.seg == b.seg).mean() > 0.95
     assert np.abs(a.depth - b.depth).mean() < 0.2
+
+
+def test_a_wide_render_is_the_middle_rows_of_the_square_one():
+    """`rows=`: a 64 x 48 frame (the walkthrough's 4:3) is the square 64 x 64 view's middle 48 rows,
+    rendered on its own: the same pixels but a rare few on edges, the same depth and segmentation."""
+    with Scene(two_room_house(), 64) as scene:
+        n_same, n_px = 0, 0
+        for yaw, pitch, hfov in [(0.3, 0.0, 90.0), (2.0, -0.15, 75.0), (-1.2, 0.05, 100.0)]:
+            sq = scene.render(1.0, 1.0, yaw, pitch=pitch, hfov=hfov)
+            wide = scene.render(1.0, 1.0, yaw, pitch=pitch, hfov=hfov, rows=48)
+            assert wide.rgb.shape == (48, 64, 3) and wide.depth.shape == wide.seg.shape == (48, 64)
+            mid = slice(8, 56)
+            n_same += int((wide.rgb == sq.rgb[mid]).all(axis=2).sum())
+            n_px += 48 * 64
+            assert np.mean(wide.seg == sq.seg[mid]) > 0.99
+            assert np.allclose(wide.depth, sq.depth[mid], atol=0.05)
+        assert n_same / n_px > 0.99
+        with pytest.raises(ValueError, match="rows"):
+            scene.render(1.0, 1.0, 0.0, rows=65)

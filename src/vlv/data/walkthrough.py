@@ -69,13 +69,15 @@ def _job(task: _Task, emit) -> None:
             track, hfov = camera_track(world.grid, task.house, task.seconds, task.fps, rng, task.videographer)
             name = video_name(k, task.house.seed)
             path = Path(task.out_dir) / f"{name}.mp4"
-            y0 = (w - h) // 2
             with Mp4Writer(path, task.fps, (w, h)) as vw:
                 img = None
                 for i, (x, y, yaw, ch, pitch, roll) in enumerate(track):
                     if i % every == 0 or img is None:
-                        f = world.observe(Pose(x, y, yaw), height=ch, pitch=pitch, roll=roll, hfov=hfov)
-                        img = f.rgb[y0 : y0 + h]
+                        # the middle h rows of the square w x w view, rendered alone: rendering is the
+                        # cost, and a 4:3 frame skips a quarter of it (pixels as the crop's but a rare few)
+                        f = world.observe(Pose(x, y, yaw), height=ch, pitch=pitch, roll=roll, hfov=hfov,
+                                          rows=h)
+                        img = f.rgb
                     vw.write(img)
             side = {
                 "version": VERSION,

@@ -105,7 +105,7 @@ class Scene:
         self.house = house
         self.img_size = int(img_size)
         self.renderer = renderer
-        self._proj: dict[tuple[int, float], list[float]] = {}
+        self._proj: dict[tuple[int, float, int], list[float]] = {}
         self._textures: dict[tuple, int] = {}
         self.client = p.connect(p.DIRECT)
         if self.client < 0:
@@ -187,32 +187,44 @@ class Scene:
         self.num_bodies = len(self._seg)
 
     # ------------------------------------------------------------------ rendering
-    def projection(self, size: int, hfov: float) -> list[float]:
-        """The (cached) projection matrix for square `size` images with horizontal FOV `hfov` degrees."""
-        key = (size, float(hfov))
+    def projection(self, size: int, hfov: float, rows: int | None = None) -> list[float]:
+        """The (cached) projection matrix for images `size` wide and `rows` high (default: square) with
+        horizontal FOV `hfov` degrees. pybullet's fov is the vertical one: a wide image's is narrower,
+        so its rows are the middle `rows` rows of the square image."""
+        r = size if rows is None else rows
+        key = (size, float(hfov), r)
         if key not in self._proj:
-            self._proj[key] = list(p.computeProjectionMatrixFOV(fov=hfov, aspect=1.0, nearVal=NEAR,
+            half = math.tan(math.radians(hfov) / 2.0) * r / size
+            vfov = hfov if r == size else math.degrees(2.0 * math.atan(half))
+            self._proj[key] = list(p.computeProjectionMatrixFOV(fov=vfov, aspect=size / r, nearVal=NEAR,
                                                                 farVal=FAR, physicsClientId=self.client))
         return self._proj[key]
 
     def render(self, x: float, y: float, yaw: float, *, height: float = CAMERA_HEIGHT, pitch: float = 0.0,
-               roll: float = 0.0, hfov: float = HFOV_DEG, size: int | None = None) -> Frame:
-        """Render the view from (x, y, height) along yaw (radians); pitch/roll in radians, hfov in degrees."""
+               roll: float = 0.0, hfov: float = HFOV_DEG, size: int | None = None,
+               rows: int | None = None) -> Frame:
+        """Render the view from (x, y, height) along yaw (radians); pitch/roll in radians, hfov in degrees.
+
+        The image is `size` pixels square, or `rows` high (<= size) and `size` wide: the middle rows of
+        the square view, rendered without the rest (what a wide video frame needs)."""
         if self.client < 0:
             raise RuntimeError("render() on a closed Scene")
         s = self.img_size if size is None else size
         if not isinstance(s, (int, np.integer)) or s <= 0:
             raise ValueError(f"size must be a positive integer, got {size!r}")
+        r = s if rows is None else rows
+        if not isinstance(r, (int, np.integer)) or not 0 < r <= s:
+            raise ValueError(f"rows must be a positive integer <= size ({s}), got {rows!r}")
         if not 0 < hfov < 180:
             raise ValueError(f"hfov must be in (0, 180) degrees, got {hfov}")
         eye, target, up = camera_vectors(x, y, yaw, height, pitch, roll)
         view = p.computeViewMatrix(eye, target, up, physicsClientId=self.client)
         _, _, rgba, zbuf, seg = p.getCameraImage(
-            s, s, view, self.projection(int(s), hfov), shadow=0, renderer=self._renderer_flag,
-            physicsClientId=self.client, **_LIGHT)
-        rgb = np.ascontiguousarray(np.asarray(rgba, dtype=np.uint8).reshape(s, s, 4)[..., :3])
-        depth = linearize_depth(np.asarray(zbuf, dtype=np.float32).reshape(s, s))
-        raw = np.asarray(seg, dtype=np.int32).reshape(s, s) + 1   # body id + 1 (background -1 -> 0)
+            s, r, view, self.projection(int(s), hfov, None if r == s else int(r)), shadow=0,
+            renderer=self._renderer_flag, physicsClientId=self.client, **_LIGHT)
+        rgb = np.ascontiguousarray(np.asarray(rgba, dtype=np.uint8).reshape(r, s, 4)[..., :3])
+        depth = linearize_depth(np.asarray(zbuf, dtype=np.float32).reshape(r, s))
+        raw = np.asarray(seg, dtype=np.int32).reshape(r, s) + 1   # body id + 1 (background -1 -> 0)
         return Frame(rgb, depth, np.take(self._lut, raw, mode="clip"))
 
     def close(self) -> None:
