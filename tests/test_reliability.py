@@ -26,8 +26,14 @@ def _vlv_train(root: Path, *args: str, wait: bool = True) -> subprocess.Popen | 
     cmd = [sys.executable, "-m", "vlv.train", *args, "scale=tiny", "logger=csv", "eval.workers=1"]
     if wait:
         return subprocess.run(cmd, cwd=root, env=env, capture_output=True, text=True, timeout=600)
-    return subprocess.Popen(cmd, cwd=root, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            start_new_session=True)
+    with open(root / "train.err", "w") as err:  # read by _err_tail when an assertion fails
+        return subprocess.Popen(cmd, cwd=root, env=env, stdout=subprocess.DEVNULL, stderr=err,
+                                start_new_session=True)
+
+
+def _err_tail(root: Path) -> str:
+    path = root / "train.err"
+    return path.read_text()[-3000:] if path.is_file() else ""
 
 
 def test_sweep_with_a_failing_job_runs_the_others(tmp_path: Path):
@@ -78,7 +84,7 @@ def test_killed_training_resumes_from_last_ckpt(tmp_path: Path, sig: signal.Sign
     deadline = time.time() + 300
     while not _last_ckpts(tmp_path) and time.time() < deadline and proc.poll() is None:
         time.sleep(0.05)
-    assert _last_ckpts(tmp_path), "training never wrote last.ckpt"
+    assert _last_ckpts(tmp_path), f"no last.ckpt; exit {proc.poll()}, stderr: {_err_tail(tmp_path)}"
     time.sleep(0.2)
     assert proc.poll() is None, "training finished before it could be interrupted"
     os.killpg(proc.pid, sig)
