@@ -20,6 +20,7 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
+from vlv.data.walkthrough import VERSION as WALKTHROUGH_VERSION
 from vlv.pipeline.cache import cached_stage, stage_info
 from vlv.pipeline.inputs import content_keyed, folder_listing, trainer_key, write_atomic
 
@@ -147,6 +148,7 @@ class Pipeline:
             "dataset": ds,
             "houses": _c(self.cfg, "scale.houses.video"),
             "walkthrough": _c(self.cfg, "scale.walkthrough"),
+            "render_version": WALKTHROUGH_VERSION,
         }
         return self.cached("walkthrough", deps, lambda out: self._build_source(ds, out))
 
@@ -393,9 +395,9 @@ class Pipeline:
 
 def learner_key_model(model: dict[str, Any]) -> dict[str, Any]:
     """The model config as the learner's cache key sees it: `snapshots: []` (none asked for),
-    `return_bound: false`, `n_step: 1` and `fusion: early` are dropped, so the key is the one it was
-    before those options existed and earlier caches stay valid."""
-    defaults = {"n_step": 1, "fusion": "early"}
+    `return_bound: false`, `n_step: 1`, `fusion: early` and `compile: false` are dropped, so the key is
+    the one it was before those options existed and earlier caches stay valid."""
+    defaults = {"n_step": 1, "fusion": "early", "compile": False}
     return {k: v for k, v in model.items()
             if not (k in ("snapshots", "return_bound") and not v)
             and not (k in defaults and v == defaults[k])}
