@@ -20,7 +20,6 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from vlv.data.walkthrough import VERSION as WALKTHROUGH_VERSION
 from vlv.pipeline.cache import cached_stage, stage_info
 from vlv.pipeline.inputs import content_keyed, folder_listing, trainer_key, write_atomic
 
@@ -142,6 +141,8 @@ class Pipeline:
         return self.cached("interaction", deps, lambda out: self._build_source(ds, out))
 
     def _walkthrough(self) -> Path:
+        from vlv.data.walkthrough import VERSION as WALKTHROUGH_VERSION
+
         ds = self.dataset_cfg("walkthrough")
         deps = {
             **self.world(),
