@@ -325,7 +325,10 @@ def _run_units(
         return
     from concurrent.futures import FIRST_COMPLETED, wait
 
-    from joblib.externals.loky import get_reusable_executor
+    # A private loky pool, not loky's process-wide reusable one: joblib (a hydra/launcher=joblib sweep,
+    # or any joblib.Parallel in the same process) keeps its own executor in that same global slot and
+    # breaks on finding ours there.
+    from joblib.externals.loky import ProcessPoolExecutor
     from joblib.externals.loky.process_executor import BrokenProcessPool
 
     pending = list(reversed(tasks))
@@ -333,7 +336,7 @@ def _run_units(
     while pending or suspects:
         solo = bool(suspects)
         queue = [suspects.pop()] if solo else pending
-        ex = get_reusable_executor(max_workers=1 if solo else workers, timeout=60)
+        ex = ProcessPoolExecutor(max_workers=1 if solo else workers)
         running: dict[Any, tuple[int, bytes, str]] = {}
         started: dict[Any, float] = {}
         crashed = False
@@ -370,6 +373,7 @@ def _run_units(
                         suspects.append(t)
                     continue
                 yield t[0], rec, video
+        ex.shutdown(wait=not crashed, kill_workers=crashed)
         if crashed:
             suspects.extend(running.values())  # in flight when the pool broke: retried one at a time
             suspects.sort(key=lambda t: -t[0])
