@@ -61,7 +61,8 @@ def test_non_utf8_name_is_ingested_through_a_safe_path_and_options_apply(tmp_pat
     files = {f["file"]: f for f in st.info["manifest"]["files"]}
     assert files["tour\\xff.mkv"]["status"] == "ingested" and files["tour\\xff.mkv"]["kept"] == 6
     assert files["a.webm"]["kept"] == 8 and st.codec == "jpeg" and st.image_size == 32
-    assert st.frames(files["tour\\xff.mkv"]["name"])[5].shape == (1, 32, 32, 3)
+    (seg,) = files["tour\\xff.mkv"]["segments"]  # nothing dropped: one segment of all 6 frames
+    assert seg["frames"] == 6 and st.frames(seg["name"])[5].shape == (1, 32, 32, 3)
 
 
 def test_symlinked_folders_are_followed_once_and_recorded(tmp_path):

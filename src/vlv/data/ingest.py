@@ -49,7 +49,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from vlv.data.fileio import atomic_write, config_hash, file_sha256
-from vlv.data.filters import DROP_REASONS, FilterConfig, FrameFilter, PersonDetector
+from vlv.data.filters import DROP_REASONS, SEGMENT_BREAKS, FilterConfig, FrameFilter, PersonDetector
 from vlv.data.store import FrameStore, VideoFileWriter, VideoInfo
 
 log = logging.getLogger(__name__)
@@ -127,10 +127,12 @@ def video_name(rel: str, sha: str) -> str:
 
 def iter_samples(
     path: str, image_size: int, sample_every_s: float, frame_filter: FrameFilter, stats: dict[str, Any]
-) -> Iterator[tuple[np.ndarray, float, int]]:
-    """Decode `path` sequentially and yield each kept frame (S, S, 3) RGB with its time and index,
-    one frame in memory at a time; `stats` is filled in (fps, duration_s, frames_decoded, sampled,
-    dropped per reason, truncated) and is complete when the iterator is exhausted."""
+) -> Iterator[tuple[np.ndarray, float, int, bool]]:
+    """Decode `path` sequentially and yield each kept frame (S, S, 3) RGB with its time, its index
+    and whether a gap precedes it (a sample since the previous kept frame was dropped for a reason in
+    `SEGMENT_BREAKS` or could not be decoded), one frame in memory at a time; `stats` is filled in
+    (fps, duration_s, frames_decoded, sampled, dropped per reason, truncated) and is complete when
+    the iterator is exhausted."""
     cap = cv2.VideoCapture(path)
     try:
         if not cap.isOpened():
@@ -144,6 +146,7 @@ def iter_samples(
         dropped = dict.fromkeys(DROP_REASONS, 0)
         n, k, sampled = 0, 0, 0
         next_wanted = 0
+        gap = False
         while cap.grab():
             if n == next_wanted:
                 ok, bgr = cap.retrieve()
@@ -155,9 +158,13 @@ def iter_samples(
                     crop = rgb[(h - s) // 2 : (h - s) // 2 + s, (w - s) // 2 : (w - s) // 2 + s]
                     reason = frame_filter.check(crop)
                     if reason is None:
-                        yield square_resize(crop, image_size), n / fps, n
+                        yield square_resize(crop, image_size), n / fps, n, gap
+                        gap = False
                     else:
                         dropped[reason] += 1
+                        gap = gap or reason in SEGMENT_BREAKS
+                else:
+                    gap = True
                 k += 1
                 next_wanted = round(k * step)
             n += 1
@@ -203,16 +210,22 @@ def sample_video(
     path: Path, image_size: int, sample_every_s: float, frame_filter: FrameFilter
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
     """All kept frames of `path` (T, S, S, 3) RGB with their times and indices, and the stats of
-    `iter_samples` (holds the frames in memory; ingestion streams them instead)."""
+    `iter_samples` (holds the frames in memory, and ignores gaps; ingestion streams segments)."""
     stats: dict[str, Any] = {}
     kept, times, idx = [], [], []
     with decodable_path(path) as p:
-        for rgb, t, n in iter_samples(p, image_size, sample_every_s, frame_filter, stats):
+        for rgb, t, n, _ in iter_samples(p, image_size, sample_every_s, frame_filter, stats):
             kept.append(rgb)
             times.append(t)
             idx.append(n)
     frames = np.stack(kept) if kept else np.zeros((0, image_size, image_size, 3), np.uint8)
     return frames, np.asarray(times, np.float32), np.asarray(idx, np.int32), stats
+
+
+MIN_SEGMENT = 2  # frames in a stored segment: one transition at least
+# In every content hash and in the V_yt stage key: 2 = a file's kept frames are stored as contiguous
+# segments (a cache of the earlier layout, one video per file spanning its gaps, is not reused).
+INGEST_LAYOUT = 2
 
 
 @dataclass(frozen=True)
@@ -227,27 +240,98 @@ class IngestParams:
     min_frames: int
     codec: str
     quality: int
-    done: dict[str, dict[str, Any]] = field(default_factory=dict)  # content hash -> stored video
+    done: dict[str, dict[str, Any]] = field(default_factory=dict)  # content hash -> stored segments
+    weights: dict[str, str] = field(default_factory=dict)  # filter weights option -> "sha256:<hex>"
 
     def key_params(self) -> dict[str, Any]:
-        """The settings a stored video's content hash covers (the store's codec is fixed per store)."""
+        """The settings a stored video's content hash covers (the store's codec is fixed per store);
+        weights files are named by their content."""
         return {
             "image_size": self.image_size,
             "sample_every_s": self.sample_every_s,
-            "filters": asdict(self.filters),
+            "filters": {**asdict(self.filters), **self.weights},
             "person_detector": getattr(self.person_detector, "__qualname__", None)
             if self.person_detector
             else None,
+            "layout": INGEST_LAYOUT,
         }
 
 
+def filter_weights(filters: FilterConfig) -> dict[str, str]:
+    """The sha256 of each weights file the filters load, for content hashes."""
+    out = {}
+    for key in ("person_weights", "outdoor_weights"):
+        path = getattr(filters, key)
+        if path:
+            out[key] = f"sha256:{file_sha256(path)}"
+    return out
+
+
 RESUMED_KEYS = ("fps", "duration_s", "sampled", "kept", "dropped", "frames_decoded", "truncated",
-                "declared_frames")
+                "declared_frames", "frames_stored", "isolated")
 
 
-def ingest_file(path: bytes, rel: str, params: IngestParams) -> tuple[dict[str, Any], VideoInfo | None]:
-    """One unit of work: the manifest record of one file and, when it was ingested, the index entry
-    of the video written under `params.out_dir` (not yet listed; the caller enters it)."""
+def segment_name(base: str, k: int) -> str:
+    """Store name of segment k of the file named `base` (`video_name`)."""
+    return f"{base}-s{k:03d}"
+
+
+def segment_entry(video: VideoInfo) -> dict[str, Any]:
+    """A segment as the manifest lists it."""
+    return {"name": video.name, "frames": video.length, "start_s": video.info.get("start_s")}
+
+
+class SegmentWriter:
+    """Streams a file's kept frames into store videos, one per run of consecutive samples: `cut()` at
+    each gap ends the current run, which is kept when it has MIN_SEGMENT frames and otherwise dropped
+    (its frames counted in `isolated`)."""
+
+    def __init__(self, params: IngestParams, base: str) -> None:
+        self.params, self.base = params, base
+        self.videos: list[VideoInfo] = []
+        self.isolated = 0
+        self._writer: VideoFileWriter | None = None
+        self._times: list[float] = []
+        self._idx: list[int] = []
+
+    def append(self, rgb: np.ndarray, t: float, n: int) -> None:
+        if self._writer is None:
+            p = self.params
+            self._writer = VideoFileWriter(p.out_dir, segment_name(self.base, len(self.videos)), views=1,
+                                           image_size=p.image_size, codec=p.codec, quality=p.quality)
+        self._writer.append(rgb[None])
+        self._times.append(t)
+        self._idx.append(n)
+
+    def cut(self, content_hash: str) -> None:
+        w, self._writer = self._writer, None
+        if w is None:
+            return
+        try:
+            if w.length < MIN_SEGMENT:
+                self.isolated += w.length
+                return
+            meta = {"time_s": np.asarray(self._times, np.float32),
+                    "frame_index": np.asarray(self._idx, np.int32)}
+            info = {"segment": len(self.videos), "start_s": round(self._times[0], 4)}
+            self.videos.append(w.finish(meta, info, content_hash=content_hash))
+        finally:
+            w.abort()
+            self._times, self._idx = [], []
+
+    def abort(self) -> None:
+        """Remove what was written: the run in progress and the finished segments' files."""
+        if self._writer is not None:
+            self._writer.abort()
+            self._writer = None
+        for v in self.videos:
+            _remove_video_files(Path(self.params.out_dir), v)
+        self.videos = []
+
+
+def ingest_file(path: bytes, rel: str, params: IngestParams) -> tuple[dict[str, Any], list[VideoInfo]]:
+    """One unit of work: the manifest record of one file and, when it was ingested, the index entries
+    of its segments written under `params.out_dir` (not yet listed; the caller enters them)."""
     rec: dict[str, Any] = {"file": rel}
     try:
         st = os.stat(path)
@@ -259,60 +343,63 @@ def ingest_file(path: bytes, rel: str, params: IngestParams) -> tuple[dict[str, 
         sha = file_sha256(path)
     except OSError as e:
         rec.update(status="skipped", reason=f"unreadable: {e.strerror or e}")
-        return rec, None
+        return rec, []
     except SkipVideo as e:
         rec.update(status="skipped", reason=str(e))
-        return rec, None
+        return rec, []
     rec["sha256"] = sha
     key = config_hash({"file_sha256": sha, **params.key_params()})
     rec["content_hash"] = key
     old = params.done.get(key)
     if old is not None:
-        rec.update(status="resumed", name=old["name"],
+        rec.update(status="resumed", segments=old["segments"],
                    **{k: old["info"].get(k) for k in RESUMED_KEYS if k in old["info"]})
-        return rec, None
-    name = video_name(rel, sha)
+        return rec, []
     frame_filter = FrameFilter(params.filters, params.person_detector)
     stats: dict[str, Any] = {}
-    times: list[float] = []
-    idx: list[int] = []
-    writer: VideoFileWriter | None = None
+    segs = SegmentWriter(params, video_name(rel, sha))
+    kept = 0
     try:
         with decodable_path(path) as p:
-            for rgb, t, n in iter_samples(p, params.image_size, params.sample_every_s, frame_filter, stats):
-                if writer is None:
-                    writer = VideoFileWriter(params.out_dir, name, views=1, image_size=params.image_size,
-                                             codec=params.codec, quality=params.quality)
-                writer.append(rgb[None])
-                times.append(t)
-                idx.append(n)
-        kept = len(times)
-        if kept < params.min_frames:
+            samples = iter_samples(p, params.image_size, params.sample_every_s, frame_filter, stats)
+            for rgb, t, n, gap in samples:
+                if gap:
+                    segs.cut(key)
+                segs.append(rgb, t, n)
+                kept += 1
+        segs.cut(key)
+        stored = sum(v.length for v in segs.videos)
+        if stored == 0 or stored < params.min_frames:
+            segs.abort()
+            why = (f"only {kept} frame(s) kept after filtering" if kept < max(params.min_frames, MIN_SEGMENT)
+                   else f"only {stored} of the {kept} kept frames lie in runs of >= {MIN_SEGMENT} "
+                        "consecutive samples")
             rec.update(status="skipped", kept=kept, **stats,
-                       reason=f"only {kept} frame(s) kept after filtering "
-                       f"(dropped {stats['dropped']}); need {params.min_frames}")
-            return rec, None
-        assert writer is not None
-        info = {"file": rel, "size": rec["size"], "sha256": sha, "kept": kept, **stats}
-        meta = {"time_s": np.asarray(times, np.float32), "frame_index": np.asarray(idx, np.int32)}
-        video = writer.finish(meta, info, content_hash=key)
-        rec.update(status="ingested", name=name, kept=kept, **stats)
-        return rec, video
+                       reason=f"{why} (dropped {stats['dropped']}); need {max(params.min_frames, 1)}")
+            return rec, []
+        common = {"file": rel, "size": rec["size"], "sha256": sha, "kept": kept, "frames_stored": stored,
+                  "isolated": segs.isolated, "segments": len(segs.videos), **stats}
+        for v in segs.videos:  # the entries are not listed yet: their info can still be completed
+            v.info.update(common)
+        rec.update(status="ingested", kept=kept, frames_stored=stored, isolated=segs.isolated, **stats,
+                   segments=[segment_entry(v) for v in segs.videos])
+        return rec, segs.videos
     except SkipVideo as e:
         rec.update(status="skipped", reason=str(e))
     except cv2.error as e:
         rec.update(status="skipped", reason=f"decoder error: {e}")
     except OSError as e:  # a full disk or a file-size limit while writing: this video is not stored
         rec.update(status="skipped", reason=f"write failed: {e.strerror or e}")
-    finally:
-        if writer is not None:
-            writer.abort()
-    return rec, None
+    except BaseException:
+        segs.abort()
+        raise
+    segs.abort()
+    return rec, []
 
 
 def _run_units(
     tasks: list[tuple[int, bytes, str]], params: IngestParams, workers: int, file_timeout_s: float = 0.0
-) -> Iterator[tuple[int, dict[str, Any], VideoInfo | None]]:
+) -> Iterator[tuple[int, dict[str, Any], list[VideoInfo]]]:
     """Run `ingest_file` over tasks, yielding (task index, record, video) as units finish.
 
     workers = 0 runs inline. Otherwise units run in loky worker processes with at most `workers` in
@@ -351,7 +438,7 @@ def _run_units(
                 t = running.pop(late)
                 ex.shutdown(wait=False, kill_workers=True)
                 yield t[0], {"file": t[2], "status": "skipped",
-                             "reason": f"decoder timed out after {file_timeout_s:g} s"}, None
+                             "reason": f"decoder timed out after {file_timeout_s:g} s"}, []
                 pending.extend(sorted(running.values(), key=lambda t: -t[0]))  # innocent: run again
                 running.clear()
                 break
@@ -365,7 +452,7 @@ def _run_units(
                         codes = re.search(r"exit codes of the workers are (\{[^}]*\})", str(e))
                         how = codes.group(1) if codes else str(e).splitlines()[0]
                         yield t[0], {"file": t[2], "status": "skipped",
-                                     "reason": f"decoder crashed (worker process died: {how})"}, None
+                                     "reason": f"decoder crashed (worker process died: {how})"}, []
                     else:
                         suspects.append(t)
                     continue
@@ -431,39 +518,42 @@ def ingest_videos(
         )
         if parts == 1:  # no other job writes here: drop what a killed run left half-written
             store.remove_partial_files()
-    done = {v.hash: {"name": v.name, "info": v.info} for v in store.videos if store.has(v.name, v.hash)}
     params = IngestParams(str(out), image_size, sample_every_s, filters, person_detector, min_frames,
-                          codec, quality, done)
+                          codec, quality, stored_files(store), filter_weights(filters))
     mine = [(i, os.fsencode(p), display_name(p.relative_to(root))) for i, p in enumerate(files)
             if i % parts == part]
     records: dict[int, dict[str, Any]] = {}
     owner: dict[str, int] = {}  # content hash -> index of the file it was first taken from
     bar = tqdm(total=len(mine), desc="ingest videos", unit="video", dynamic_ncols=True, disable=not progress)
-    for i, rec, video in _run_units(mine, params, workers, file_timeout_s):
-        key, first = rec.get("content_hash"), None
+    for i, rec, videos in _run_units(mine, params, workers, file_timeout_s):
+        key = rec.get("content_hash")
         if key is not None and rec["status"] in ("ingested", "resumed"):
             first = owner.get(key)
             if first is not None and first < i:  # a copy of an earlier file: drop it
-                if video is not None:
-                    _remove_video_files(out, video)
-                rec.update(status="skipped", reason=f"duplicate of {records[first]['file']}", name=None)
-                video = None
+                for v in videos:
+                    _remove_video_files(out, v)
+                rec.update(status="skipped", reason=f"duplicate of {records[first]['file']}")
+                rec.pop("segments", None)
+                videos = []
             elif first is not None:  # this file comes first: the later copy yields to it
-                old_name = records[first].get("name")
-                records[first].update(status="skipped", reason=f"duplicate of {rec['file']}", name=None)
-                if video is not None and old_name is not None and old_name != rec.get("name"):
+                old = records[first].pop("segments", None) or []
+                records[first].update(status="skipped", reason=f"duplicate of {rec['file']}")
+                mine_now = {s["name"] for s in rec.get("segments", [])}
+                if videos:
                     with index_lock(out) if parts > 1 else contextlib.nullcontext():
                         if parts > 1:
                             store = FrameStore(out)
-                        _unlist(store, out, old_name)
+                        for s in old:
+                            if s["name"] not in mine_now:
+                                _unlist(store, out, s["name"])
                 owner[key] = i
             else:
                 owner[key] = i
-        if video is not None:
+        if videos:
             with index_lock(out) if parts > 1 else contextlib.nullcontext():
                 if parts > 1:  # other parts add to the same index: start from what is on disk
                     store = FrameStore(out)
-                store.add(video)
+                _enter(store, out, videos)
         records[i] = rec
         if rec["status"] == "skipped":
             warnings.warn(f"skipping video {rec['file']}: {rec['reason']}", stacklevel=2)
@@ -476,8 +566,6 @@ def ingest_videos(
     ordered = [records[i] for i, _, _ in mine]
     for r in ordered:
         r.pop("content_hash", None)
-        if r.get("name") is None:
-            r.pop("name", None)
     manifest = _manifest(root, params.key_params(), ordered, unreadable)
     manifest["symlinked_folders"] = links
     manifest["store"] = {"codec": codec, **({"quality": quality} if codec != "npy" else {})}
@@ -495,6 +583,36 @@ def ingest_videos(
             f"see {out / 'manifest.json'}"
         )
     return store
+
+
+def stored_files(store: FrameStore) -> dict[str, dict[str, Any]]:
+    """Content hash -> {"info", "segments"} of each file whose segments are all in the store, for
+    resuming (a file with a segment missing, or stored in an earlier layout, is ingested again)."""
+    by_hash: dict[str, list[VideoInfo]] = {}
+    for v in store.videos:
+        by_hash.setdefault(v.hash, []).append(v)
+    done = {}
+    for key, vs in by_hash.items():
+        vs.sort(key=lambda v: int(v.info.get("segment", -1)))
+        want = list(range(int(vs[0].info.get("segments", 0))))
+        complete = bool(want) and [int(v.info.get("segment", -1)) for v in vs] == want
+        if complete and all(store.has(v.name, key) for v in vs):
+            done[key] = {"info": vs[0].info, "segments": [segment_entry(v) for v in vs]}
+    return done
+
+
+def _enter(store: FrameStore, out: Path, videos: list[VideoInfo]) -> None:
+    """List a file's segments in one index write, un-listing (and deleting) what the store held of
+    the same file (path and content) before: segments from other settings, or the one video of the
+    earlier layout. Copies of the file under other paths are left to the duplicate rule."""
+    base = videos[0].name.rsplit("-s", 1)[0]
+    names = {v.name for v in videos}
+    for v in store.videos:
+        if v.name not in names and (v.name == base or re.fullmatch(re.escape(base) + r"-s\d{3,}", v.name)):
+            _remove_video_files(out, store.remove(v.name, commit=False))
+    for v in videos:
+        store.add(v, commit=False)
+    store.commit()
 
 
 def _unlist(store: FrameStore, out: Path, name: str | None) -> None:
@@ -547,6 +665,9 @@ def _manifest(
         "counts": counts,
         "skipped": counts.get("skipped", 0) + len(unreadable),
         "frames_kept": sum(int(r.get("kept") or 0) for r in records),
+        "frames_stored": sum(int(r.get("frames_stored") or 0) for r in records if r.get("segments")),
+        "segments": sum(len(r.get("segments") or ()) for r in records),
+        "isolated": sum(int(r.get("isolated") or 0) for r in records if r.get("segments")),
         "dropped": dropped,
     }
 
