@@ -79,7 +79,7 @@ def weights_key(path: str | os.PathLike[str] | None, cache_dir: str | os.PathLik
     return f"sha256:{cached_sha256(path, cache_dir)}"
 
 
-WEIGHT_FIELDS = ("pretrained_path", "weights_path")
+WEIGHT_FIELDS = ("pretrained_path", "weights_path", "person_weights", "outdoor_weights")
 
 
 def content_keyed(obj: Any, cache_dir: str | os.PathLike[str] | None) -> Any:

@@ -165,6 +165,10 @@ class Pipeline:
             return self.cached(f"data_{ds['name']}", deps, lambda out: self._build_source(ds, out))
         kw: dict[str, Any] = {}
         if ds["name"] == "yt":
+            from vlv.data.ingest import INGEST_LAYOUT
+
+            deps["dataset"] = content_keyed(deps["dataset"], self.cache_dir)  # filter weights by sha256
+            deps["layout"] = INGEST_LAYOUT  # a V_yt cached in an earlier layout is built again
             video_dir = ds.get("video_dir")
             if video_dir:  # the user's folder: named by what it holds, so a moved folder is a hit
                 deps["dataset"] = {k: v for k, v in deps["dataset"].items() if k != "video_dir"}
