@@ -180,3 +180,29 @@ def test_person_drops_are_recorded_in_the_manifest(maskrcnn, tmp_path):
                       progress=False)
     man = json.loads((tmp_path / "gone" / "manifest.json").read_text())
     assert man["dropped"]["person"] == 4 and man["files"][0]["status"] == "skipped"
+
+
+def test_v_yt_stage_key_names_filter_weights_by_content(tmp_path):
+    from tests.conftest import compose_cfg
+    from vlv.data.store import FrameStore
+    from vlv.pipeline.cache import stage_info
+    from vlv.pipeline.stages import Pipeline
+
+    src = tmp_path / "videos"
+    write_video(src / "tour.mp4", [texture(s) for s in (1, 2, 3)])
+    weights = _places_weights(tmp_path / "indoor.pth", {CATEGORIES.index("bedroom"): 30.0})
+
+    def data(*extra: str) -> tuple[dict, FrameStore]:
+        cfg = compose_cfg(["+experiment=vlv_yt", "scale=tiny", f"paths.root={tmp_path}", "logger=csv",
+                           f"paths.output_dir={tmp_path / 'run'}", f"dataset.video_dir={src}",
+                           "+dataset.workers=0", *extra])
+        path = Pipeline(cfg, tmp_path / "run").get("data")
+        return stage_info(path), FrameStore(path)
+
+    plain, _ = data()
+    first, st = data(f"+dataset.filters.outdoor_weights={weights}")
+    assert first["key"] != plain["key"]
+    assert st.info["manifest"]["dropped"]["outdoor"] == 0
+    assert [v.length for v in st.videos] == [2]  # samples at 0 and 1.5 s
+    moved = weights.rename(tmp_path / "b.pth")
+    assert data(f"+dataset.filters.outdoor_weights={moved}")[0] == first  # the same weights elsewhere: a hit

@@ -3,24 +3,41 @@
 `ingest_videos(video_dir, out_dir, image_size=..)` walks `video_dir` recursively for .mp4, .avi,
 .mov, .mkv and .webm files, decodes each sequentially (`grab()` every frame, `retrieve()` only the
 wanted ones, one every `sample_every_s` seconds; no seeking), centre-crops each sampled frame to a
-square, resizes it to `image_size`, applies the frame filters (`vlv.data.filters`) and stores the
-kept frames as one video (views = 1, RGB) with meta `time_s` and `frame_index`.
+square, resizes it to `image_size` and applies the frame filters (`vlv.data.filters`: dark, blur,
+near-duplicate, and with local weights person and outdoor).
+
+Segments. Every consumer of a store (pairs, quadruples, pseudo-labels, trajectories, n-step
+targets, returns, BC sequences) takes frames t and t+1 of a store video as one transition. A
+file's kept frames are therefore stored as several videos, one per run of consecutive samples:
+`<name>-s000`, `<name>-s001`, ... (views = 1, RGB, meta `time_s` and `frame_index`; info
+`segment`, `segments`, `start_s` and the file's stats). A run ends wherever a sample was dropped
+for a reason in `filters.SEGMENT_BREAKS` (dark, blur, person, outdoor) or could not be decoded; a
+near-duplicate does not end it (the kept frame it repeats stands in for it). Runs of one frame
+(`MIN_SEGMENT` = 2) hold no transition and are not stored; the manifest counts them (`isolated`).
+This was chosen over a per-frame segment id because it keeps every consumer correct unchanged,
+the official code's contiguous valid ranges being exactly what a store video already means
+(only psi's training splits by video, on the interaction store; a split of V_yt would group a
+file's segments by their `sha256` info).
 
 A manifest (store info `manifest`, and `<out_dir>/manifest.json`) records per file: name, size,
-sha256, duration, fps, frames sampled and kept, drops per reason, and status (`ingested`,
+sha256, duration, fps, frames sampled, kept (passed the filters), `frames_stored` (in segments)
+and `isolated`, drops per reason, its `segments` (name, frames, start_s), and status (`ingested`,
 `resumed`, `skipped` with the reason). Bad files (corrupt, truncated, empty, not a video, zero
-fps, shorter than one sample interval, a decoder that crashes, a write that fails) are skipped
-with a warning naming the file and the reason; unreadable folders likewise; symlinked folders are
-followed once (cycles are not) and listed. Resume: a file whose content hash is already stored is
-not decoded again. Nothing here reads walkthrough sidecars (`*.traj.json`).
+fps, shorter than one sample interval, no run of two kept frames, a decoder that crashes, a write
+that fails) are skipped with a warning naming the file and the reason; unreadable folders
+likewise; symlinked folders are followed once (cycles are not) and listed. Resume: a file whose
+content hash (file sha256, settings, filter weights' sha256, `INGEST_LAYOUT`) is stored with all
+its segments is not decoded again; entering a file's segments replaces what the store held of the
+same file before (other settings, or the earlier one-video layout). Nothing here reads
+walkthrough sidecars (`*.traj.json`).
 
 Each file is one unit of work (`ingest_file`): hash it, decode it, stream the kept frames into
 the store's files. Units run in worker processes (`workers`, joblib's loky executor), so a file
 that crashes the decoder (a segfault in FFmpeg or OpenCV) costs only its own manifest line; the
-parent enters each finished video in the index. File names that are not valid UTF-8 (or not
-ASCII) reach the decoder through a symlink with an ASCII name in a private temporary folder.
-The same unit runs as one part of a cluster job (`part`/`parts`, `vlv.data.ingest_jobs`): parts
-enter their videos under a file lock and each writes its own manifest part, merged into
+parent enters each finished file's segments in the index. File names that are not valid UTF-8
+(or not ASCII) reach the decoder through a symlink with an ASCII name in a private temporary
+folder. The same unit runs as one part of a cluster job (`part`/`parts`, `vlv.data.ingest_jobs`):
+parts enter their videos under a file lock and each writes its own manifest part, merged into
 `manifest.json`.
 
 CLI: `python -m vlv.data.ingest VIDEO_DIR OUT_DIR [key=value ...]` (see `main`).
@@ -714,15 +731,19 @@ def summary_table(manifest: dict[str, Any], seconds: float) -> str:
         reason = str(r.get("reason", ""))
         if not reason and r.get("truncated"):  # kept what decodes, but say so
             reason = f"truncated? decoded {r.get('frames_decoded')} of {r.get('declared_frames')} frames"
-        rows.append((r["file"], r["status"], str(r.get("kept", "")), f"{dur:.1f}" if dur else "",
-                     reason[:80]))
+        kept = str(r.get("kept", ""))
+        if r.get("segments"):  # stored frames in how many segments, when that differs from kept
+            n, stored = len(r["segments"]), r.get("frames_stored", 0)
+            kept += f" ({stored} in {n} segments)" if n > 1 or stored != r.get("kept") else ""
+        rows.append((r["file"], r["status"], kept, f"{dur:.1f}" if dur else "", reason[:80]))
     for u in manifest["unreadable_folders"]:
         rows.append((u["folder"] + "/", "skipped", "", "", f"unreadable folder: {u['reason']}"))
     widths = [min(max(len(row[c]) for row in rows), 60) for c in range(4)]
     lines = ["  ".join(row[c][:60].ljust(widths[c]) for c in range(4)) + "  " + row[4] for row in rows]
     video_s = sum(float(r.get("duration_s") or 0) for r in manifest["files"] if r["status"] == "ingested")
     counts = ", ".join(f"{k} {v}" for k, v in sorted(manifest["counts"].items()))
-    lines.append(f"{counts}; {manifest['frames_kept']} frames kept; dropped {manifest['dropped']}; "
+    stored = f"{manifest.get('frames_stored', 0)} stored in {manifest.get('segments', 0)} segments"
+    lines.append(f"{counts}; {manifest['frames_kept']} frames kept, {stored}; dropped {manifest['dropped']}; "
                  f"{seconds:.1f} s wall, {video_s / max(seconds, 1e-9):.1f} video-seconds per second")
     return "\n".join(lines)
 
