@@ -5,8 +5,10 @@
 - `interaction`: random-action data in E_train (`generate_interaction`).
 - `tours`: V_syn shortest-path tours with 20% random actions, 4 views (`generate_syn`).
 - `walkthrough`: .mp4 house tours filmed like a person, the YouTube stand-in (`generate_walkthrough`).
-- `ingest`: any folder of videos -> frame store, sampled every 1.5 s and filtered (`ingest_videos`;
-  `python -m vlv.data.ingest`); `ingest_jobs`: the same as a sweep of submitit jobs.
+- `ingest`: any folder of videos -> frame store, sampled every 1.5 s, filtered (`filters`; people and
+  outdoor scenes with local weights, `places365`) and stored as contiguous segments, so no transition
+  spans a dropped frame (`ingest_videos`; `python -m vlv.data.ingest`); `ingest_jobs`: the same as a
+  sweep of submitit jobs.
 - `fetch`: video links -> files with yt-dlp, then ingestion (`python -m vlv.data.fetch`).
 - `datasets`: `PairDataset`, `TrajectoryDataset`, `QuadrupleDataset`.
 - `build`: `build_dataset(cfg_dataset, cfg_scale, cfg_sim, out_dir)`, what the pipeline calls.
