@@ -99,6 +99,21 @@ def test_resume_reuses_every_segment_and_replaces_an_earlier_layout(tmp_path):
     assert [(v.name, v.frames_sha256) for v in again.videos] == [(v.name, v.frames_sha256) for v in st.videos]
 
 
+def test_segments_a_killed_worker_finished_are_removed_on_the_next_run(tmp_path):
+    src = tmp_path / "v"
+    write_seconds(src / "tour.mp4", TOUR)
+    out = tmp_path / "s"
+    FrameStore.create(out, source="yt", image_size=SIZE, views=1)
+    orphan = [out / "videos" / "tour.mp4-0123456789-s004.frames.npy", out / "videos" / "x-s001.meta.npz"]
+    for p in orphan:
+        p.write_bytes(b"left by a crashed worker")
+    (out / "videos" / "notes-s1.txt").write_text("not a segment file")
+    st = ingest_videos(src, out, image_size=SIZE, sample_every_s=1.0, workers=0, progress=False)
+    assert not any(p.exists() for p in orphan) and (out / "videos" / "notes-s1.txt").exists()
+    listed = {f"{v.name}.{ext}" for v in st.videos for ext in ("frames.npy", "meta.npz")}
+    assert {p.name for p in (out / "videos").iterdir()} == listed | {"notes-s1.txt"}
+
+
 def test_parts_enter_each_files_segments(tmp_path):
     src = tmp_path / "v"
     write_seconds(src / "a.mp4", TOUR)

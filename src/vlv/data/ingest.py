@@ -535,6 +535,7 @@ def ingest_videos(
         )
         if parts == 1:  # no other job writes here: drop what a killed run left half-written
             store.remove_partial_files()
+            remove_unlisted_segments(store)
     params = IngestParams(str(out), image_size, sample_every_s, filters, person_detector, min_frames,
                           codec, quality, stored_files(store), filter_weights(filters))
     mine = [(i, os.fsencode(p), display_name(p.relative_to(root))) for i, p in enumerate(files)
@@ -616,6 +617,23 @@ def stored_files(store: FrameStore) -> dict[str, dict[str, Any]]:
         if complete and all(store.has(v.name, key) for v in vs):
             done[key] = {"info": vs[0].info, "segments": [segment_entry(v) for v in vs]}
     return done
+
+
+SEGMENT_FILE = re.compile(r"(.+-s\d{3,})\.(frames\.npy|meta\.npz|tar|tar\.idx\.npy)")
+
+
+def remove_unlisted_segments(store: FrameStore) -> list[str]:
+    """Delete segment files the index does not list: a worker killed mid-file (a decoder crash, a
+    timeout) leaves the segments it had finished. Only safe while no other process writes here."""
+    gone = []
+    for sub in ("videos", "shards"):
+        d = store.root / sub
+        for p in sorted(d.iterdir()) if d.is_dir() else ():
+            m = SEGMENT_FILE.fullmatch(p.name)
+            if m and m.group(1) not in store:
+                p.unlink(missing_ok=True)
+                gone.append(p.name)
+    return gone
 
 
 def _enter(store: FrameStore, out: Path, videos: list[VideoInfo]) -> None:
