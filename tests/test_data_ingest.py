@@ -91,7 +91,10 @@ def test_filters_and_person_hook_counted_in_manifest(tmp_path):
     assert files["static.mp4"]["status"] == "skipped" and "only 1 frame" in files["static.mp4"]["reason"]
     assert files["moving.mp4"]["status"] == "ingested"
     assert files["moving.mp4"]["dropped"]["person"] == 1 and files["moving.mp4"]["kept"] == 3
-    assert man["dropped"]["duplicate"] == 3 and len(st.videos) == 1
+    # samples 0, [1 person], 2, 3: sample 0 is alone before the gap, 2 and 3 are one segment
+    assert files["moving.mp4"]["isolated"] == 1 and files["moving.mp4"]["frames_stored"] == 2
+    assert [s["frames"] for s in files["moving.mp4"]["segments"]] == [2]
+    assert man["dropped"]["duplicate"] == 3 and [v.length for v in st.videos] == [2]
 
 
 def _bad_inputs(src):
