@@ -3,11 +3,26 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
+from omegaconf import OmegaConf
 
-from vlv.learn.branching import compare_branching, make_videos, video_counts
+from tests.conftest import compose_cfg
+from vlv.compare.collect import Run
+from vlv.compare.tables import branching_table
+from vlv.learn.branching import (
+    _opts,
+    compare_branching,
+    interaction,
+    make_videos,
+    plot_sweep,
+    pseudo_label,
+    run_branching,
+    train_branching_inverse,
+    video_counts,
+)
 from vlv.learn.branching_world import EAST, BranchingWorld
 from vlv.sim.classes import FORWARD, LEFT, RIGHT
 
@@ -42,20 +57,74 @@ def test_videos_follow_their_routes_and_the_mix():
     assert data[0]["obs"].shape == (3, 14, 14) and "return" in data[0]
 
 
+def test_interaction_is_true_dynamics_and_psi_labels_the_videos():
+    w = BranchingWorld(far=6, image_size=14)
+    eps = interaction(w, 3, 10, np.random.default_rng(0))
+    assert all(len(f) == len(a) + 1 == 11 for f, a in eps)
+    opts = _opts({"branching": {"videos": 10, "image_size": 14, "seed": 0,
+                                "inverse": {"episodes": 40, "length": 20, "steps": 200}}})
+    psi, metrics = train_branching_inverse(w, opts)
+    # the world is deterministic and every (cell, heading) looks different: each move is recoverable
+    # from its two frames, so psi must be near perfect on held-out episodes
+    assert metrics["val_acc"] >= 0.95 and metrics["val_pairs"] == 8 * 20, metrics
+    data, _ = make_videos(w, {**opts, "gamma": 0.99})
+    true = [a.clone() for a in data.actions]
+    acc = pseudo_label(data, psi)
+    same = sum(int((a == t).sum()) for a, t in zip(data.actions, true, strict=True))
+    assert acc == same / sum(len(t) for t in true) and acc >= 0.95
+    with pytest.raises(ValueError, match="branching.actions"):
+        _opts({"branching": {"actions": "noisy"}})
+    assert _opts({"branching": {"actions": True}})["actions"] == "true"   # YAML's bare true
+
+
+def _run(learner: str, seed: int, near: float, actions: str) -> Run:
+    return Run(path=Path(f"/r/{learner}{seed}{actions}"), experiment="branching",
+               ablation="none", seed=seed, learner=learner,
+               metrics={"learner": learner, "reach_near": near, "reach_far": 1 - near, "actions": actions})
+
+
+def test_branching_table_keeps_action_sources_apart():
+    runs = [_run("dqn", s, 1.0, "true") for s in (0, 1)] + [_run("dqn", 0, 0.5, "pseudo")]
+    runs += [_run("td0", 0, 0.0, "true"), _run("mc", 0, 0.1, "true")]
+    head, rows = branching_table(runs)
+    by = {(r[0], r[1]): r for r in rows}
+    assert by[("dqn", "true")][2:5] == ["0,1", "1.00", "0.00"]
+    assert by[("dqn", "pseudo")][2:5] == ["0", "0.50", "0.50"]
+    assert by[("mc", "true")][5] == "s0:0.10/0.90"
+
+
 @pytest.mark.slow
-def test_q_learning_reaches_near_goal_more_often_than_policy_evaluation(tmp_path):
+def test_default_config_q_learning_reaches_near_goal_policy_evaluation_far(tmp_path):
+    """The claim in the default configuration (conf/experiment/branching.yaml at seed 0): Q-learning
+    reaches G_near in >= 80% of rollouts, TD(0) and MC in <= 20%. Faithful but smaller in two ways, to
+    stay near two minutes: 10 rollouts instead of 20, and 500 steps for TD(0) and MC (policy evaluation
+    ranks south over north by ~0.1 at gamma 0.99 well before; Q-learning keeps the default 2000)."""
+    cfg = compose_cfg(["+experiment=branching", "seed=0", "branching.rollouts=10"])
+    assert cfg.model.gamma == 0.99 and cfg.branching.actions == "true"   # the paper's discount
+    base = OmegaConf.to_container(cfg, resolve=True)
+    base["trainer"] = {"enable_progress_bar": False}
+    near, far = {}, {}
+    for name in ("dqn", "td0", "mc"):
+        model = {**base["model"], "name": name, **({} if name == "dqn" else {"steps": 500})}
+        m = run_branching({**base, "model": model}, tmp_path / name)
+        near[name], far[name] = m["reach_near"], m["reach_far"]
+        if name == "dqn":   # what the rollout compares at B: arriving north beats arriving south
+            assert m["branch_values"]["north"] > m["branch_values"]["south"], m
+    assert near["dqn"] >= 0.8, near
+    assert near["td0"] <= 0.2 and near["mc"] <= 0.2 and min(far["td0"], far["mc"]) >= 0.8, (near, far)
+    out = plot_sweep(tmp_path, tmp_path / "maps.png", seed=0)
+    assert out.stat().st_size > 1000
+
+
+@pytest.mark.slow
+def test_compare_branching_writes_figure_and_metrics(tmp_path):
     cfg = {
-        "model": {"name": "dqn", "arch": "small", "width": 4, "lr": 3e-3, "gamma": 0.9, "tau": 0.1,
-                  "steps": 400, "batch_size": 64, "num_workers": 0},
-        # 100 videos: 50 T1, 49 T2 and a single T3 (1 %; the experiment config keeps 0.5 % of 200)
-        "branching": {"videos": 100, "far": 14, "image_size": 14, "look_prob": 0.0, "rollouts": 8,
-                      "max_steps": 60, "seed": 0},
+        "model": {"name": "dqn", "arch": "small", "width": 4, "lr": 3e-3, "gamma": 0.99, "tau": 0.1,
+                  "steps": 20, "batch_size": 16, "num_workers": 0},
+        "branching": {"videos": 20, "far": 6, "image_size": 14, "rollouts": 2, "max_steps": 20, "seed": 0},
         "trainer": {"enable_progress_bar": False},
     }
     metrics = compare_branching(cfg, tmp_path)
-    near = {k: m["reach_near"] for k, m in metrics.items()}
-    assert near["dqn"] > near["td0"] and near["dqn"] > near["mc"], metrics
-    assert near["dqn"] >= 0.5, metrics
     assert (tmp_path / "branching.png").stat().st_size > 1000
     saved = json.loads((tmp_path / "branching_metrics.json").read_text())
-    assert set(saved) == {"dqn", "td0", "mc"} and saved["dqn"]["videos"]["T3"] == 1
+    assert set(saved) == set(metrics) == {"dqn", "td0", "mc"} and saved["dqn"]["videos"]["T3"] == 1

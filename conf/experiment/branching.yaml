@@ -2,6 +2,7 @@
 # "Is action pseudo-labeling necessary?": Q-learning (dqn) reaches G_near, TD(0) and MC follow the videos
 # to G_far. One learner per run: python -m vlv.train +experiment=branching model=td0
 # All three: python -m vlv.train +sweep=branching       (vlv.learn.branching.run_branching)
+# Pseudo-labelled actions: python -m vlv.train +sweep=branching_pseudo  (branching.actions=pseudo)
 defaults:
   - override /model: dqn
 
@@ -13,10 +14,10 @@ model:                    # small, fast nets: the world has a few hundred states
   arch: small
   width: 4
   lr: 3.0e-3
-  gamma: 0.9              # a shorter horizon than the paper's 0.99 makes the gaps between routes larger
+  gamma: 0.99             # the paper's discount
   tau: 0.1                # Polyak target (dqn, td0)
-  batch_size: 64
-  steps: 500
+  batch_size: 256         # the one T3 transition (FORWARD into G_near) is 1 quadruple in ~5,650: at
+  steps: 2000             # 2000 x 64 it is drawn ~23 times and seed 1 never fits it; 2000 x 256: ~90
   num_workers: 0
 
 branching:
@@ -24,7 +25,16 @@ branching:
   mix: [0.5, 0.495, 0.005]
   far: 14                 # corridor cells from the branch point to G_far (G_near: 6 moves)
   image_size: 14          # 7 x 7 egocentric cells, 2 px each
-  look_prob: 0.0          # > 0: the videographer glances sideways at a cell with this probability
+  look_prob: 0.1          # the videographer glances sideways (and back) at a cell with this probability:
+                          # without glances a turn is never seen off the branch points, and the max over
+                          # those untrained actions inflates every Q target (docs/results.md, Branching)
   rollouts: 20            # greedy episodes from random starts in S
   max_steps: 60
+  actions: "true"         # true: the videos' true actions | pseudo: psi's labels (psi below)
+  inverse:                # psi: vlv.labels.inverse.InverseModel on random-action interaction here
+    episodes: 200         # random starts, uniformly random moves, true labels
+    length: 30
+    val_fraction: 0.2     # held-out episodes: the reported accuracy
+    steps: 600
+    batch: 64
   seed: ${seed}

@@ -264,19 +264,28 @@ def breakdown_table(aggs: list[Agg], by: str, mode: str) -> tuple[list[str], lis
 
 
 def branching_table(runs: list[Run]) -> tuple[list[str], list[list[str]]]:
-    """The branching experiment: fraction of greedy rollouts reaching G_near / G_far per learner."""
-    head = ["Learner", "Seeds", "reach G_near", "reach G_far"]
-    by_learner: dict[str, list[Run]] = defaultdict(list)
+    """The branching experiment: fraction of greedy rollouts reaching G_near / G_far per learner, one row
+    per learner, action source (true or pseudo labels) and variant; each seed's values stay visible."""
+    head = ["Learner", "Actions", "Seeds", "reach G_near", "reach G_far", "per seed (near/far)"]
+    groups: dict[tuple[str, str, str], list[Run]] = defaultdict(list)
     for r in runs:
         if r.kind == "branching":
-            by_learner[str(r.metrics.get("learner") or r.learner)].append(r)
+            actions = str(r.metrics.get("actions", "true"))
+            # the learner and the action source have their own columns
+            variant = ", ".join(p for p in r.variant.split(", ")
+                                if p and not p.startswith("model=") and "branching.actions" not in p)
+            groups[(str(r.metrics.get("learner") or r.learner), actions, variant)].append(r)
     rows = []
+    keys = sorted(groups, key=lambda k: (k[1] != "true", k[2], ("dqn", "td0", "mc").index(k[0])
+                                         if k[0] in ("dqn", "td0", "mc") else 9, k[0]))
     for learner in ("dqn", "td0", "mc"):
-        rs = by_learner.get(learner, [])
-        if not rs:
-            rows.append([learner, "missing", "missing", "missing"])
-            continue
+        if not any(k[0] == learner for k in keys):
+            rows.append([learner, "-", "missing", "missing", "missing", "-"])
+    for learner, actions, variant in keys:
+        rs = sorted(groups[(learner, actions, variant)], key=lambda r: r.seed)
         near = float(np.mean([r.metrics["reach_near"] for r in rs]))
         far = float(np.mean([r.metrics["reach_far"] for r in rs]))
-        rows.append([learner, ",".join(str(r.seed) for r in rs), f"{near:.2f}", f"{far:.2f}"])
+        per = " ".join(f"s{r.seed}:{r.metrics['reach_near']:.2f}/{r.metrics['reach_far']:.2f}" for r in rs)
+        label = f"{learner} ({variant})" if variant else learner
+        rows.append([label, actions, ",".join(str(r.seed) for r in rs), f"{near:.2f}", f"{far:.2f}", per])
     return head, rows

@@ -6,7 +6,9 @@ Carlo policy evaluation learn the value of the filming policy and follow the vid
     python -m vlv.train +sweep=branching                      # dqn, td0, mc
 
 Videos are a 50 / 49.5 / 0.5 % mix of T1 (sub-optimal to G_near), T2 (to G_far) and T3 (optimal to
-G_near), labelled with their true actions; at least one T3 video is always included. After training,
+G_near); at least one T3 video is always included. `branching.actions=true` labels them with the true
+actions; `branching.actions=pseudo` with the actions an inverse model psi predicts from consecutive
+frames (the paper's setting), psi trained on random-action interaction in the same world. After training,
 agents start at random cells of S and follow the learned value greedily: each move goes to the
 neighbouring cell whose arrival view has the highest f(I', c) (the known dynamics of the world turn
 the agent towards it), preferring cells it has visited least (never back while a new one is open).
@@ -27,12 +29,20 @@ from tqdm import tqdm
 from vlv.learn.branching_world import HEADINGS, BranchingWorld
 from vlv.learn.datamodule import VideoQuadruples, make_loader
 from vlv.learn.fit import build_learner, fit_learner
-from vlv.sim.classes import FORWARD
+from vlv.sim.classes import FORWARD, NUM_MOVE_ACTIONS
 
 KINDS = ("T1", "T2", "T3")
+ACTION_SOURCES = ("true", "pseudo")
 DEFAULTS: dict[str, Any] = {
     "videos": 200, "mix": [0.5, 0.495, 0.005], "far": 14, "image_size": 35, "look_prob": 0.1,
-    "rollouts": 20, "max_steps": 60, "seed": 0, "num_workers": 0,
+    "rollouts": 20, "max_steps": 60, "seed": 0, "num_workers": 0, "actions": "true", "inverse": {},
+}
+# psi for the branching world: the project's InverseModel, narrowed for 14-35 px images of a few
+# hundred states (one ResNet stage keeps a 4 x 4 map at 14 px, so a one-cell shift stays visible)
+INVERSE_DEFAULTS: dict[str, Any] = {
+    "episodes": 200, "length": 30, "val_fraction": 0.2, "steps": 600, "batch": 64,
+    "trunk_layers": 1, "width": 16, "conv_channels": 32, "fc_hidden": 64, "pool": 4, "lr": 1e-3,
+    "weight_decay": 1e-4,
 }
 
 
@@ -44,6 +54,10 @@ def _opts(cfg: Mapping[str, Any]) -> dict[str, Any]:
         raise ValueError(f"branching.mix={mix} is invalid: expected 3 fractions (T1, T2, T3) summing to 1")
     if int(opts["videos"]) < 3:
         raise ValueError(f"branching.videos={opts['videos']} is invalid: expected >= 3")
+    opts["actions"] = str(opts["actions"]).lower()  # YAML reads a bare `true` as a boolean
+    if opts["actions"] not in ACTION_SOURCES:
+        raise ValueError(f"branching.actions={opts['actions']!r} is invalid: expected {ACTION_SOURCES}")
+    opts["inverse"] = {**INVERSE_DEFAULTS, **dict(opts.get("inverse") or {})}
     return opts
 
 
@@ -71,6 +85,85 @@ def make_videos(world: BranchingWorld, opts: Mapping[str, Any]) -> tuple[VideoQu
             actions.append(np.array([a for _, a in steps[:-1]], np.int64))
             rewards.append(np.stack([world.reward(s) for s in states]))
     return VideoQuadruples(frames, actions, rewards, gamma=float(opts.get("gamma", 0.99))), counts
+
+
+def interaction(world: BranchingWorld, episodes: int, length: int,
+                rng: np.random.Generator) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Random-action interaction with true labels: [(frames (T+1, 3, S, S) uint8, actions (T,))] per episode.
+
+    Each episode starts at a random free cell and heading and takes `length` uniformly random moves
+    (a FORWARD into a wall leaves the view unchanged, as the robot's bump does).
+    """
+    free = [(x, y) for y in range(world.h) for x in range(world.w) if world.free[y, x]]
+    cache: dict[tuple, np.ndarray] = {}
+    out = []
+    for _ in range(int(episodes)):
+        x, y = free[int(rng.integers(len(free)))]
+        state = (x, y, int(rng.integers(4)))
+        states, actions = [state], rng.integers(0, NUM_MOVE_ACTIONS, size=int(length))
+        for a in actions:
+            state = world.step(state, int(a))
+            states.append(state)
+        for st in states:
+            if st not in cache:
+                cache[st] = world.render(st)
+        out.append((np.stack([cache[st] for st in states]), actions.astype(np.int64)))
+    return out
+
+
+def _pairs(episodes: list[tuple[np.ndarray, np.ndarray]]) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    obs = torch.from_numpy(np.concatenate([f[:-1] for f, _ in episodes]))
+    nxt = torch.from_numpy(np.concatenate([f[1:] for f, _ in episodes]))
+    return obs, nxt, torch.from_numpy(np.concatenate([a for _, a in episodes]))
+
+
+def train_branching_inverse(world: BranchingWorld, opts: Mapping[str, Any]) -> tuple[Any, dict[str, Any]]:
+    """psi trained on random-action interaction in the branching world; held-out episodes for accuracy.
+
+    The model is `vlv.labels.inverse.InverseModel` (`branching.inverse` sets its sizes). Returns the
+    model (eval mode) and {"val_acc", "train_pairs", "val_pairs", "steps"}.
+    """
+    from vlv.labels.inverse import build_inverse
+
+    icfg = dict(opts["inverse"])
+    seed = int(opts["seed"])
+    rng = np.random.default_rng(seed + 1000)  # not the videos' stream: interaction is a separate dataset
+    episodes = interaction(world, int(icfg["episodes"]), int(icfg["length"]), rng)
+    n_val = min(len(episodes) - 1, max(1, round(float(icfg["val_fraction"]) * len(episodes))))
+    train_obs, train_next, train_act = _pairs(episodes[n_val:])   # whole episodes held out
+    val_obs, val_next, val_act = _pairs(episodes[:n_val])
+    torch.manual_seed(seed)
+    model = build_inverse(icfg)
+    opt = model.configure_optimizers()
+    batch = int(icfg["batch"])
+    model.train()
+    for _ in range(int(icfg["steps"])):
+        idx = torch.randint(len(train_act), (batch,))
+        loss, _ = model._step({"obs": train_obs[idx], "next_obs": train_next[idx], "action": train_act[idx]})
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    model.eval()
+    with torch.no_grad():
+        pred = torch.cat([model(val_obs[i:i + 512], val_next[i:i + 512]).argmax(1)
+                          for i in range(0, len(val_act), 512)])
+    acc = float((pred == val_act).float().mean())
+    return model, {"val_acc": acc, "train_pairs": len(train_act), "val_pairs": len(val_act),
+                   "steps": int(icfg["steps"])}
+
+
+def pseudo_label(data: VideoQuadruples, model: Any) -> float:
+    """Replace the videos' actions by psi's predictions in place; returns their accuracy vs the true ones."""
+    from vlv.labels.inverse import predict_actions
+
+    right = total = 0
+    for i, frames in enumerate(data.frames):
+        pred, _ = predict_actions(model, frames[:-1], frames[1:])
+        pred_t = torch.from_numpy(pred)
+        right += int((pred_t == data.actions[i]).sum())
+        total += len(pred_t)
+        data.actions[i] = pred_t
+    return right / max(total, 1)
 
 
 def rollout(world: BranchingWorld, value: Any, start: tuple[int, int, int], max_steps: int) -> dict[str, Any]:
@@ -111,6 +204,21 @@ def value_map(world: BranchingWorld, value: Any) -> np.ndarray:
     return out
 
 
+def branch_values(world: BranchingWorld, value: Any) -> dict[str, Any]:
+    """What the greedy rollout compares at B: f(I', c) of arriving north (towards G_near) and south
+    (towards G_far), and each action's Q at B facing east (as the videos arrive; 1 entry for V nets)."""
+    from vlv.learn.branching_world import EAST, NORTH, SOUTH
+
+    bx, by = world.branch
+    states = [(bx, by - 1, NORTH), (bx, by + 1, SOUTH), (bx, by, EAST)]
+    imgs = torch.from_numpy(np.stack([world.render(s) for s in states]))
+    v = value.values(imgs, torch.full((len(states),), world.goal_class)).numpy()
+    with torch.no_grad():
+        q = value.learner.net(imgs[2:]).float()[0, :, world.goal_class].numpy()
+    return {"north": round(float(v[0]), 4), "south": round(float(v[1]), 4),
+            "q_at_b": [round(float(x), 4) for x in q]}
+
+
 def plot_branching(world: BranchingWorld, results: Mapping[str, Mapping[str, Any]], path: str | Path) -> Path:
     """One panel per learner: its value over the top-down map, its rollouts (green: G_near, red: else)."""
     import matplotlib
@@ -129,7 +237,11 @@ def plot_branching(world: BranchingWorld, results: Mapping[str, Mapping[str, Any
         for label, (x, y) in (("S", world.starts[0]), ("B", world.branch), ("G_near", world.near),
                               ("G_far", world.far_goal)):
             ax.annotate(label, (x, y), color="white", fontsize=7, ha="center", va="center")
-        ax.set_title(f"{name}: near {r['reach_near']:.2f}", fontsize=9)
+        bv = r.get("branch_values")
+        title = f"{name}: near {r['reach_near']:.2f}"
+        if bv:
+            title += f"\nf north {bv['north']:.3f} / south {bv['south']:.3f}"
+        ax.set_title(title, fontsize=8)
         ax.set_xticks([])
         ax.set_yticks([])
     fig.colorbar(im, ax=axes[0].tolist(), shrink=0.6, label="f(I, c)")
@@ -147,6 +259,11 @@ def train_and_probe(cfg: Mapping[str, Any], out_dir: str | Path) -> dict[str, An
     opts["gamma"] = float(model_cfg.get("gamma", 0.99))
     world = BranchingWorld(far=int(opts["far"]), image_size=int(opts["image_size"]))
     data, counts = make_videos(world, opts)
+    labels: dict[str, Any] = {"actions": opts["actions"]}
+    if opts["actions"] == "pseudo":
+        psi, inv_metrics = train_branching_inverse(world, opts)
+        labels["inverse"] = inv_metrics
+        labels["pseudo_label_acc"] = pseudo_label(data, psi)
     torch.manual_seed(int(opts["seed"]))
     learner = build_learner(model_cfg, image_size=world.image_size)
     steps, batch = int(model_cfg.get("steps", 1000)), int(model_cfg.get("batch_size", 32))
@@ -169,9 +286,14 @@ def train_and_probe(cfg: Mapping[str, Any], out_dir: str | Path) -> dict[str, An
         "learner": str(model_cfg["name"]),
         "reach_near": sum(r["goal"] == "near" for r in rollouts) / n,
         "reach_far": sum(r["goal"] == "far" for r in rollouts) / n,
-        "videos": counts, "quadruples": len(data), "steps": steps,
+        "videos": counts, "quadruples": len(data), "steps": steps, **labels,
+        "branch_values": branch_values(world, value),
         "value_map": value_map(world, value), "rollouts": rollouts, "world": world,
     }
+
+
+METRIC_KEYS = ("learner", "reach_near", "reach_far", "videos", "quadruples", "steps", "actions",
+               "branch_values", "inverse", "pseudo_label_acc")
 
 
 def _write_json(path: Path, obj: Any) -> None:
@@ -183,15 +305,50 @@ def _write_json(path: Path, obj: Any) -> None:
 def run_branching(cfg: Mapping[str, Any], out_dir: str | Path) -> dict[str, Any]:
     """Train `cfg.model.name` (dqn, td0 or mc) in the branching world; write metrics.json and branching.png.
 
-    metrics.json: {"learner", "reach_near", "reach_far", "videos", "quadruples", "steps"}.
+    metrics.json: {"learner", "reach_near", "reach_far", "videos", "quadruples", "steps", "actions",
+    "branch_values"} (+ "inverse", "pseudo_label_acc" with pseudo labels). branching_map.json: the value
+    map and rollout paths, for `plot_sweep`.
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     r = train_and_probe(cfg, out_dir)
     plot_branching(r["world"], {r["learner"]: r}, out_dir / "branching.png")
-    metrics = {k: r[k] for k in ("learner", "reach_near", "reach_far", "videos", "quadruples", "steps")}
+    metrics = {k: r[k] for k in METRIC_KEYS if k in r}
     _write_json(out_dir / "metrics.json", metrics)
+    vm = np.asarray(r["value_map"], float)
+    _write_json(out_dir / "branching_map.json", {
+        "value_map": [[None if np.isnan(x) else round(float(x), 4) for x in row] for row in vm],
+        "paths": [{"goal": ro["goal"], "path": [list(st[:2]) for st in ro["path"]]} for ro in r["rollouts"]],
+        "far": int(r["world"].far), "image_size": int(r["world"].image_size)})
     return metrics
+
+
+def plot_sweep(sweep_dir: str | Path, out: str | Path, seed: int = 0, actions: str | None = None) -> Path:
+    """The three learners' value maps and rollouts side by side from a sweep's runs (one seed)."""
+    from omegaconf import OmegaConf
+
+    found: dict[str, dict[str, Any]] = {}
+    world = None
+    for mpath in sorted(Path(sweep_dir).rglob("metrics.json")):
+        run, mapf = mpath.parent, mpath.parent / "branching_map.json"
+        cfgf = run / "resolved_config.yaml"
+        if not mapf.is_file() or not cfgf.is_file():
+            continue
+        if int(OmegaConf.load(cfgf).get("seed", 0)) != seed:
+            continue
+        m = json.loads(mpath.read_text())
+        if actions is not None and m.get("actions", "true") != actions:
+            continue
+        mp = json.loads(mapf.read_text())
+        world = world or BranchingWorld(far=int(mp["far"]), image_size=int(mp["image_size"]))
+        found[m["learner"]] = {**m, "value_map": np.array([[np.nan if x is None else x for x in row]
+                                                           for row in mp["value_map"]]),
+                               "rollouts": [{"goal": p["goal"], "path": p["path"]} for p in mp["paths"]]}
+    if world is None:
+        raise FileNotFoundError(f"no branching runs (metrics.json + branching_map.json) at seed {seed} "
+                                f"under {sweep_dir}")
+    order = [n for n in ("dqn", "td0", "mc") if n in found]
+    return plot_branching(world, {n: found[n] for n in order}, out)
 
 
 def compare_branching(cfg: Mapping[str, Any], out_dir: str | Path,
@@ -210,8 +367,7 @@ def compare_branching(cfg: Mapping[str, Any], out_dir: str | Path,
         results[name] = train_and_probe({**dict(cfg), "model": mcfg}, out_dir)
     world = next(iter(results.values()))["world"]
     plot_branching(world, results, out_dir / "branching.png")
-    metrics = {n: {k: r[k] for k in ("learner", "reach_near", "reach_far", "videos", "quadruples", "steps")}
-               for n, r in results.items()}
+    metrics = {n: {k: r[k] for k in METRIC_KEYS if k in r} for n, r in results.items()}
     _write_json(out_dir / "branching_metrics.json", metrics)
     return metrics
 
@@ -230,6 +386,11 @@ def main(argv: list[str] | None = None) -> dict[str, dict[str, Any]]:
     from vlv.pipeline.stages import CONF_DIR
 
     overrides = list(sys.argv[1:] if argv is None else argv)
+    if overrides[:1] == ["figure"]:  # figure SWEEP_DIR OUT [SEED] [ACTIONS]: the sweep's value maps
+        args = overrides[1:]
+        print(plot_sweep(args[0], args[1], int(args[2]) if len(args) > 2 else 0,
+                         args[3] if len(args) > 3 else None))
+        return {}
     cfgs = {}
     for name in ("dqn", "td0", "mc"):
         with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
