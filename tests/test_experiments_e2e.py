@@ -39,6 +39,9 @@ def _check_nav_metrics(m: dict, n_episodes: int, modes: tuple[str, ...]) -> None
 # steps) never scores 0.5, so under the paper's reward rule no frame is a detection and BC would have no
 # demonstration; these rows count every frame as one (the top 10% of all frames are then rewarded).
 BC_ROWS = ("bc_yt", "bc_syn", "bc_rl_yt", "bc_rl_syn")
+# The branching experiment sets its own sizes (not the scale's); its claim is checked at those sizes in
+# tests/test_learn_branching.py, so here it only has to run through.
+BRANCHING_SMOKE = ("model.steps=20", "model.batch_size=16", "branching.rollouts=2")
 
 
 @pytest.mark.parametrize("name", EXPERIMENTS)
@@ -47,7 +50,8 @@ def test_experiment_runs_end_to_end(name: str, root: Path):
     cfg = compose_cfg(
         [f"+experiment={name}", "scale=tiny", f"paths.root={root}", f"paths.output_dir={run_dir}",
          "logger=csv", "eval.workers=1", "trainer.enable_progress_bar=false",
-         *(["reward.fires_at=0.0"] if name in BC_ROWS else [])]
+         *(["reward.fires_at=0.0"] if name in BC_ROWS else []),
+         *(BRANCHING_SMOKE if name == "branching" else ())]
     )
     metrics = train(cfg)
     on_disk = json.loads((run_dir / "metrics.json").read_text())
