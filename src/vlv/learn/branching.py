@@ -227,10 +227,13 @@ def plot_branching(world: BranchingWorld, results: Mapping[str, Mapping[str, Any
     import matplotlib.pyplot as plt
 
     names = list(results)
+    # at gamma 0.99 every value lies in a narrow band below 1: the colours span the lowest one to 1
+    lo = min(float(np.nanmin(np.asarray(r["value_map"], float))) for r in results.values())
+    lo = max(0.0, np.floor(lo * 10) / 10)
     fig, axes = plt.subplots(1, len(names), figsize=(2.6 * len(names), 4.2), squeeze=False)
     for ax, name in zip(axes[0], names, strict=True):
         r = results[name]
-        im = ax.imshow(np.asarray(r["value_map"], float), cmap="viridis", vmin=0, vmax=1)
+        im = ax.imshow(np.asarray(r["value_map"], float), cmap="viridis", vmin=lo, vmax=1)
         for ro in r.get("rollouts", []):
             xs, ys = zip(*[(s[0], s[1]) for s in ro["path"]], strict=True)
             ax.plot(xs, ys, color="limegreen" if ro["goal"] == "near" else "red", alpha=0.5, lw=1.5)
