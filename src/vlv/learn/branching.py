@@ -322,7 +322,8 @@ def run_branching(cfg: Mapping[str, Any], out_dir: str | Path) -> dict[str, Any]
     _write_json(out_dir / "branching_map.json", {
         "value_map": [[None if np.isnan(x) else round(float(x), 4) for x in row] for row in vm],
         "paths": [{"goal": ro["goal"], "path": [list(st[:2]) for st in ro["path"]]} for ro in r["rollouts"]],
-        "far": int(r["world"].far), "image_size": int(r["world"].image_size)})
+        "far": int(r["world"].far), "image_size": int(r["world"].image_size),
+        "seed": int(_opts(cfg)["seed"])})
     return metrics
 
 
@@ -334,15 +335,16 @@ def plot_sweep(sweep_dir: str | Path, out: str | Path, seed: int = 0, actions: s
     world = None
     for mpath in sorted(Path(sweep_dir).rglob("metrics.json")):
         run, mapf = mpath.parent, mpath.parent / "branching_map.json"
-        cfgf = run / "resolved_config.yaml"
-        if not mapf.is_file() or not cfgf.is_file():
+        if not mapf.is_file():
             continue
-        if int(OmegaConf.load(cfgf).get("seed", 0)) != seed:
+        mp = json.loads(mapf.read_text())
+        cfgf = run / "resolved_config.yaml"  # the pipeline's copy; a bare run_branching has the map's
+        run_seed = mp.get("seed", OmegaConf.load(cfgf).get("seed", 0) if cfgf.is_file() else 0)
+        if int(run_seed) != seed:
             continue
         m = json.loads(mpath.read_text())
         if actions is not None and m.get("actions", "true") != actions:
             continue
-        mp = json.loads(mapf.read_text())
         world = world or BranchingWorld(far=int(mp["far"]), image_size=int(mp["image_size"]))
         found[m["learner"]] = {**m, "value_map": np.array([[np.nan if x is None else x for x in row]
                                                            for row in mp["value_map"]]),
