@@ -1,0 +1,7 @@
+- +experiment=branching
+- model=dqn
+- branching.actions=pseudo
+- +sweep=branching_pseudo
+- seed=1
+- logger=csv
+- trainer.enable_progress_bar=False
