@@ -97,8 +97,9 @@ def test_branching_table_keeps_action_sources_apart():
 def test_default_config_q_learning_reaches_near_goal_policy_evaluation_far(tmp_path):
     """The claim in the default configuration (conf/experiment/branching.yaml at seed 0): Q-learning
     reaches G_near in >= 80% of rollouts, TD(0) and MC in <= 20%. Faithful but smaller in two ways, to
-    stay near two minutes: 10 rollouts instead of 20, and 500 steps for TD(0) and MC (policy evaluation
-    ranks south over north by ~0.1 at gamma 0.99 well before; Q-learning keeps the default 2000)."""
+    save time: 10 rollouts instead of 20, and 500 steps for TD(0) and MC (policy evaluation ranks south
+    over north by ~0.1 at gamma 0.99 well before; Q-learning keeps the default 2000 x 256, the expensive
+    part). The whole file takes about 3.5 minutes on a shared 2-core machine."""
     cfg = compose_cfg(["+experiment=branching", "seed=0", "branching.rollouts=10"])
     assert cfg.model.gamma == 0.99 and cfg.branching.actions == "true"   # the paper's discount
     base = OmegaConf.to_container(cfg, resolve=True)
