@@ -41,3 +41,31 @@ def _reason(e: Exception) -> str:
     """The line of torch's long message that says what was refused (e.g. the global it names)."""
     m = re.search(r"WeightsUnpickler error:\s*(.+?)(?: Please use|\n\n|$)", str(e), re.S)
     return " ".join(m.group(1).split()) if m else str(e).splitlines()[0]
+
+
+def load_matching_state(model: torch.nn.Module, path: str | Path, what: str, arch: str,
+                        wrapper: str | None = None, prefix: str = "", shape_hint: str = "") -> None:
+    """Load a state dict from `path` into `model`, refusing one that does not fit it exactly.
+
+    `wrapper` names a key a trainer may have nested the state dict under (`model`, `state_dict`),
+    `prefix` one it may have put before every key (`module.` from DataParallel). A missing or unexpected
+    key, or a shape that differs, raises a ValueError naming the file, `arch` and the first such key.
+    """
+    state = load_checkpoint(path, what)
+    if wrapper is not None and isinstance(state, dict) and isinstance(state.get(wrapper), dict):
+        state = state[wrapper]
+    if not isinstance(state, dict):
+        raise ValueError(f"{path} does not hold a state dict (got {type(state).__name__})")
+    if prefix:
+        state = {k.removeprefix(prefix): v for k, v in state.items()}
+    own = model.state_dict()
+    missing = [k for k in own if k not in state]
+    unexpected = [k for k in state if k not in own]
+    if missing or unexpected:
+        raise ValueError(f"{path} is not a {arch} state dict: missing keys {missing[:3]}, "
+                         f"unexpected keys {unexpected[:3]}")
+    for k, v in own.items():
+        if tuple(state[k].shape) != tuple(v.shape):
+            raise ValueError(f"{path}: key {k!r} has shape {tuple(state[k].shape)}, "
+                             f"expected {tuple(v.shape)}{shape_hint}")
+    model.load_state_dict(state)

@@ -21,7 +21,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from vlv.checkpoints import load_checkpoint
+from vlv.checkpoints import load_matching_state
 
 NUM_PLACES = 365
 # Places365 category names (the leading "/x/" of the source file stripped), index = output unit
@@ -107,24 +107,9 @@ def load_places_resnet18(weights_path: str | Path) -> nn.Module:
     from torchvision.models import resnet18
 
     path = Path(weights_path)
-    state = load_checkpoint(path, "Places365 ResNet-18 weights")
-    if isinstance(state, dict) and isinstance(state.get("state_dict"), dict):
-        state = state["state_dict"]
-    if not isinstance(state, dict):
-        raise ValueError(f"{path} does not hold a state dict (got {type(state).__name__})")
-    state = {k.removeprefix("module."): v for k, v in state.items()}
     model = resnet18(weights=None, num_classes=NUM_PLACES)
-    own = model.state_dict()
-    missing = [k for k in own if k not in state]
-    unexpected = [k for k in state if k not in own]
-    if missing or unexpected:
-        raise ValueError(f"{path} is not a resnet18 (365 classes) state dict: missing keys {missing[:3]}, "
-                         f"unexpected keys {unexpected[:3]}")
-    bad = [k for k, v in own.items() if tuple(state[k].shape) != tuple(v.shape)]
-    if bad:
-        raise ValueError(f"{path}: key {bad[0]!r} has shape {tuple(state[bad[0]].shape)}, "
-                         f"expected {tuple(own[bad[0]].shape)} (a 365-way Places head?)")
-    model.load_state_dict(state)
+    load_matching_state(model, path, "Places365 ResNet-18 weights", "resnet18 (365 classes)",
+                        wrapper="state_dict", prefix="module.", shape_hint=" (a 365-way Places head?)")
     return model.eval()
 
 

@@ -18,7 +18,7 @@ import torch
 from torch import nn
 from torchvision.models.detection import maskrcnn_resnet50_fpn
 
-from vlv.checkpoints import load_checkpoint
+from vlv.checkpoints import load_matching_state
 from vlv.labels.detector import Detections, Instance, as_batch_tensor
 from vlv.sim.classes import NUM_CLASSES, class_index
 
@@ -64,22 +64,7 @@ def load_maskrcnn(weights_path: str | Path, min_size: int = 800, max_size: int =
         raise FileNotFoundError(f"COCO Mask R-CNN weights not found: {path} (set detector.weights_path)")
     model = maskrcnn_resnet50_fpn(weights=None, weights_backbone=None, num_classes=COCO_NUM_CLASSES,
                                   min_size=min_size, max_size=max_size)
-    state = load_checkpoint(path, "COCO Mask R-CNN weights")
-    if isinstance(state, dict) and isinstance(state.get("model"), dict):
-        state = state["model"]
-    if not isinstance(state, dict):
-        raise ValueError(f"{path} does not hold a state dict (got {type(state).__name__})")
-    own = model.state_dict()
-    missing = [k for k in own if k not in state]
-    unexpected = [k for k in state if k not in own]
-    if missing or unexpected:
-        raise ValueError(f"{path} is not a maskrcnn_resnet50_fpn state dict: missing keys {missing[:3]}, "
-                         f"unexpected keys {unexpected[:3]}")
-    for k, v in own.items():
-        if tuple(state[k].shape) != tuple(v.shape):
-            raise ValueError(f"{path}: key {k!r} has shape {tuple(state[k].shape)}, "
-                             f"expected {tuple(v.shape)}")
-    model.load_state_dict(state)
+    load_matching_state(model, path, "COCO Mask R-CNN weights", "maskrcnn_resnet50_fpn", wrapper="model")
     return model.eval()
 
 
