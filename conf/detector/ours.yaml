@@ -6,6 +6,7 @@ arch: unet                # unet (small, ours, torchvision BasicBlocks) | lraspp
 width: 12                 # unet: channels of the first stage
 depth: 3                  # unet: encoder stages
 stem_stride: 2            # unet: 2 halves the cost of every stage; logits are upsampled to full size
+channels_last: true       # NHWC convolutions: 1.4-1.9x per training step on the 2-core CPU
 lr: 2.0e-3
 weight_decay: 1.0e-4
 class_weight_power: 0.5   # cross-entropy weights ~ pixel frequency^-power (rare classes count more)

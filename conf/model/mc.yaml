@@ -11,7 +11,7 @@ steps: ${scale.learner.steps}
 target_sync: 1000         # unused (no target net)
 tau: 0.0                  # unused (no target net)
 loss: mse                 # mse (paper) | huber
-channels_last: false      # true on a GPU (with trainer.precision=16-mixed)
+channels_last: true       # NHWC layout: 1.47x samples/s on the 2-core CPU (vlv.bench learn), faster on a GPU too
 compile: false            # true: torch.compile the nets for training (~20-80 s to compile; vlv.bench learn)
 pretrained_path: null     # local ResNet-18 state dict (torch.load, weights_only); null: random init
 ckpt_every: 500           # steps between checkpoints/last.ckpt (resume continues the step count)

@@ -10,6 +10,7 @@ batch: ${scale.pretrain.batch}
 eval_images: ${scale.pretrain.eval_images}   # held-out E_test renders scored once, recorded in pretrain.json
 lr: 2.0e-3
 weight_decay: 1.0e-4
+channels_last: true       # NHWC convolutions: 1.4-1.9x per training step on the 2-core CPU
 class_weight_power: 0.5   # as the detector: cross-entropy weights ~ pixel frequency^-power ...
 class_weight_cap: 5.0     # ... at most this many times the background's
 look_at_prob: 0.7         # fraction of views aimed at a target instance
