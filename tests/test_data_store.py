@@ -7,8 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from vlv.data.fileio import config_hash
 from vlv.data.store import FrameStore
+from vlv.fileio import config_hash
 
 
 def _frames(t: int, v: int = 1, s: int = 8, seed: int = 0) -> np.ndarray:

@@ -16,7 +16,7 @@ import hydra
 from omegaconf import DictConfig, OmegaConf
 
 from vlv.config import validate
-from vlv.pipeline.inputs import write_atomic
+from vlv.fileio import write_atomic
 from vlv.threads import pinned_threads
 
 log = logging.getLogger("vlv.train")

@@ -12,28 +12,25 @@ import argparse
 import json
 import time
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
 from omegaconf import OmegaConf
 
-import vlv
 from vlv.labels.detector import MODEL_KEYS, Detector, DetectorModule
 from vlv.labels.inverse import build_inverse, predict_actions
-
-CONF = Path(vlv.__file__).resolve().parents[2] / "conf"
+from vlv.paths import CONF_DIR
 
 
 def load_cfg(scale: str) -> Any:
     """The scale, inverse and detector config groups, resolved together (no Hydra run needed)."""
-    path = CONF / "scale" / f"{scale}.yaml"
+    path = CONF_DIR / "scale" / f"{scale}.yaml"
     if not path.is_file():
         raise FileNotFoundError(f"unknown scale {scale!r}: {path} does not exist")
     cfg = OmegaConf.create({"seed": 0, "sim": {"renderer": "tiny"}, "scale": OmegaConf.load(path)})
-    cfg.inverse = OmegaConf.load(CONF / "inverse" / "default.yaml")
-    cfg.detector = OmegaConf.load(CONF / "detector" / "ours.yaml")
+    cfg.inverse = OmegaConf.load(CONF_DIR / "inverse" / "default.yaml")
+    cfg.detector = OmegaConf.load(CONF_DIR / "detector" / "ours.yaml")
     return OmegaConf.to_container(cfg, resolve=True)
 
 

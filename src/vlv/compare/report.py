@@ -14,7 +14,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from vlv.compare.tables import Agg  # noqa: E402
-from vlv.pipeline.inputs import write_atomic  # noqa: E402
+from vlv.fileio import write_atomic  # noqa: E402
 
 Table = tuple[list[str], list[list[str]]]
 STYLE = (

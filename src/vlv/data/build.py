@@ -29,9 +29,9 @@ from vlv.data.store import FrameStore, config_hash
 from vlv.data.tours import generate_syn
 from vlv.data.videographer import Videographer
 from vlv.data.walkthrough import generate_walkthrough
+from vlv.paths import CONF_DIR
 from vlv.sim.splits import house_options, sim_key
 
-CONF_DIR = Path(__file__).resolve().parents[3] / "conf"
 KEYS: dict[str, set[str]] = {
     "interaction": {
         "name",

@@ -25,7 +25,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from vlv.data.fileio import atomic_write
+from vlv.fileio import atomic_write
 
 FETCH_DEFAULTS: dict[str, Any] = {
     "rate_limit": 2_000_000,

@@ -65,9 +65,10 @@ import cv2
 import numpy as np
 from tqdm.auto import tqdm
 
-from vlv.data.fileio import atomic_write, config_hash, file_sha256
 from vlv.data.filters import DROP_REASONS, SEGMENT_BREAKS, FilterConfig, FrameFilter, PersonDetector
 from vlv.data.store import FrameStore, VideoFileWriter, VideoInfo
+from vlv.fileio import atomic_write, config_hash, file_sha256
+from vlv.paths import CONF_DIR
 
 log = logging.getLogger(__name__)
 VIDEO_EXTENSIONS: tuple[str, ...] = (".mp4", ".avi", ".mov", ".mkv", ".webm")
@@ -730,7 +731,7 @@ def cli_config(overrides: list[str]) -> dict[str, Any]:
     (OmegaConf dotlist syntax: `filters.blur_threshold=0`, `extensions=[mp4,mkv]`)."""
     from omegaconf import OmegaConf
 
-    conf = Path(__file__).resolve().parents[3] / "conf" / "dataset" / "yt.yaml"
+    conf = CONF_DIR / "dataset" / "yt.yaml"
     base = OmegaConf.to_container(OmegaConf.load(conf)) if conf.is_file() else {}
     assert isinstance(base, dict)
     for k in ("name", "video_dir", "split"):

@@ -14,9 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from vlv.data.store import FrameStore
+from vlv.paths import CONF_DIR
 from vlv.sim.classes import ACTIONS
-
-CONF_DIR = Path(__file__).resolve().parents[3] / "conf"
 
 
 def contact_sheet(store: FrameStore, out_png: str | Path, pairs: int = 12, seed: int = 0) -> Path:

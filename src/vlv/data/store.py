@@ -59,8 +59,8 @@ from typing import Any
 
 import numpy as np
 
-from vlv.data.fileio import array_sha256, atomic_write, config_hash, file_sha256, fsync_dir
 from vlv.data.jpegshard import DEFAULT_QUALITY, IDX_SUFFIX, FdCache, JpegFrames, encode_rgb, load_offsets
+from vlv.fileio import array_sha256, atomic_write, config_hash, file_sha256, fsync_dir
 
 __all__ = [
     "CODECS",

@@ -20,7 +20,8 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-CONF_DIR = Path(__file__).resolve().parents[3] / "conf"
+from vlv.paths import CONF_DIR
+
 SPECIAL = ("run_dir", "nav", "stop", "value_fn", "detector", "thresholds", "episodes", "out")
 
 

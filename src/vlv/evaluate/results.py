@@ -25,7 +25,7 @@ import numpy as np
 
 from vlv.evaluate.bootstrap import bootstrap_ci
 from vlv.evaluate.metrics import DIFFICULTIES
-from vlv.pipeline.inputs import write_atomic
+from vlv.fileio import write_atomic
 from vlv.sim.classes import TARGET_CLASSES
 
 MODES = ("oracle_stop", "policy_stop")

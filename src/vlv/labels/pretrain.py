@@ -19,7 +19,7 @@ from typing import Any
 
 import torch
 
-from vlv.pipeline.inputs import write_atomic
+from vlv.fileio import write_atomic
 
 TRUNK_NAME = "trunk.pt"
 TRUNK_LAYERS = 3  # the Q-network's trunk: ResNet-18 minus layer4

@@ -29,6 +29,7 @@ from tqdm import tqdm
 from vlv.learn.branching_world import HEADINGS, BranchingWorld
 from vlv.learn.datamodule import VideoQuadruples, make_loader
 from vlv.learn.fit import build_learner, fit_learner
+from vlv.paths import CONF_DIR
 from vlv.sim.classes import FORWARD, NUM_MOVE_ACTIONS
 
 KINDS = ("T1", "T2", "T3")
@@ -387,8 +388,6 @@ def main(argv: list[str] | None = None) -> dict[str, dict[str, Any]]:
 
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
-
-    from vlv.pipeline.stages import CONF_DIR
 
     overrides = list(sys.argv[1:] if argv is None else argv)
     if overrides[:1] == ["figure"]:  # figure SWEEP_DIR OUT [SEED] [ACTIONS]: the sweep's value maps

@@ -29,7 +29,7 @@ from typing import Any
 from filelock import FileLock
 from filelock import Timeout as FileLockTimeout
 
-from vlv.pipeline.inputs import write_atomic
+from vlv.fileio import write_atomic
 
 MARKER = ".complete.json"
 

@@ -17,6 +17,8 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
+from vlv.fileio import file_sha256, write_atomic
+
 HASH_DIR = ".hashes"
 _MEMO: dict[tuple[str, int, int, int, int], str] = {}
 
@@ -30,8 +32,6 @@ def _stat_id(path: Path) -> tuple[str, int, int, int, int]:
 
 def sha256_file(path: str | os.PathLike[str]) -> str:
     """The sha256 of a file's bytes (hex)."""
-    from vlv.data.fileio import file_sha256
-
     return file_sha256(path)
 
 
@@ -60,16 +60,6 @@ def cached_sha256(path: str | os.PathLike[str], cache_dir: str | os.PathLike[str
     if memo is not None:
         write_atomic(memo, digest)
     return digest
-
-
-def write_atomic(path: str | os.PathLike[str], text: str) -> None:
-    """Write `text` to a unique temporary file beside `path`, then rename it into place: a reader never
-    sees a partial file, and parallel writers never share a temporary name."""
-    from vlv.data.fileio import atomic_write
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write(path, lambda f: f.write(text.encode()))
 
 
 def weights_key(path: str | os.PathLike[str] | None, cache_dir: str | os.PathLike[str] | None) -> str | None:

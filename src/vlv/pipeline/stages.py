@@ -20,8 +20,9 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
+from vlv.fileio import write_atomic
 from vlv.pipeline.cache import cached_stage, stage_info
-from vlv.pipeline.inputs import content_keyed, folder_listing, trainer_key, write_atomic
+from vlv.pipeline.inputs import content_keyed, folder_listing, trainer_key
 
 log = logging.getLogger("vlv.pipeline")
 
@@ -30,7 +31,6 @@ PIPELINE_VERSION = 1
 # PPO artifacts since their sha256 is recorded (vlv.rl.agent.load_ppo refuses older ones): in the key, so
 # an older cached policy is rebuilt once rather than refused.
 PPO_FORMAT = 2
-CONF_DIR = Path(__file__).resolve().parents[3] / "conf"
 
 
 def _replaced(cfg: DictConfig, **subtrees: Any) -> DictConfig:

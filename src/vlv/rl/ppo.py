@@ -26,7 +26,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.logger import CSVOutputFormat, KVWriter, Logger
 from tqdm import tqdm
 
-from vlv.pipeline.inputs import sha256_file, write_atomic
+from vlv.fileio import file_sha256, write_atomic
 from vlv.rl.envs import make_vec_env, split_houses
 from vlv.rl.policy import policy_kwargs
 from vlv.threads import capped_threads
@@ -219,7 +219,7 @@ def train_ppo(
             },
             "bc_init": bc_info,
             "curve": curves.history,
-            "sha256": sha256_file(path),  # checked by vlv.rl.agent.load_ppo before it unpickles anything
+            "sha256": file_sha256(path),  # checked by vlv.rl.agent.load_ppo before it unpickles anything
         }
         write_atomic(out / META_FILE, json.dumps(meta, indent=1))
     finally:

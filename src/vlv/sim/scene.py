@@ -23,8 +23,11 @@ import cv2
 import numpy as np
 import pybullet as p
 
+from vlv.fileio import atomic_write
 from vlv.sim.classes import CAMERA_HEIGHT, HFOV_DEG, SEG_BACKGROUND, seg_id
+from vlv.sim.egl import egl_available, egl_plugin_path
 from vlv.sim.house import Box, House
+from vlv.sim.materials import make_texture
 
 NEAR = 0.05              # metres, near clipping plane
 FAR = 30.0               # metres, far clipping plane (also the depth of "no hit" pixels)
@@ -63,17 +66,11 @@ def _private_dir(path: Path) -> Path:
     return path
 
 
-def _texture_png(name: str, rgba: tuple[float, ...], seed: int, size: int = TEXTURE_SIZE) -> Path | None:
-    """Path of a cached PNG for `make_texture(name, rgba, seed, size)`; None without sim-gen's materials."""
-    try:
-        from vlv.sim.materials import make_texture
-    except ImportError:
-        return None
+def _texture_png(name: str, rgba: tuple[float, ...], seed: int, size: int = TEXTURE_SIZE) -> Path:
+    """Path of a cached PNG for `make_texture(name, rgba, seed, size)`."""
     key = hashlib.sha1(repr((name, tuple(round(float(v), 4) for v in rgba), seed, size)).encode()).hexdigest()
     path = _private_dir(texture_cache_dir()) / f"{name}_{key[:16]}.png"
     if not path.exists():
-        from vlv.data.fileio import atomic_write
-
         img = np.asarray(make_texture(name, rgba, seed, size), dtype=np.uint8)
         ok, png = cv2.imencode(".png", cv2.cvtColor(img[..., :3], cv2.COLOR_RGB2BGR))
         if not ok:
@@ -140,8 +137,6 @@ class Scene:
 
     # ------------------------------------------------------------------ building
     def _load_egl(self) -> None:
-        from vlv.sim.egl import egl_available, egl_plugin_path
-
         path = egl_plugin_path()
         if path is None or not egl_available():
             raise RuntimeError("renderer='egl' requested but pybullet's EGL plugin cannot load here "

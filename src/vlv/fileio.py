@@ -1,4 +1,8 @@
-"""Content hashes and atomic file writes (temporary file beside the target, fsync, rename)."""
+"""Content hashes and atomic file writes (temporary file beside the target, fsync, rename).
+
+A leaf of the import layers (it imports nothing of vlv), so every package writes and hashes files the same
+way: the simulator's texture cache, the frame stores, stage artifacts and run outputs.
+"""
 
 from __future__ import annotations
 
@@ -58,3 +62,11 @@ def atomic_write(path: Path, write) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def write_atomic(path: str | os.PathLike[str], text: str) -> None:
+    """Write `text` to a unique temporary file beside `path`, then rename it into place: a reader never
+    sees a partial file, and parallel writers never share a temporary name."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write(path, lambda f: f.write(text.encode()))
