@@ -9,10 +9,10 @@ from functools import partial
 import pytest
 
 from vlv.evaluate import HouseWorlds, evaluate
+from vlv.evaluate.calibrate import calibrate_stop
 from vlv.evaluate.loop import run_episode
 from vlv.nav.agents import HierarchicalAgent
 from vlv.nav.oracle_values import OracleValueFunction, TrueDetector
-from vlv.nav.stopping import calibrate_stop
 from vlv.sim.agent import Pose
 from vlv.sim.classes import FORWARD, LEFT, STOP
 from vlv.sim.episodes import make_episode

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from vlv.evaluate.bootstrap import bootstrap_ci, paired_change_ci, two_level_ci, two_level_paired_change_ci
-from vlv.evaluate.metrics import reference_length, spl, success
 from vlv.evaluate.results import summarize
+from vlv.sim.metrics import reference_length, spl, success
 
 
 def test_spl_hand_worked_episodes() -> None:

@@ -7,9 +7,10 @@ import math
 import numpy as np
 import pytest
 
+from vlv.evaluate.calibrate import spl_by_threshold
 from vlv.nav.high_level import Direction, DirectionHeap, f_comb
 from vlv.nav.low_level import sample_goals, step_budget
-from vlv.nav.stopping import StopCriterion, load_thresholds, save_thresholds, spl_by_threshold
+from vlv.nav.stopping import StopCriterion, load_thresholds, save_thresholds
 
 
 def test_f_comb_hand_values() -> None:

@@ -33,11 +33,10 @@ import torch
 from tqdm import tqdm
 
 from vlv.data.parallel import spawn_context
-from vlv.evaluate.metrics import reference_length, spl
-from vlv.nav.stopping import class_of
 from vlv.nav.timing import Timers
-from vlv.sim.classes import HFOV_DEG, STOP, SUCCESS_DISTANCE, TARGET_CLASSES
+from vlv.sim.classes import HFOV_DEG, STOP, SUCCESS_DISTANCE, TARGET_CLASSES, class_of
 from vlv.sim.episodes import difficulty_of
+from vlv.sim.metrics import reference_length, spl
 
 STOP_MODES = ("oracle", "policy", "both")
 STUCK_WINDOW = 50  # steps; an unsuccessful episode whose last STUCK_WINDOW positions all lie

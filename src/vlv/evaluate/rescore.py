@@ -3,7 +3,7 @@
     python -m vlv.evaluate.rescore results/ [--reference nearest_instance] [--check]
 
 SPL needs only each episode's success, path length and reference length l, and l follows from the
-recorded `start_distance` (`vlv.evaluate.metrics.reference_length`), so a run evaluated under one
+recorded `start_distance` (`vlv.sim.metrics.reference_length`), so a run evaluated under one
 reference is scored under another without running an episode again: the trajectories are the same, and
 only the credit changes. Every `metrics.json` under the given paths that has `per_episode` records is
 rewritten (atomically) with per-episode SPL, summaries and intervals under `--reference`;
@@ -25,8 +25,8 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from vlv.evaluate.metrics import SPL_REFERENCES, reference_length, spl
 from vlv.evaluate.results import MODES, read_metrics, summarize, write_metrics
+from vlv.sim.metrics import SPL_REFERENCES, reference_length, spl
 
 # what a metrics.json written before `meta.spl_reference` existed was scored under
 LEGACY_REFERENCE = "success_boundary"

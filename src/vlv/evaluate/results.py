@@ -24,9 +24,9 @@ from typing import Any
 import numpy as np
 
 from vlv.evaluate.bootstrap import bootstrap_ci
-from vlv.evaluate.metrics import DIFFICULTIES
 from vlv.fileio import write_atomic
 from vlv.sim.classes import TARGET_CLASSES
+from vlv.sim.metrics import DIFFICULTIES
 
 MODES = ("oracle_stop", "policy_stop")
 EMPTY = {"spl": None, "spl_ci90": None, "success": None, "success_ci90": None}

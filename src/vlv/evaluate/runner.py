@@ -56,7 +56,7 @@ def evaluate(
 
     `stop` is "oracle", "policy" or "both" (one run measures both; see `vlv.evaluate.loop`).
     The 90% intervals use `bootstrap` resamples with a fixed `seed`; SPL's reference length follows
-    `spl_reference` (`vlv.evaluate.metrics.reference_length`; the paper's by default).
+    `spl_reference` (`vlv.sim.metrics.reference_length`; the paper's by default).
     """
     if stop not in STOP_MODES:
         raise ValueError(f"eval.stop must be one of {STOP_MODES}, got {stop!r}")

@@ -13,9 +13,11 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
+from vlv.evaluate.calibrate import calibrate_stop
+from vlv.evaluate.pictures import save_episode_pictures
 from vlv.evaluate.runner import HouseWorlds, evaluate
 from vlv.nav.factory import AgentFactory, StepPolicyFactory
-from vlv.nav.stopping import DEFAULT_D, calibrate_stop, load_thresholds
+from vlv.nav.stopping import DEFAULT_D, load_thresholds
 from vlv.sim.classes import class_index
 
 log = logging.getLogger("vlv.evaluate")
@@ -168,8 +170,6 @@ def evaluate_run(
     metrics = evaluate_with(cfg, factory, episodes, worlds, run_dir, stop, meta)
     n_pics = int(_plain(cfg, "eval.pictures", 0) or 0)
     if n_pics > 0:
-        from vlv.nav.viz import save_episode_pictures
-
         save_episode_pictures(
             factory, episodes[:n_pics], worlds, Path(run_dir) / "pictures", stop, int(cfg.eval.max_steps)
         )

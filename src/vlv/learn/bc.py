@@ -31,6 +31,7 @@ from vlv.checkpoints import load_checkpoint
 from vlv.learn.datamodule import _chw
 from vlv.learn.nets import make_trunk, to_float
 from vlv.sim.classes import NUM_CLASSES, NUM_MOVE_ACTIONS, STOP
+from vlv.sim.episodes import episode_seed
 
 IGNORE = -100  # label of padded steps (cross-entropy ignore_index)
 
@@ -179,8 +180,6 @@ class BCPolicy:
             goal = getattr(episode, "target", getattr(episode, "goal", None))
         self.goal = int(goal) if isinstance(goal, int | np.integer) else None
         if episode is not None and not isinstance(episode, Mapping):  # sampling reproducible per episode
-            from vlv.nav.agents import episode_seed
-
             self.rng.manual_seed(episode_seed(episode, self.seed))
 
     @torch.no_grad()

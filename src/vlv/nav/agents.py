@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import inspect
 import math
-import zlib
 from collections.abc import Generator, Mapping
 from typing import Any
 
@@ -27,9 +26,10 @@ import torch
 from vlv.nav.high_level import NUM_VIEWS, Direction, DirectionHeap, Node
 from vlv.nav.low_level import LowLevelPolicy, Status, sample_goals
 from vlv.nav.mapping import OccupancyMap
-from vlv.nav.stopping import StopCriterion, class_of
+from vlv.nav.stopping import StopCriterion
 from vlv.nav.timing import Timers
-from vlv.sim.classes import FORWARD, HFOV_DEG, LEFT, STOP
+from vlv.sim.classes import FORWARD, HFOV_DEG, LEFT, STOP, class_of
+from vlv.sim.episodes import episode_seed
 
 NAV_DEFAULTS: dict[str, Any] = {
     "l1": 1.0,
@@ -47,13 +47,6 @@ NAV_DEFAULTS: dict[str, Any] = {
     "goal_tolerance": 0.3,
     "too_far_ratio": 1.5,
 }
-
-
-def episode_seed(episode: Any, base: int = 0) -> int:
-    """A seed derived from the episode's content (stable across processes, unlike hash())."""
-    s = episode.start
-    key = f"{base}|{episode.house_seed}|{class_of(episode.target)}|{s[0]:.4f}|{s[1]:.4f}|{s[2]:.4f}"
-    return zlib.crc32(key.encode())
 
 
 def _cfg(nav_cfg: Mapping[str, Any] | None) -> dict[str, Any]:

@@ -9,10 +9,9 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from vlv.nav.agents import HierarchicalAgent, value_batch
+from vlv.nav.agents import value_batch
 from vlv.nav.high_level import NUM_VIEWS
-from vlv.nav.stopping import class_of
-from vlv.sim.classes import TARGET_CLASSES
+from vlv.sim.classes import TARGET_CLASSES, class_of
 
 
 def _figure(w: float, h: float) -> Any:
@@ -120,47 +119,3 @@ def plot_value_map(world: Any, pts: np.ndarray, values: np.ndarray, path: str | 
         ax = fig.add_subplot(1, len(TARGET_CLASSES), c + 1)
         draw_topdown(house, ax, show_labels=False, points=pts, values=values[:, c], title=f"f(I, {name})")
     return _save(fig, path)
-
-
-def save_episode_pictures(
-    agent_factory: Any,
-    episodes: list[Any],
-    world_factory: Any,
-    out_dir: str | Path,
-    stop: str = "oracle",
-    max_steps: int = 500,
-) -> list[Path]:
-    """Re-run `episodes` serially (same seeds, same trajectories as in the evaluation) and draw each:
-    trajectory with nodes and goals, and the panorama of its most promising node."""
-    import dataclasses
-
-    from vlv.evaluate.loop import run_episode
-
-    if dataclasses.is_dataclass(agent_factory) and hasattr(agent_factory, "keep_images"):
-        agent_factory = dataclasses.replace(agent_factory, keep_images=True)
-    agent = agent_factory()
-    if not isinstance(agent, HierarchicalAgent):
-        return []  # a step-level policy has no reasoning nodes to draw
-    import torch
-
-    out, paths, worlds = Path(out_dir), [], {}
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)  # the evaluation's arithmetic, hence its trajectories
-    try:
-        for i, ep in enumerate(episodes):
-            house = int(ep.house_seed)
-            if house not in worlds:
-                worlds[house] = world_factory(house)
-            world = worlds[house]
-            run_episode(agent, world, ep, i, stop=stop, max_steps=max_steps)
-            name = f"episode{i:03d}_{TARGET_CLASSES[class_of(ep.target)]}"
-            paths.append(plot_trajectory(world, agent, ep.target, out / f"{name}_trajectory.png"))
-            if agent.nodes:
-                best = max(agent.nodes, key=lambda n: float(np.max(n.values) + np.max(n.dets)))
-                if best.rgb is not None:
-                    paths.append(plot_panorama(best, ep.target, out / f"{name}_panorama.png"))
-    finally:
-        torch.set_num_threads(threads)
-        for w in worlds.values():
-            w.close()
-    return paths

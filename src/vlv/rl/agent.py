@@ -24,6 +24,7 @@ import torch
 
 from vlv.rl.ppo import META_FILE, MODEL_FILE
 from vlv.sim.env import MAX_DEPTH
+from vlv.sim.episodes import episode_seed
 
 
 def resolve_model_path(path: str | Path) -> Path:
@@ -101,8 +102,6 @@ class PPOAgent:
         self.state = (zeros, zeros.clone())
         self.first = True
         if episode is not None:
-            from vlv.nav.agents import episode_seed
-
             self.rng = torch.Generator().manual_seed(episode_seed(episode, self.seed))
 
     def _obs(self, obs: Mapping[str, Any]) -> dict[str, np.ndarray]:

@@ -3,7 +3,7 @@
 - `MoveOnly`: with the paper's oracle-stop training (`allow_stop=False`) the policy has just the 3
   move actions (FORWARD, LEFT, RIGHT keep their indices), so it never spends steps on a no-op STOP.
 - `EpisodeStats`: adds `info["nav"] = {success, spl, path_length, steps}` when an episode ends, the
-  numbers the training curves plot (SPL as `vlv.evaluate.metrics.spl`, Anderson et al. 2018), and
+  numbers the training curves plot (SPL as `vlv.sim.metrics.spl`, Anderson et al. 2018), and
   plays SB3's `Monitor`: `info["episode"]` becomes `{r: return, l: length, t: seconds}` at the end
   (the env's Episode object moves to `info["nav_episode"]`, since SB3 reads the "episode" key).
 - `make_vec_env`: `n_envs` copies in one process (1) or in subprocesses (> 1), SB3's VecEnv API.
@@ -19,9 +19,9 @@ from typing import Any
 import gymnasium as gym
 from gymnasium import spaces
 
-from vlv.evaluate.metrics import reference_length, spl
 from vlv.sim.classes import NUM_MOVE_ACTIONS
 from vlv.sim.env import ObjectNavEnv
+from vlv.sim.metrics import reference_length, spl
 
 
 class MoveOnly(gym.ActionWrapper):

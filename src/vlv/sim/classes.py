@@ -5,6 +5,8 @@ Everything downstream indexes classes and actions through this module, never by 
 
 from __future__ import annotations
 
+from typing import Any
+
 # The paper's five COCO target classes. Class index c in [0, 5) is used by Q(I, a, c), rewards, episodes.
 TARGET_CLASSES: tuple[str, ...] = ("bed", "chair", "couch", "dining_table", "toilet")
 NUM_CLASSES = len(TARGET_CLASSES)
@@ -45,6 +47,16 @@ def class_index(name: str) -> int:
         return TARGET_CLASSES.index(name)
     except ValueError:
         raise ValueError(f"unknown target class {name!r}; expected one of {TARGET_CLASSES}") from None
+
+
+def class_of(label: Any) -> int:
+    """A class index from an index or a class name."""
+    if isinstance(label, str):
+        return class_index(label)
+    c = int(label)
+    if not 0 <= c < NUM_CLASSES:
+        raise ValueError(f"target class index must be in [0, {NUM_CLASSES}), got {label!r}")
+    return c
 
 
 def seg_id(category: str) -> int:

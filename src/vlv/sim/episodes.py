@@ -13,14 +13,16 @@ import json
 import math
 import os
 import tempfile
+import zlib
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from vlv.sim.agent import Pose
-from vlv.sim.classes import NUM_CLASSES, SUCCESS_DISTANCE, TARGET_CLASSES
+from vlv.sim.classes import NUM_CLASSES, SUCCESS_DISTANCE, TARGET_CLASSES, class_of
 from vlv.sim.grid import NavGrid
 from vlv.sim.house import House
 
@@ -84,6 +86,13 @@ def make_episode(house_seed: int, house_index: int, split: str, start: Pose, tar
 
 
 # ---------------------------------------------------------------------- counting (pure)
+def episode_seed(episode: Any, base: int = 0) -> int:
+    """A seed derived from the episode's content (stable across processes, unlike hash())."""
+    s = episode.start
+    key = f"{base}|{episode.house_seed}|{class_of(episode.target)}|{s[0]:.4f}|{s[1]:.4f}|{s[2]:.4f}"
+    return zlib.crc32(key.encode())
+
+
 def largest_remainder(n: int, weights: Sequence[float]) -> list[int]:
     """Integers summing to n in proportion to `weights` (Hamilton's largest-remainder method)."""
     w = np.asarray(weights, dtype=np.float64)

@@ -10,6 +10,10 @@ the agent actually took. The paper's reference (supplementary S3) is the "minimu
 any instance of the target category" from the start, `reference_length(d, "nearest_instance")`, and every
 table uses it. `"success_boundary"` (that distance less the 1 m success radius: the shortest path that
 ends in success) is a stricter option, named as such, for comparisons with work that uses it.
+
+It lives in `vlv.sim`, beside the episodes it scores, so that every package that scores one imports it
+from below: the RL training environments (`vlv.rl.envs`), the stop calibration and the evaluation
+(`vlv.evaluate`).
 """
 
 from __future__ import annotations
