@@ -16,9 +16,8 @@ from vlv.labels.detector import (
     instances_from_probs,
     load_detector,
     pixel_class_weights,
-    seg_to_labels,
 )
-from vlv.labels.detector_data import present_classes, score_detector
+from vlv.labels.detector_data import present_classes, score_detector, seg_to_labels
 from vlv.labels.segnet import build_segnet
 from vlv.sim.classes import NUM_CLASSES, class_index, seg_id
 

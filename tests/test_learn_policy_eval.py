@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 import torch
 
+from vlv.labels.rewards import mc_returns
 from vlv.learn import chain, load_value_function
 from vlv.learn.datamodule import VideoQuadruples, make_loader, with_returns
 from vlv.learn.fit import fit_learner
-from vlv.learn.policy_eval import MCLearner, TD0Learner, mc_returns
+from vlv.learn.policy_eval import MCLearner, TD0Learner
 
 QUIET = {"enable_progress_bar": False, "accelerator": "cpu"}
 GAMMA = 0.9

@@ -9,10 +9,10 @@ from omegaconf import OmegaConf
 
 from vlv.data.datasets import QuadrupleDataset
 from vlv.data.store import FrameStore
+from vlv.labels.rewards import mc_returns
 from vlv.learn import load_value_function
 from vlv.learn.bc import load_bc_policy
 from vlv.learn.datamodule import with_returns
-from vlv.learn.policy_eval import mc_returns
 from vlv.learn.stage import train_value_learner
 
 

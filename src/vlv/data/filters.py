@@ -7,7 +7,7 @@ when (checks in this order, cheapest first)
   `blur_threshold`),
 - it nearly duplicates the previously kept frame (mean absolute grey difference of 32 x 32
   thumbnails below `duplicate_threshold`), e.g. while the videographer stands still,
-- it shows a person: the COCO Mask R-CNN (`vlv.labels.coco`, weights from the local file
+- it shows a person: the COCO Mask R-CNN (`vlv.data.maskrcnn`, weights from the local file
   `person_weights`, images resized to `person_min_size` px) or a configured person detector (any
   callable `rgb uint8 (H, W, 3) -> score`) scores a person at least `person_threshold`,
 - it is outdoors: the Places365 ResNet-18 (`vlv.data.places365`, weights from the local file
@@ -115,14 +115,14 @@ def load_person_detector(spec: str | None) -> PersonDetector | None:
 def coco_person_scorer(weights: str, min_size: int, mtime_ns: int) -> PersonDetector:
     """The COCO Mask R-CNN person score of a frame, loaded once per process and weights file version
     (on the GPU when there is one)."""
-    import torch
+    import torch  # lazy, as the two scorers' modules: ingestion workers load torch only for them
 
-    from vlv.labels.coco import CocoDetector
+    from vlv.data.maskrcnn import MaskRCNN
 
-    det = CocoDetector(weights, min_size=min_size, max_size=max(1333, min_size), batch_size=1)
+    det = MaskRCNN(weights, min_size=min_size, max_size=max(1333, min_size), batch_size=1)
     if torch.cuda.is_available():
         det = det.cuda()
-    return lambda rgb: float(det.detect(rgb).person[0])
+    return lambda rgb: float(det.run(rgb)[2][0])
 
 
 @functools.lru_cache(maxsize=2)

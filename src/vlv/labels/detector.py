@@ -24,9 +24,11 @@ from torch import nn
 from torch.nn import functional as F
 from torch.utils.data import DataLoader, TensorDataset
 
+from vlv.data.tensors import as_batch_tensor
+from vlv.labels.detector_data import render_detector_set
 from vlv.labels.segnet import NUM_SEG_CLASSES, build_segnet
-from vlv.labels.trunk import Normalize, to_chw
-from vlv.sim.classes import NUM_CLASSES, SEG_TARGET_OFFSET
+from vlv.labels.trunk import Normalize
+from vlv.sim.classes import NUM_CLASSES
 
 CKPT_NAME = "detector.ckpt"
 Instance = tuple[int, float, np.ndarray]  # (class index 0..4, score, bool mask H x W)
@@ -58,24 +60,6 @@ def detection_distances(dets: Detections, depth: np.ndarray, min_score: float = 
                     raise ValueError(f"mask shape {mask.shape} does not match depth {depth[b].shape}")
                 out[b, c] = min(out[b, c], float(np.median(depth[b][mask])))
     return out
-
-
-def seg_to_labels(seg: np.ndarray) -> np.ndarray:
-    """Simulator segmentation ids -> detector labels uint8: 1..5 for the targets, 0 for everything else."""
-    seg = np.asarray(seg)
-    lab = seg.astype(np.int64) - SEG_TARGET_OFFSET + 1
-    return np.where((lab >= 1) & (lab <= NUM_CLASSES), lab, 0).astype(np.uint8)
-
-
-def as_batch_tensor(rgb: np.ndarray | torch.Tensor) -> torch.Tensor:
-    """uint8 (B,H,W,3) / (B,3,H,W) numpy or torch (a single image is promoted) -> (B,3,H,W) tensor."""
-    # np.array copies: memory-mapped frames are read-only
-    t = rgb if isinstance(rgb, torch.Tensor) else torch.from_numpy(np.array(rgb))
-    if t.ndim == 3:
-        t = t.unsqueeze(0)
-    if t.dtype != torch.uint8:
-        raise ValueError(f"detector input must be uint8 images, got {t.dtype}")
-    return to_chw(t)
 
 
 def instances_from_probs(probs: np.ndarray, threshold: float, min_area: int) -> list[Instance]:
@@ -281,8 +265,6 @@ def train_detector(
     """Render `n_images` views of the first `n_houses` houses of split `cfg.split` (E_external, the COCO
     stand-in, by default; biased to look at objects) with their true masks and train our detector on them;
     returns the checkpoint path."""
-    from vlv.labels.detector_data import render_detector_set
-
     images, labels = render_detector_set(
         world_seed, str(cfg.get("split", "external")), n_houses, n_images, image_size,
         seed=int(cfg.get("seed", 0)), look_at_prob=float(cfg.get("look_at_prob", 0.7)),

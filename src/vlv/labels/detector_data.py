@@ -16,14 +16,20 @@ import torch
 from torchmetrics.functional.classification import binary_average_precision
 from tqdm.auto import tqdm
 
-from vlv.labels.detector import seg_to_labels
 from vlv.sim.agent import Pose
-from vlv.sim.classes import NUM_CLASSES, TARGET_CLASSES
+from vlv.sim.classes import NUM_CLASSES, SEG_TARGET_OFFSET, TARGET_CLASSES
 from vlv.sim.house import House
 from vlv.sim.world import MIN_VISIBLE_PIXELS, World
 
 LOOK_RANGE = (0.6, 4.0)  # metres from the looked-at object's centre
 YAW_NOISE = 0.3          # radians (std) around the direction to the object
+
+
+def seg_to_labels(seg: np.ndarray) -> np.ndarray:
+    """Simulator segmentation ids -> detector labels uint8: 1..5 for the targets, 0 for everything else."""
+    seg = np.asarray(seg)
+    lab = seg.astype(np.int64) - SEG_TARGET_OFFSET + 1
+    return np.where((lab >= 1) & (lab <= NUM_CLASSES), lab, 0).astype(np.uint8)
 
 
 def sample_view_pose(world: World, rng: np.random.Generator, look_at_prob: float) -> Pose:

@@ -25,7 +25,8 @@ from torchmetrics.classification import MulticlassAccuracy, MulticlassConfusionM
 
 from vlv.data.datasets import PairDataset
 from vlv.data.parallel import loader_context
-from vlv.labels.trunk import Normalize, ResNetTrunk, load_trunk_weights, to_chw
+from vlv.data.tensors import to_chw
+from vlv.labels.trunk import Normalize, ResNetTrunk, load_trunk_weights
 from vlv.sim.classes import ACTIONS, NUM_MOVE_ACTIONS
 
 CKPT_NAME = "inverse.ckpt"

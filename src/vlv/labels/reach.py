@@ -2,7 +2,7 @@
 
 From each frame 1.5-8 m (geodesic) from class c, does the same tour later come within the success
 distance of c, and with what clipped discounted return? That return is exactly the target the Monte
-Carlo learner (`model=mc`, `vlv.learn.policy_eval.mc_returns`) regresses, so it bounds what these
+Carlo learner (`model=mc`, `vlv.labels.rewards.mc_returns`) regresses, so it bounds what these
 tours can teach a learner with true rewards. It is split by whether c is in the frame's front view:
 
     python -m vlv.labels.reach .cache/vlv/data_syn/KEY [--gamma 0.99]
@@ -21,7 +21,8 @@ from typing import Any
 
 import numpy as np
 
-from vlv.learn.policy_eval import mc_returns
+from vlv.data.store import FrameStore
+from vlv.labels.rewards import mc_returns
 from vlv.sim.classes import NUM_CLASSES, SUCCESS_DISTANCE
 
 
@@ -61,8 +62,6 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("store", help="a frame store with simulator metadata (.cache/vlv/data_syn/KEY)")
     ap.add_argument("--gamma", type=float, default=0.99)
     args = ap.parse_args(argv)
-    from vlv.data.store import FrameStore
-
     print(json.dumps({"store": args.store, **reach_stats(FrameStore(args.store), args.gamma)}, indent=1))
     return 0
 

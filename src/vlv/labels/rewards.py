@@ -14,6 +14,7 @@ Reward sources (`conf/reward/*.yaml`, key `source`):
 - `true_rewards`: reward 1 where the geodesic distance to the nearest instance of c is <= the success
   distance (`dist` meta).
 The true sources need the simulator's ground truth; a store without it (real videos) raises a ValueError.
+`mc_returns` turns a video's rewards into the clipped discounted returns the value learners' backups reach.
 """
 
 from __future__ import annotations
@@ -31,6 +32,23 @@ RULES = ("top_detections", "fixed", "top_frames")
 _META_FOR = {"true_detections": "visible", "true_rewards": "dist"}
 # The official code's fixed per-class Mask R-CNN score thresholds (bed, chair, couch, dining table, toilet).
 OFFICIAL_THRESHOLDS: tuple[float, ...] = (0.970, 0.974, 0.951, 0.733, 0.706)
+
+
+def mc_returns(rewards: np.ndarray, gamma: float) -> np.ndarray:
+    """Discounted returns of each transition t -> t+1 of one video, with the clipped backup.
+
+    rewards: (T, C) reward of each frame -> returns (T-1, C): G_t = clip(r_t+1 + gamma G_t+1, 0, 1),
+    G_T-1 = 0 past the video's end (a truncated video counts as no further reward).
+    """
+    rewards = np.asarray(rewards, dtype=np.float64)
+    if rewards.ndim != 2 or rewards.shape[0] < 2:
+        raise ValueError(f"rewards must be (T >= 2, C), got shape {rewards.shape}")
+    out = np.zeros((rewards.shape[0] - 1, rewards.shape[1]), dtype=np.float64)
+    g = np.zeros(rewards.shape[1])
+    for t in range(rewards.shape[0] - 2, -1, -1):
+        g = np.clip(rewards[t + 1] + gamma * g, 0.0, 1.0)
+        out[t] = g
+    return out.astype(np.float32)
 
 
 def _names(store: Any) -> list[str]:

@@ -14,21 +14,11 @@ from torch import nn
 from torchvision.models.resnet import BasicBlock
 
 from vlv.checkpoints import load_checkpoint
+from vlv.data.tensors import to_chw
 
 # ImageNet statistics: torchvision's ResNet weights expect inputs normalised with these.
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
-
-
-def to_chw(images: torch.Tensor) -> torch.Tensor:
-    """(B,H,W,3) or (B,3,H,W) -> (B,3,H,W), without copying when already channel-first."""
-    if images.ndim != 4:
-        raise ValueError(f"expected a batch of images (B,3,H,W) or (B,H,W,3), got {tuple(images.shape)}")
-    if images.shape[1] == 3:
-        return images
-    if images.shape[-1] == 3:
-        return images.permute(0, 3, 1, 2)
-    raise ValueError(f"images need 3 colour channels first or last, got shape {tuple(images.shape)}")
 
 
 class Normalize(nn.Module):

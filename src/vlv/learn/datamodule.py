@@ -19,7 +19,7 @@ import torch
 from torch.utils.data import DataLoader, Dataset, RandomSampler
 
 from vlv.data.parallel import loader_context
-from vlv.learn.policy_eval import mc_returns
+from vlv.labels.rewards import mc_returns
 from vlv.sim.classes import NUM_CLASSES, NUM_MOVE_ACTIONS
 
 

@@ -6,35 +6,17 @@ V(I_t) = clip(r_t+1 + gamma * V(I_t+1), 0, 1), i.e. gamma^(k-1) where k is the n
 the video's next reward frame (0 if it never comes).
 
 - `td0`: bootstraps from a target copy of V on consecutive frames: y = clip(r + gamma V_target(I'), 0, 1).
-- `mc`: regresses the same quantity computed exactly along each video (`mc_returns`); the batch
-  carries it as `return` (B, 5) (see `vlv.learn.datamodule.with_returns`).
+- `mc`: regresses the same quantity computed exactly along each video (`vlv.labels.rewards.mc_returns`);
+  the batch carries it as `return` (B, 5) (see `vlv.learn.datamodule.with_returns`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 
-import numpy as np
 import torch
 
 from vlv.learn.base import ValueLearner, regression_loss
-
-
-def mc_returns(rewards: np.ndarray, gamma: float) -> np.ndarray:
-    """Discounted returns of each transition t -> t+1 of one video, with the clipped backup.
-
-    rewards: (T, C) reward of each frame -> returns (T-1, C): G_t = clip(r_t+1 + gamma G_t+1, 0, 1),
-    G_T-1 = 0 past the video's end (a truncated video counts as no further reward).
-    """
-    rewards = np.asarray(rewards, dtype=np.float64)
-    if rewards.ndim != 2 or rewards.shape[0] < 2:
-        raise ValueError(f"rewards must be (T >= 2, C), got shape {rewards.shape}")
-    out = np.zeros((rewards.shape[0] - 1, rewards.shape[1]), dtype=np.float64)
-    g = np.zeros(rewards.shape[1])
-    for t in range(rewards.shape[0] - 2, -1, -1):
-        g = np.clip(rewards[t + 1] + gamma * g, 0.0, 1.0)
-        out[t] = g
-    return out.astype(np.float32)
 
 
 class TD0Learner(ValueLearner):
