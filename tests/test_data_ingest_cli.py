@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from tests.ffmpeg_videos import acceptance_folder, ffmpeg, h264_with_bframes_and_audio, vp9
-from vlv.data.ingest import cli_config, ingest_videos
+from vlv.data.ingest import ingest_videos
+from vlv.data.ingest.cli import cli_config
 from vlv.data.store import FrameStore
 
 REPO = Path(__file__).resolve().parents[1]

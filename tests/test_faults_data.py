@@ -137,7 +137,7 @@ def test_write_failing_part_way_leaves_the_store_readable_and_the_next_run_compl
         import resource, signal, sys
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write past the limit then raises OSError
         resource.setrlimit(resource.RLIMIT_FSIZE, (50_000, resource.RLIM_INFINITY))
-        from vlv.data.ingest import main
+        from vlv.data.ingest.cli import main
         sys.exit(main(sys.argv[1:]))
     """)
     out = tmp_path / "out"

@@ -7,7 +7,7 @@
 - `walkthrough`: .mp4 house tours filmed like a person, the YouTube stand-in (`generate_walkthrough`).
 - `ingest`: any folder of videos -> frame store, sampled every 1.5 s, filtered (`filters`; people and
   outdoor scenes with local weights, `places365`) and stored as contiguous segments, so no transition
-  spans a dropped frame (`ingest_videos`; `python -m vlv.data.ingest`); `ingest_jobs`: the same as a
+  spans a dropped frame (`ingest_videos`; `python -m vlv.data.ingest`); `ingest.jobs`: the same as a
   sweep of submitit jobs.
 - `fetch`: video links -> files with yt-dlp, then ingestion (`python -m vlv.data.fetch`).
 - `datasets`: `PairDataset`, `TrajectoryDataset`, `QuadrupleDataset`.

@@ -25,6 +25,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from vlv.data.ingest.cli import main as ingest_main
 from vlv.fileio import atomic_write
 
 FETCH_DEFAULTS: dict[str, Any] = {
@@ -197,8 +198,6 @@ def main(argv: list[str] | None = None) -> int:
 
     from omegaconf import OmegaConf
 
-    from vlv.data import ingest
-
     ap = argparse.ArgumentParser(prog="python -m vlv.data.fetch", description=__doc__.splitlines()[0])
     ap.add_argument("urls_file")
     ap.add_argument("out_dir")
@@ -215,7 +214,7 @@ def main(argv: list[str] | None = None) -> int:
     if not {**FETCH_DEFAULTS, **fetch_opts}["ingest"]:
         return 0
     rest = [f"{k}={json.dumps(v) if not isinstance(v, str) else v}" for k, v in _flat(given).items()]
-    return ingest.main([str(Path(args.out_dir) / "videos"), str(Path(args.out_dir) / "store"), *rest])
+    return ingest_main([str(Path(args.out_dir) / "videos"), str(Path(args.out_dir) / "store"), *rest])
 
 
 def _flat(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:

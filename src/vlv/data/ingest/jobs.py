@@ -16,11 +16,11 @@ import os
 from pathlib import Path
 from typing import Any
 
+from vlv.data.ingest import ingest_videos
+
 
 def run_part(video_dir: str, out_dir: str, part: int, parts: int, kwargs: dict[str, Any]) -> dict[str, Any]:
     """One job: ingest part `part` of `parts`; returns this part's counts."""
-    from vlv.data.ingest import ingest_videos
-
     try:
         ingest_videos(video_dir, out_dir, part=part, parts=parts, progress=False, **kwargs)
     except ValueError as e:  # "no frames kept" so far is not a failure of this part
