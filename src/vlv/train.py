@@ -16,7 +16,9 @@ import hydra
 from omegaconf import DictConfig, OmegaConf
 
 from vlv.config import validate
+from vlv.evaluate.results import retire_metrics
 from vlv.fileio import write_atomic
+from vlv.sweep_report import FAILED
 from vlv.threads import pinned_threads
 
 log = logging.getLogger("vlv.train")
@@ -33,9 +35,10 @@ def run_dir_of(cfg: DictConfig) -> Path:
 
 def train(cfg: DictConfig, run_dir: Path | None = None) -> dict[str, Any]:
     """Run the stages listed in `cfg.stages` (and what they depend on); return the run's metrics."""
+    # Deferred with lightning: the pipeline imports every stage's packages (lightning, torchvision, sb3),
+    # which `--help` and a config error need not wait for (about 2.5 s here instead of 6 s).
     from lightning.pytorch import seed_everything
 
-    from vlv.evaluate.results import retire_metrics
     from vlv.pipeline.stages import Pipeline
 
     validate(cfg)
@@ -70,8 +73,6 @@ def main(cfg: DictConfig) -> float | None:
         if not _in_sweep():
             raise
         # In a sweep one failing job must not stop the others: record it and let the sweeper go on.
-        from vlv.sweep_report import FAILED
-
         run_dir = run_dir_of(cfg)
         write_atomic(run_dir / FAILED, traceback.format_exc())
         log.exception("job failed (recorded in %s); the sweep goes on", run_dir / FAILED)

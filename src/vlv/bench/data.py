@@ -33,10 +33,11 @@ from typing import Any
 import numpy as np
 from torch.utils.data import DataLoader
 
-from vlv.data.datasets import PairDataset
+from vlv.data.datasets import PairDataset, QuadrupleDataset
 from vlv.data.filters import FrameFilter
-from vlv.data.ingest import sample_video
+from vlv.data.ingest import ingest_videos, sample_video
 from vlv.data.interaction import generate_interaction
+from vlv.data.parallel import loader_context
 from vlv.data.store import FrameStore
 from vlv.data.tours import generate_syn
 from vlv.data.videofile import write_pattern_video
@@ -179,9 +180,6 @@ def _store_bytes(root: Path) -> int:
 def _quadruple_rate(store: Path, labels: Path, seconds: float = 6.0, workers: int = 2) -> float:
     import torch
 
-    from vlv.data.datasets import QuadrupleDataset
-    from vlv.data.parallel import loader_context
-
     ds = QuadrupleDataset(store, labels)
     sampler = torch.utils.data.RandomSampler(ds, replacement=True, num_samples=10**7,
                                              generator=torch.Generator().manual_seed(0))
@@ -207,8 +205,6 @@ def _quadruple_rate(store: Path, labels: Path, seconds: float = 6.0, workers: in
 
 def bench_store(houses: list[Any], cache: Path, tours: int = 2) -> dict[str, Any]:
     """Bytes per 224-px frame in the jpeg store, and quadruples/s through a 2-worker DataLoader."""
-    from vlv.data.ingest import ingest_videos
-
     out: dict[str, Any] = {}
     frames, steps = _syn_frames_224(houses, tours)
     rng = np.random.default_rng(0)
@@ -259,8 +255,6 @@ def bench_store(houses: list[Any], cache: Path, tours: int = 2) -> dict[str, Any
 
 def bench_ingest_workers(cache: Path, videos: int = 4, seconds: float = 60.0) -> dict[str, float]:
     """Video-seconds ingested per wall second with 1 and 2 worker processes (64 px, npy store)."""
-    from vlv.data.ingest import ingest_videos
-
     src = cache / f"ingest_{videos}x{seconds:g}s_320x240"
     for k in range(videos):
         if not (src / f"v{k}.mp4").is_file():

@@ -27,6 +27,8 @@ import lightning.pytorch as pl
 import numpy as np
 import torch
 
+from vlv.data.datasets import QuadrupleDataset
+from vlv.data.store import FrameStore
 from vlv.learn.datamodule import VideoQuadruples, make_loader
 from vlv.learn.dqn import DQNLearner
 
@@ -55,8 +57,6 @@ class _StepTimer(pl.Callback):
 
 def _write_store(root: Path, videos: int, length: int, size: int, seed: int = 0) -> tuple[Path, Path, list]:
     """A frame store of random-texture videos plus pseudo-label files (as vlv.data / vlv.labels write)."""
-    from vlv.data.store import FrameStore
-
     rng = np.random.default_rng(seed)
     store = FrameStore.create(root / "store", source="bench", image_size=size, views=1)
     labels = root / "labels"
@@ -136,8 +136,6 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                               "image_size": args.image_size, "steps": args.steps, "workers": args.workers,
                               "threads": torch.get_num_threads(), "settings": settings,
                               "precision": trainer_kw.get("precision", "32-true")}
-    from vlv.data.datasets import QuadrupleDataset
-
     with tempfile.TemporaryDirectory(prefix="vlv_bench_learn_") as tmp:
         store, labels, videos = _write_store(Path(tmp), videos=8, length=max(32, total // 8 + 2),
                                              size=args.image_size)

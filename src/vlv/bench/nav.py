@@ -23,8 +23,11 @@ import torch
 
 from vlv.evaluate.loop import run_episodes
 from vlv.evaluate.runner import HouseWorlds
+from vlv.learn.nets import QNet
 from vlv.nav.agents import HierarchicalAgent
 from vlv.nav.oracle_values import TrueDetector
+from vlv.sim.episodes import sample_episodes
+from vlv.sim.splits import make_split
 
 PAPER_EPISODES = 1075
 
@@ -35,8 +38,6 @@ class QNetValues:
     views = 1
 
     def __init__(self, image_size: int = 64) -> None:
-        from vlv.learn.nets import QNet
-
         torch.manual_seed(0)
         self.net = QNet(arch="small", image_size=image_size).eval()
 
@@ -63,9 +64,6 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     ap.add_argument("--max-steps", type=int, default=500)
     ap.add_argument("--image-size", type=int, default=64)
     args = ap.parse_args(argv)
-
-    from vlv.sim.episodes import sample_episodes
-    from vlv.sim.splits import make_split
 
     house = make_split(0, "test", 1)[0]
     episodes = sample_episodes([house], args.episodes, seed=0, split="test")

@@ -20,6 +20,10 @@ from typing import Any
 import numpy as np
 import torch
 
+from vlv.rl.envs import make_vec_env, split_houses
+from vlv.rl.ppo import NavCurves, build_model
+from vlv.sim.splits import split_seeds
+
 SMALL_POLICY = {
     "sensors": "rgbd",
     "rgb_encoder": "resnet",
@@ -45,9 +49,6 @@ SMALL_POLICY = {
 
 
 def _env_kwargs(n_envs: int, size: int, houses: int) -> list[dict[str, Any]]:
-    from vlv.rl.envs import split_houses
-    from vlv.sim.splits import split_seeds
-
     seeds = list(split_seeds(0, "train"))[:houses]
     base = {"img_size": size, "max_steps": 500, "reward": "dense", "allow_stop": False}
     return [{**base, "house_seeds": hs} for hs in split_houses(seeds, n_envs)]
@@ -55,8 +56,6 @@ def _env_kwargs(n_envs: int, size: int, houses: int) -> list[dict[str, Any]]:
 
 def env_fps(n_envs: int, steps: int, size: int, houses: int) -> float:
     """Frames/s of the vector env alone (random move actions), after the first reset."""
-    from vlv.rl.envs import make_vec_env
-
     venv = make_vec_env(_env_kwargs(n_envs, size, houses), n_envs, seed=0)
     try:
         venv.reset()
@@ -71,9 +70,6 @@ def env_fps(n_envs: int, steps: int, size: int, houses: int) -> float:
 
 def train_fps(n_envs: int, frames: int, size: int, houses: int) -> float:
     """Frames/s of RecurrentPPO.learn (two rollouts and their updates, the first rollout excluded)."""
-    from vlv.rl.envs import make_vec_env
-    from vlv.rl.ppo import NavCurves, build_model
-
     venv = make_vec_env(_env_kwargs(n_envs, size, houses), n_envs, seed=0)
     try:
         model = build_model(SMALL_POLICY, venv, frames, seed=0)

@@ -24,8 +24,10 @@ from tqdm import tqdm
 from vlv.sim.agent import Pose
 from vlv.sim.classes import CAMERA_HEIGHT, FORWARD, HFOV_DEG, LEFT, RIGHT
 from vlv.sim.env import ObjectNavEnv
+from vlv.sim.generate import generate_house
 from vlv.sim.house import House
 from vlv.sim.scene import _LIGHT, Scene, camera_vectors
+from vlv.sim.world import World
 
 SIZES = (64, 128, 224)
 FRAMES = {64: 400, 128: 240, 224: 100}
@@ -42,14 +44,7 @@ def rss_mb() -> float:
 
 
 def bench_house(seed: int) -> House:
-    """The benchmark's generated house (the two-room fixture when sim-gen's generator is missing)."""
-    try:
-        from vlv.sim.generate import generate_house
-    except ImportError:
-        from vlv.sim.fixtures import two_room_house
-
-        print("note: vlv.sim.generate is missing; benchmarking the two-room fixture")
-        return two_room_house(seed=seed)
+    """The benchmark's generated house."""
     return generate_house(seed)
 
 
@@ -125,8 +120,6 @@ def env_memory(house: House, size: int = 128) -> float:
 
 def env_memory_here(house: House, size: int = 128) -> float:
     """MiB of resident memory one environment adds to this process after reset and 50 steps."""
-    import vlv.sim.world  # noqa: F401  (imports are not the environment's memory)
-
     before = rss_mb()
     env = ObjectNavEnv(houses=[house], img_size=size)
     env.reset(seed=0)
@@ -139,8 +132,6 @@ def env_memory_here(house: House, size: int = 128) -> float:
 
 def gen_time(first_seed: int, n: int, size: int = 128) -> float:
     """Mean seconds per house for generate_house + World construction (grid and scene)."""
-    from vlv.sim.world import World
-
     t0 = time.perf_counter()
     for s in tqdm(range(first_seed, first_seed + n), desc="generate + World"):
         World(bench_house(s), img_size=size).close()

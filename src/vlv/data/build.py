@@ -22,6 +22,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from vlv.data import interaction, tours
 from vlv.data.filters import FilterConfig, load_person_detector
 from vlv.data.ingest import ingest_videos
 from vlv.data.interaction import generate_interaction
@@ -154,8 +155,6 @@ def build_dataset(
               **house_options(sim)}
     codec, quality = ds.get("codec"), ds.get("quality")
     if codec is not None and name in ("interaction", "syn"):  # the generators fill a store made here
-        from vlv.data import interaction, tours
-
         src_name, views = (interaction.SOURCE, 1) if name == "interaction" else (tours.SOURCE, 4)
         FrameStore.create(out_dir, source=src_name, image_size=image_size, views=views, codec=str(codec),
                           quality=None if quality is None else int(quality))

@@ -25,6 +25,7 @@ from vlv.data.store import FrameStore, VideoInfo, config_hash, write_video_files
 from vlv.sim.agent import Pose
 from vlv.sim.classes import NUM_CLASSES, NUM_MOVE_ACTIONS
 from vlv.sim.house import House
+from vlv.sim.world import World
 
 SOURCE = "interaction"
 VERSION = 1
@@ -62,8 +63,6 @@ def _split_frames(n_frames: int, n_houses: int) -> list[int]:
 
 
 def _house_job(task: _HouseTask, emit) -> None:
-    from vlv.sim.world import World
-
     probs = np.asarray(task.action_probs, dtype=np.float64)
     with World(task.house, task.image_size, task.renderer, task.grid_resolution) as world:
         grid = world.grid

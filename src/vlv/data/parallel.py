@@ -23,6 +23,7 @@ from typing import Any
 from tqdm.auto import tqdm
 
 from vlv.data.store import FrameStore, VideoInfo
+from vlv.sim.splits import make_split
 
 Emit = Callable[[Any], None]
 Job = Callable[[Any, Emit], None]
@@ -128,8 +129,6 @@ def load_houses(world_seed: int, split: str, n: int, n_rooms: tuple[int, int] = 
                 one_finish: float = 0.0) -> list[Any]:
     """The first `n` houses of `split` for `world_seed` (vlv.sim.splits; `n_rooms` and `one_finish`
     as in `vlv.sim.generate.generate_house`)."""
-    from vlv.sim.splits import make_split
-
     if n <= 0:
         raise ValueError(f"number of houses must be positive, got {n} for split {split!r}")
     return list(make_split(world_seed, split, n, tuple(n_rooms), one_finish=one_finish))

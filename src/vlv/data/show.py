@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vlv.data.build import build_dataset
 from vlv.data.store import FrameStore
 from vlv.paths import CONF_DIR
 from vlv.sim.classes import ACTIONS
@@ -77,8 +78,6 @@ def main(argv: list[str] | None = None) -> Path:
         name = store.source
     else:
         from hydra import compose, initialize_config_dir
-
-        from vlv.data.build import build_dataset
 
         with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
             cfg = compose(config_name="train", overrides=overrides)

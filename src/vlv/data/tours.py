@@ -31,6 +31,7 @@ from vlv.sim.classes import NUM_CLASSES, NUM_MOVE_ACTIONS
 from vlv.sim.grid import NavGrid
 from vlv.sim.house import House
 from vlv.sim.optimal import actions_to_success
+from vlv.sim.world import World
 
 # The meta a tour records; part of the V_syn data key, so a store without today's meta is rebuilt.
 META_VERSION = 2
@@ -77,8 +78,6 @@ def sample_endpoints(
 
 
 def _house_job(task: _HouseTask, emit) -> None:
-    from vlv.sim.world import World
-
     s = task.image_size
     with World(task.house, s, task.renderer, task.grid_resolution) as world:
         grid = world.grid

@@ -33,6 +33,7 @@ from vlv.data.videographer import Videographer, camera_track
 from vlv.fileio import atomic_write, config_hash, file_sha256
 from vlv.sim.agent import Pose
 from vlv.sim.house import House
+from vlv.sim.world import World
 
 # What the videos look like; part of the walkthrough stage key, so a change in rendering rebuilds the corpus.
 VERSION = 2
@@ -60,8 +61,6 @@ def video_name(k: int, house_seed: int) -> str:
 
 
 def _job(task: _Task, emit) -> None:
-    from vlv.sim.world import World
-
     w, h = task.width, task.height
     every = task.render_every
     with World(task.house, w, task.renderer, task.grid_resolution) as world:

@@ -20,7 +20,12 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
+from vlv.config import validate
+from vlv.evaluate.results import retire_metrics
+from vlv.evaluate.stage import STOP_FILE, agent_factory, evaluate_with, house_worlds, split_episodes
+from vlv.nav.stopping import DEFAULT_D, load_thresholds
 from vlv.paths import CONF_DIR
+from vlv.sim.episodes import load_episodes
 
 SPECIAL = ("run_dir", "nav", "stop", "value_fn", "detector", "thresholds", "episodes", "out")
 
@@ -77,12 +82,6 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     if any(a in ("-h", "--help") for a in argv):
         print(__doc__)
         return {}
-    from vlv.config import validate
-    from vlv.evaluate.results import retire_metrics
-    from vlv.evaluate.stage import STOP_FILE, agent_factory, evaluate_with, house_worlds, split_episodes
-    from vlv.nav.stopping import DEFAULT_D, load_thresholds
-    from vlv.sim.episodes import load_episodes
-
     args, dotted = parse_args(argv)
     cfg, artifacts = load_config(args, dotted)
     validate(cfg)  # the same typed value checks as vlv.train, before anything is loaded

@@ -9,7 +9,9 @@ from typing import Any
 
 from vlv.evaluate.loop import STOP_MODES, run_episodes
 from vlv.evaluate.results import summarize, write_metrics
+from vlv.sim.generate import generate_house
 from vlv.sim.house import House
+from vlv.sim.world import World
 
 
 @dataclass
@@ -28,12 +30,8 @@ class HouseWorlds:
     one_finish: float = 0.0
 
     def __call__(self, house_seed: int) -> Any:
-        from vlv.sim.world import World
-
         house = self.houses.get(int(house_seed))
         if house is None:
-            from vlv.sim.generate import generate_house
-
             house = generate_house(int(house_seed), tuple(self.n_rooms), one_finish=self.one_finish)
         return World(house, self.img_size, self.renderer, self.grid_resolution)
 

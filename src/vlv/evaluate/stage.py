@@ -18,7 +18,10 @@ from vlv.evaluate.pictures import save_episode_pictures
 from vlv.evaluate.runner import HouseWorlds, evaluate
 from vlv.nav.factory import AgentFactory, StepPolicyFactory
 from vlv.nav.stopping import DEFAULT_D, load_thresholds
+from vlv.rl.agent import PPOAgentFactory
 from vlv.sim.classes import class_index
+from vlv.sim.episodes import sample_episodes
+from vlv.sim.splits import house_options, make_split
 
 log = logging.getLogger("vlv.evaluate")
 STOP_FILE = "stop.json"
@@ -32,16 +35,12 @@ def _plain(cfg: DictConfig, key: str, default: Any = None) -> Any:
 
 def split_houses(cfg: DictConfig, split: str) -> list[Any]:
     """The houses of `split` this scale uses."""
-    from vlv.sim.splits import house_options, make_split
-
     n = int(_plain(cfg, f"scale.houses.{split}"))
     return make_split(int(cfg.sim.world_seed), split, n, **house_options(_plain(cfg, "sim")))
 
 
 def split_episodes(cfg: DictConfig, split: str, n: int, seed: int) -> tuple[list[Any], HouseWorlds]:
     """`n` episodes over the split's houses and a World factory holding those houses."""
-    from vlv.sim.episodes import sample_episodes
-
     houses = split_houses(cfg, split)
     episodes = sample_episodes(
         houses, int(n), int(seed), split=split, resolution=float(_plain(cfg, "sim.grid_resolution", 0.05))
@@ -51,8 +50,6 @@ def split_episodes(cfg: DictConfig, split: str, n: int, seed: int) -> tuple[list
 
 def house_worlds(cfg: DictConfig, houses: list[Any]) -> HouseWorlds:
     """The World factory of a run's sim settings over `houses` (others are generated on demand)."""
-    from vlv.sim.splits import house_options
-
     return HouseWorlds(
         int(cfg.scale.image_size),
         str(_plain(cfg, "sim.renderer", "tiny")),
@@ -108,8 +105,6 @@ def agent_factory(
         if model == "bc":
             sample = str(_plain(cfg, "eval.step_policy", "sample")) == "sample"  # checked by vlv.config
             return StepPolicyFactory(str(learner_dir), "bc", detector, thresholds, tau, sample, seed)
-        from vlv.rl.agent import PPOAgentFactory
-
         deterministic = bool(_plain(cfg, "model.deterministic", False))
         return PPOAgentFactory(str(learner_dir), detector, thresholds, tau, seed, deterministic)
     value = "oracle" if val == "oracle" else (str(learner_dir) if learner_dir is not None else None)

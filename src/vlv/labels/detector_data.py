@@ -19,6 +19,7 @@ from tqdm.auto import tqdm
 from vlv.sim.agent import Pose
 from vlv.sim.classes import NUM_CLASSES, SEG_TARGET_OFFSET, TARGET_CLASSES
 from vlv.sim.house import House
+from vlv.sim.splits import make_split
 from vlv.sim.world import MIN_VISIBLE_PIXELS, World
 
 LOOK_RANGE = (0.6, 4.0)  # metres from the looked-at object's centre
@@ -99,8 +100,6 @@ def render_detector_set(
 ) -> tuple[np.ndarray, np.ndarray]:
     """`render_views` over the first `n_houses` houses of `split` ("external", "train", "test") of
     `world_seed` (`n_rooms` and `one_finish` as in `vlv.sim.generate.generate_house`)."""
-    from vlv.sim.splits import make_split
-
     houses = make_split(world_seed, split, n_houses, tuple(n_rooms), one_finish=one_finish)
     return render_views(houses, n_images, image_size, seed, look_at_prob, renderer, progress)
 

@@ -20,6 +20,8 @@ from typing import Any
 import torch
 
 from vlv.fileio import write_atomic
+from vlv.labels.detector import fit_detector, load_detector
+from vlv.labels.detector_data import evaluate_detector, render_detector_set
 
 TRUNK_NAME = "trunk.pt"
 TRUNK_LAYERS = 3  # the Q-network's trunk: ResNet-18 minus layer4
@@ -66,9 +68,6 @@ def pretrain_trunk(
     """Render `cfg.images` views of `cfg.split` (E_external) with true masks, train trunk (`layers` ResNet
     stages) + head on them, and write `<out_dir>/trunk.pt` (the trunk's state dict, atomically) and
     `pretrain.json`; returns the trunk path."""
-    from vlv.labels.detector import fit_detector, load_detector
-    from vlv.labels.detector_data import evaluate_detector, render_detector_set
-
     out_dir = Path(out_dir)
     images, labels = render_detector_set(
         world_seed, str(cfg.get("split", "external")), n_houses, int(cfg["images"]), image_size,

@@ -26,9 +26,11 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from vlv.learn.branching_world import HEADINGS, BranchingWorld
+from vlv.labels.inverse import build_inverse, predict_actions
+from vlv.learn.branching_world import EAST, HEADINGS, NORTH, SOUTH, BranchingWorld
 from vlv.learn.datamodule import VideoQuadruples, make_loader
 from vlv.learn.fit import build_learner, fit_learner
+from vlv.learn.value_fn import load_value_function
 from vlv.paths import CONF_DIR
 from vlv.sim.classes import FORWARD, NUM_MOVE_ACTIONS
 
@@ -124,8 +126,6 @@ def train_branching_inverse(world: BranchingWorld, opts: Mapping[str, Any]) -> t
     The model is `vlv.labels.inverse.InverseModel` (`branching.inverse` sets its sizes). Returns the
     model (eval mode) and {"val_acc", "train_pairs", "val_pairs", "steps"}.
     """
-    from vlv.labels.inverse import build_inverse
-
     icfg = dict(opts["inverse"])
     seed = int(opts["seed"])
     rng = np.random.default_rng(seed + 1000)  # not the videos' stream: interaction is a separate dataset
@@ -155,8 +155,6 @@ def train_branching_inverse(world: BranchingWorld, opts: Mapping[str, Any]) -> t
 
 def pseudo_label(data: VideoQuadruples, model: Any) -> float:
     """Replace the videos' actions by psi's predictions in place; returns their accuracy vs the true ones."""
-    from vlv.labels.inverse import predict_actions
-
     right = total = 0
     for i, frames in enumerate(data.frames):
         pred, _ = predict_actions(model, frames[:-1], frames[1:])
@@ -208,8 +206,6 @@ def value_map(world: BranchingWorld, value: Any) -> np.ndarray:
 def branch_values(world: BranchingWorld, value: Any) -> dict[str, Any]:
     """What the greedy rollout compares at B: f(I', c) of arriving north (towards G_near) and south
     (towards G_far), and each action's Q at B facing east (as the videos arrive; 1 entry for V nets)."""
-    from vlv.learn.branching_world import EAST, NORTH, SOUTH
-
     bx, by = world.branch
     states = [(bx, by - 1, NORTH), (bx, by + 1, SOUTH), (bx, by, EAST)]
     imgs = torch.from_numpy(np.stack([world.render(s) for s in states]))
@@ -276,8 +272,6 @@ def train_and_probe(cfg: Mapping[str, Any], out_dir: str | Path) -> dict[str, An
     trainer_cfg.setdefault("accelerator", "cpu")
     ckpt = fit_learner(learner, loader, Path(out_dir) / f"branching_{model_cfg['name']}", steps, trainer_cfg,
                        logger=False, ckpt_every=max(steps, 1), resume=False)
-    from vlv.learn.value_fn import load_value_function
-
     value = load_value_function(ckpt)
     rng = np.random.default_rng(int(opts["seed"]) + 1)
     rollouts = []

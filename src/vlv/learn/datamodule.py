@@ -19,6 +19,7 @@ import torch
 from torch.utils.data import DataLoader, Dataset, RandomSampler
 
 from vlv.data.parallel import loader_context
+from vlv.data.store import FrameStore
 from vlv.labels.rewards import mc_returns
 from vlv.sim.classes import NUM_CLASSES, NUM_MOVE_ACTIONS
 
@@ -254,8 +255,6 @@ class StoreStrongDataset(Dataset):
     """
 
     def __init__(self, root: Any, views: int = 1) -> None:
-        from vlv.data.store import FrameStore
-
         store = FrameStore(root)
         if views not in (1, 4) or views > store.views:
             raise ValueError(f"views={views} is invalid for store {store.root} with {store.views} views")
@@ -278,8 +277,6 @@ class StoreStrongDataset(Dataset):
         return {**self.__dict__, "_store": None}
 
     def __getitem__(self, j: int) -> dict[str, torch.Tensor]:
-        from vlv.data.store import FrameStore
-
         if self._store is None:
             self._store = FrameStore(self.root)
         i, t = self.index[j]

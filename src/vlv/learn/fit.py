@@ -24,6 +24,7 @@ import lightning.pytorch as pl
 from lightning.pytorch.callbacks import Callback, ModelCheckpoint
 
 from vlv.checkpoints import load_checkpoint
+from vlv.learn.bc import BCLearner
 from vlv.learn.dqn import DQNLearner
 from vlv.learn.policy_eval import MCLearner, TD0Learner
 from vlv.learn.strong import StrongLearner, StrongVLVLearner
@@ -42,8 +43,6 @@ LEARNER_KEYS = ("arch", "width", "views", "fusion", "lr", "gamma", "target_sync"
 def learner_class(name: str) -> type[pl.LightningModule]:
     """The LightningModule class of a learner name (dqn, td0, mc, strong, strong_vlv, bc)."""
     if name == "bc":
-        from vlv.learn.bc import BCLearner
-
         return BCLearner
     if name not in LEARNERS:
         raise ValueError(f"unknown model.name {name!r}; expected one of {(*LEARNERS, 'bc')}")

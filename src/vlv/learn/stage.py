@@ -24,6 +24,9 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
+from vlv.data.datasets import QuadrupleDataset
+from vlv.data.store import FrameStore
+from vlv.learn.bc import BCSequences
 from vlv.learn.datamodule import StoreStrongDataset, make_loader, with_nstep, with_returns
 from vlv.learn.fit import build_learner, fit_learner
 from vlv.learn.strong import joint_loader
@@ -35,17 +38,12 @@ def _plain(cfg: Any, key: str, default: Any = None) -> Any:
 
 
 def _quadruples(data_dir: Path, labels_dir: Path | None, views: int) -> Any:
-    from vlv.data.datasets import QuadrupleDataset
-
     if labels_dir is None:
         raise ValueError("this learner needs pseudo-labels: the labels stage's directory is missing")
     return QuadrupleDataset(data_dir, labels_dir, views="pano" if views == 4 else "front")
 
 
 def _bc_sequences(data_dir: Path, labels_dir: Path | None, model: dict[str, Any]) -> Any:
-    from vlv.data.store import FrameStore
-    from vlv.learn.bc import BCSequences
-
     if labels_dir is None:
         raise ValueError("behaviour cloning needs pseudo-labels: the labels stage's directory is missing")
     store = FrameStore(data_dir)
@@ -79,8 +77,6 @@ def train_value_learner(cfg: Any, data_dir: str | Path, labels_dir: str | Path |
     name = str(model["name"])
     data_dir, out = Path(data_dir), Path(out)
     labels = Path(labels_dir) if labels_dir is not None else None
-    from vlv.data.store import FrameStore
-
     image_size = FrameStore(data_dir).image_size
     views = int(model.get("views", 1))
     batch = int(model.get("batch_size", 16))

@@ -19,6 +19,7 @@ import torch
 from vlv.checkpoints import load_checkpoint
 from vlv.learn.base import ValueLearner
 from vlv.learn.datamodule import _chw
+from vlv.learn.fit import LEARNERS
 
 
 class ValueFunction:
@@ -84,8 +85,6 @@ class ValueFunction:
 
 def load_value_function(path: str | Path, device: str | torch.device = "cpu") -> ValueFunction:
     """Load a value learner's checkpoint (`value.ckpt`, `last.ckpt`, or a folder holding `value.ckpt`)."""
-    from vlv.learn.fit import LEARNERS
-
     path = Path(path)
     if path.is_dir():
         path = path / "value.ckpt"

@@ -5,6 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from vlv.labels.coco import load_detector_dir
+from vlv.learn.bc import load_bc_policy
+from vlv.learn.value_fn import load_value_function
 from vlv.nav.agents import HierarchicalAgent, StepStopAgent
 from vlv.nav.oracle_values import OracleValueFunction, TrueDetector
 from vlv.nav.stopping import StopCriterion
@@ -16,8 +19,6 @@ def load_value_fn(spec: str | None) -> Any:
         return None
     if spec == "oracle":
         return OracleValueFunction()
-    from vlv.learn.value_fn import load_value_function
-
     return load_value_function(spec)
 
 
@@ -28,8 +29,6 @@ def load_detector_spec(spec: str | None) -> Any:
         return None
     if spec == "true":
         return TrueDetector()
-    from vlv.labels.coco import load_detector_dir
-
     return load_detector_dir(spec)
 
 
@@ -77,8 +76,6 @@ class StepPolicyFactory:
     def __call__(self) -> Any:
         if self.kind != "bc":
             raise ValueError(f"StepPolicyFactory: unknown policy kind {self.kind!r}; expected 'bc'")
-        from vlv.learn.bc import load_bc_policy
-
         policy = load_bc_policy(self.path, sample=self.sample, moves_only=True, seed=self.seed)
         detector = load_detector_spec(self.detector)
         if self.thresholds is None or detector is None:

@@ -35,10 +35,13 @@ from typing import Any
 import numpy as np
 from tqdm.auto import tqdm
 
+from vlv.learn.value_fn import load_value_function
 from vlv.nav.agents import value_batch
 from vlv.nav.high_level import NUM_VIEWS
+from vlv.nav.oracle_values import OracleValueFunction
 from vlv.sim.agent import Pose
 from vlv.sim.classes import NUM_CLASSES
+from vlv.sim.splits import make_split
 from vlv.sim.world import World
 
 YAWS = tuple(2 * math.pi * k / NUM_VIEWS for k in range(NUM_VIEWS))  # the node scan: view k at 30k degrees
@@ -189,11 +192,7 @@ def direction_probe(
 
 def _load(spec: str) -> Any:
     if spec == "oracle":
-        from vlv.nav.oracle_values import OracleValueFunction
-
         return OracleValueFunction()
-    from vlv.learn.value_fn import load_value_function
-
     return load_value_function(spec)
 
 
@@ -216,8 +215,6 @@ def main(argv: list[str] | None = None) -> int:
             ap.error(f"{item!r} is not NAME=CHECKPOINT")
         specs.append((name, path))
     value_fns = [(name, _load(path)) for name, path in specs]  # fail on a bad path before rendering
-
-    from vlv.sim.splits import make_split
 
     worlds = [World(h, args.img_size) for h in make_split(args.world_seed, args.split, args.houses,
                                                               one_finish=args.one_finish)]

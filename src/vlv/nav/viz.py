@@ -11,7 +11,9 @@ from tqdm import tqdm
 
 from vlv.nav.agents import value_batch
 from vlv.nav.high_level import NUM_VIEWS
+from vlv.sim.agent import Pose
 from vlv.sim.classes import TARGET_CLASSES, class_of
+from vlv.sim.topdown import draw_topdown
 
 
 def _figure(w: float, h: float) -> Any:
@@ -36,8 +38,6 @@ def plot_trajectory(
 ) -> Path:
     """The agent's last episode on the top-down map: trajectory, reasoning nodes (coloured by their
     best value), chosen short-term goals (x) and the target class's instances (red outline)."""
-    from vlv.sim.topdown import draw_topdown
-
     c = class_of(target)
     house = world.house
     x0, y0, x1, y1 = house.bounds
@@ -93,8 +93,6 @@ def value_map(
     pts = np.array([grid.cell_to_world(int(i) * step, int(j) * step) for i, j in zip(ii, jj, strict=True)])
     if len(pts) == 0:
         raise ValueError("value_map: the grid has no navigable cell")
-    from vlv.sim.agent import Pose
-
     views = int(getattr(value_fn, "views", 1))
     n_yaw = NUM_VIEWS if views == 4 else yaws
     out = np.zeros((len(pts), len(TARGET_CLASSES)), dtype=np.float32)
@@ -109,8 +107,6 @@ def value_map(
 
 def plot_value_map(world: Any, pts: np.ndarray, values: np.ndarray, path: str | Path) -> Path:
     """One top-down panel per class with the value map's points coloured by f."""
-    from vlv.sim.topdown import draw_topdown
-
     house = world.house
     x0, y0, x1, y1 = house.bounds
     w, h = max(3.0, (x1 - x0) * 0.4), max(3.0, (y1 - y0) * 0.4)

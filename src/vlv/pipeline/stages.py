@@ -20,9 +20,26 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
+from vlv.data.build import build_dataset, dataset_config, store_key
+from vlv.data.ingest import INGEST_LAYOUT, VIDEO_EXTENSIONS
+from vlv.data.store import FrameStore
+from vlv.data.tours import META_VERSION
+from vlv.data.walkthrough import VERSION as WALKTHROUGH_VERSION
+from vlv.evaluate.stage import calibrate_run, evaluate_run
 from vlv.fileio import write_atomic
+from vlv.labels.coco import load_detector_dir, save_detector_spec
+from vlv.labels.detector import train_detector
+from vlv.labels.detector_data import evaluate_detector
+from vlv.labels.inverse import train_inverse
+from vlv.labels.pretrain import TRUNK_NAME, pretrain_trunk, takes_trunk, trunk_layers, trunk_width
+from vlv.labels.pseudo import pseudo_label
+from vlv.learn.branching import run_branching
+from vlv.learn.stage import train_value_learner
 from vlv.pipeline.cache import cached_stage, stage_info
 from vlv.pipeline.inputs import content_keyed, folder_listing, trainer_key
+from vlv.rl.ppo import train_ppo_stage
+from vlv.sim.splits import house_options, sim_key
+from vlv.tracking import log_summary, make_loggers
 
 log = logging.getLogger("vlv.pipeline")
 
@@ -87,19 +104,13 @@ class Pipeline:
         return cached_stage(self.cache_dir, stage, {"version": PIPELINE_VERSION, **deps}, build, log.info)
 
     def world(self) -> dict[str, Any]:
-        from vlv.sim.splits import sim_key
-
         return {"sim": sim_key(_c(self.cfg, "sim")), "image_size": _c(self.cfg, "scale.image_size")}
 
     def house_options(self) -> dict[str, Any]:
         """The generator options of `sim` (rooms per house, one finish) as keyword arguments."""
-        from vlv.sim.splits import house_options
-
         return house_options(_c(self.cfg, "sim"))
 
     def loggers(self, stage: str) -> list[Any]:
-        from vlv.tracking import make_loggers
-
         return make_loggers(self.cfg, self.run_dir, stage)
 
     def trainer_cfg(self) -> dict[str, Any]:
@@ -118,15 +129,11 @@ class Pipeline:
     def dataset_cfg(self, name: str) -> dict[str, Any]:
         """`conf/dataset/<name>.yaml` resolved for this run: its own `dataset`, or another source it
         needs (the interaction data, the walkthrough corpus) resolved against its `scale`."""
-        from vlv.data.build import dataset_config
-
         if self.cfg.dataset.name == name:
             return _c(self.cfg, "dataset")
         return dataset_config(name, self.cfg.scale)
 
     def _build_source(self, ds: dict[str, Any], out: Path, **kw: Any) -> None:
-        from vlv.data import build_dataset
-
         build_dataset(ds, self.cfg.scale, self.cfg.sim, out, **kw)
 
     # -- stages ---------------------------------------------------------------------------------
@@ -141,8 +148,6 @@ class Pipeline:
         return self.cached("interaction", deps, lambda out: self._build_source(ds, out))
 
     def _walkthrough(self) -> Path:
-        from vlv.data.walkthrough import VERSION as WALKTHROUGH_VERSION
-
         ds = self.dataset_cfg("walkthrough")
         deps = {
             **self.world(),
@@ -161,22 +166,16 @@ class Pipeline:
             "image_size": _c(self.cfg, "scale.image_size"),
         }
         if ds.get("store_dir"):  # a store `python -m vlv.data.ingest` made: named by its videos, not its path
-            from vlv.data.build import store_key
-
             deps["dataset"] = {k: v for k, v in deps["dataset"].items() if k != "store_dir"}
             deps["store"] = store_key(ds["store_dir"])
             return self.cached(f"data_{ds['name']}", deps, lambda out: self._build_source(ds, out))
         kw: dict[str, Any] = {}
         if ds["name"] == "yt":
-            from vlv.data.ingest import INGEST_LAYOUT
-
             deps["dataset"] = content_keyed(deps["dataset"], self.cache_dir)  # filter weights by sha256
             deps["layout"] = INGEST_LAYOUT  # a V_yt cached in an earlier layout is built again
             video_dir = ds.get("video_dir")
             if video_dir:  # the user's folder: named by what it holds, so a moved folder is a hit
                 deps["dataset"] = {k: v for k, v in deps["dataset"].items() if k != "video_dir"}
-                from vlv.data.ingest import VIDEO_EXTENSIONS
-
                 exts = ds.get("extensions") or VIDEO_EXTENSIONS  # what ingestion reads when unset
                 deps["videos"] = folder_listing(video_dir, exts, self.cache_dir)
             else:  # default input: our walkthrough corpus, the YouTube stand-in, named by its key
@@ -184,8 +183,6 @@ class Pipeline:
                 deps["walkthrough"] = self.key("walkthrough")
             kw["video_dir"] = video_dir
         else:
-            from vlv.data.tours import META_VERSION
-
             deps.update(self.world())
             deps["houses"] = _c(self.cfg, "scale.houses.video")
             deps["tours"] = _c(self.cfg, "scale.tours_per_house")
@@ -193,9 +190,6 @@ class Pipeline:
         return self.cached(f"data_{ds['name']}", deps, lambda out: self._build_source(ds, out, **kw))
 
     def _inverse(self) -> Path:
-        from vlv.data.store import FrameStore
-        from vlv.labels.inverse import train_inverse
-
         icfg = _c(self.cfg, "inverse")
         deps = self.trained({"interaction": self.key("interaction"), "inverse": self.by_content("inverse")})
         store = self.get("interaction")
@@ -215,10 +209,6 @@ class Pipeline:
             deps = self.trained(deps)
 
         def build(out: Path) -> None:
-            from vlv.labels.coco import load_detector_dir, save_detector_spec
-            from vlv.labels.detector import train_detector
-            from vlv.labels.detector_data import evaluate_detector
-
             if dcfg["name"] == "ours":
                 train_detector(
                     int(self.cfg.sim.world_seed),
@@ -246,8 +236,6 @@ class Pipeline:
 
     def _pretrain(self) -> Path:
         """The learners' trunk pretrained on segmentation of E_external renders (`vlv.labels.pretrain`)."""
-        from vlv.labels.pretrain import pretrain_trunk, trunk_layers, trunk_width
-
         if not self.pretrained():
             raise ValueError("stage 'pretrain' needs pretrain=seg (this run has pretrain=none)")
         pcfg = _c(self.cfg, "pretrain")
@@ -270,8 +258,6 @@ class Pipeline:
         """This run's config with `model.pretrained_path` set to the pretrain stage's trunk when
         `pretrain` is not `none` and the model has a trunk that takes it (`takes_trunk`; the stage's key
         is added to `deps`); otherwise the config itself."""
-        from vlv.labels.pretrain import TRUNK_NAME, takes_trunk
-
         if not self.pretrained() or not takes_trunk(_c(self.cfg, "model") or {}):
             return self.cfg
         if OmegaConf.select(self.cfg, "model.pretrained_path", default=None):
@@ -282,10 +268,6 @@ class Pipeline:
         return _replaced(self.cfg, model=model)
 
     def _labels(self) -> Path:
-        from vlv.data.store import FrameStore
-        from vlv.labels.coco import load_detector_dir
-        from vlv.labels.pseudo import pseudo_label
-
         true_actions = bool(OmegaConf.select(self.cfg, "ablation.true_actions", default=False))
         reward = _c(self.cfg, "reward")
         deps: dict[str, Any] = {"data": self.key("data"), "reward": reward, "true_actions": true_actions}
@@ -326,8 +308,6 @@ class Pipeline:
             deps["vlv_data"], deps["vlv_labels"] = yt.key("data"), yt.key("labels")
 
         def build(out: Path) -> None:
-            from vlv.learn.stage import train_value_learner
-
             labels = self.get("labels") if name != "strong" else None
             extra = {"vlv_data_dir": yt.get("data"), "vlv_labels_dir": yt.get("labels")} if yt else {}
             train_value_learner(cfg, self.get("data"), labels, out, self.loggers("learner"), **extra)
@@ -350,22 +330,16 @@ class Pipeline:
             deps["bc"] = bc.key("learner")
 
         def build(out: Path) -> None:
-            from vlv.rl.ppo import train_ppo_stage
-
             train_ppo_stage(cfg, out, self.loggers("learner"), bc.get("learner") if bc else None)
 
         return self.cached("learner", deps, build)
 
     def _branching(self) -> Path:
         """The branching experiment: its own small world, trained and probed in the run directory."""
-        from vlv.learn.branching import run_branching
-
         run_branching(self.cfg, self.run_dir)
         return self.run_dir
 
     def _calibrate(self) -> Path:
-        from vlv.evaluate.stage import calibrate_run
-
         learned = _c(self.cfg, "model.name") != "none"
         deps = {
             **self.world(),
@@ -385,9 +359,6 @@ class Pipeline:
     def _evaluate(self) -> Path:
         """Not cached: writes metrics.json (and pictures) into the run directory."""
         from lightning.fabric.utilities.seed import seed_everything
-
-        from vlv.evaluate.stage import evaluate_run
-        from vlv.tracking import log_summary
 
         learned = _c(self.cfg, "model.name") != "none"
         calib = self.get("calibrate") if "calibrate" in self.cfg.stages else None

@@ -22,6 +22,12 @@ import cv2
 import numpy as np
 import torch
 
+from vlv.checkpoints import UnsafeCheckpointError
+from vlv.fileio import file_sha256
+from vlv.nav.agents import StepStopAgent
+from vlv.nav.factory import load_detector_spec
+from vlv.nav.stopping import StopCriterion
+from vlv.rl.policy import policy_kwargs
 from vlv.rl.ppo import META_FILE, MODEL_FILE
 from vlv.sim.env import MAX_DEPTH
 from vlv.sim.episodes import episode_seed
@@ -54,8 +60,6 @@ def _without_start_weights(path: Path) -> dict[str, Any] | None:
     """`custom_objects` that drop the RGB trunk's start weights (`model.pretrained_path`) from the saved
     policy settings: the zip holds the trained weights, and the stage is keyed by the start file's
     content, so it is reused after that file moved and must not need it."""
-    from vlv.rl.policy import policy_kwargs
-
     model = json.loads((path.parent / META_FILE).read_text()).get("model") or {}
     if not model.get("pretrained_path"):
         return None
@@ -66,16 +70,13 @@ def _without_start_weights(path: Path) -> dict[str, Any] | None:
 
 def verify_model_file(path: Path) -> None:
     """Raise UnsafeCheckpointError unless ppo.json beside `path` records `path`'s sha256."""
-    from vlv.checkpoints import UnsafeCheckpointError
-    from vlv.pipeline.inputs import sha256_file
-
     meta = path.parent / META_FILE
     recorded = json.loads(meta.read_text()).get("sha256") if meta.is_file() else None
     if not recorded:
         raise UnsafeCheckpointError(
             f"refusing to load PPO model {path}: no sha256 recorded for it in {meta} (only models saved by "
             "vlv's learner stage load, since loading a zip from elsewhere could run code)")
-    actual = sha256_file(path)
+    actual = file_sha256(path)
     if actual != recorded:
         raise UnsafeCheckpointError(f"refusing to load PPO model {path}: its sha256 {actual[:16]}... is not "
                                     f"the {recorded[:16]}... recorded at save time in {meta}")
@@ -154,10 +155,6 @@ class PPOAgentFactory:
         agent = PPOAgent(load_ppo(self.model), self.deterministic, self.seed)
         if self.thresholds is None or self.detector is None:
             return agent
-        from vlv.nav.agents import StepStopAgent
-        from vlv.nav.factory import load_detector_spec
-        from vlv.nav.stopping import StopCriterion
-
         return StepStopAgent(
             agent, load_detector_spec(self.detector), StopCriterion(self.thresholds, self.tau)
         )

@@ -27,8 +27,10 @@ from stable_baselines3.common.logger import CSVOutputFormat, KVWriter, Logger
 from tqdm import tqdm
 
 from vlv.fileio import file_sha256, write_atomic
+from vlv.rl.bc_init import init_from_bc
 from vlv.rl.envs import make_vec_env, split_houses
 from vlv.rl.policy import policy_kwargs
+from vlv.sim.splits import house_options, split_seeds
 from vlv.threads import capped_threads
 
 log = logging.getLogger("vlv.rl")
@@ -187,8 +189,6 @@ def train_ppo(
         model = build_model(model_cfg, venv, frames, seed)
         bc_info = None
         if bc_ckpt is not None:
-            from vlv.rl.bc_init import init_from_bc
-
             bc_info = init_from_bc(model, bc_ckpt)
         writer = LoggerWriter(loggers)
         model.set_logger(
@@ -235,8 +235,6 @@ def _plain(cfg: DictConfig, key: str, default: Any = None) -> Any:
 def stage_house_seeds(cfg: DictConfig) -> list[int]:
     """House seeds of the model's training environments: the first `scale.houses.<split>` houses of
     each split in `model.env_splits` (E_train, or E_train + E_video)."""
-    from vlv.sim.splits import split_seeds
-
     splits = list(_plain(cfg, "model.env_splits", ["train"]))
     seeds: list[int] = []
     for split in splits:
@@ -251,8 +249,6 @@ def stage_house_seeds(cfg: DictConfig) -> list[int]:
 
 def stage_env_kwargs(cfg: DictConfig) -> list[dict[str, Any]]:
     """`ObjectNavEnv` arguments per env process from the run config (houses dealt round-robin)."""
-    from vlv.sim.splits import house_options
-
     m = _plain(cfg, "model")
     n_envs = int(m["n_envs"])
     base = {

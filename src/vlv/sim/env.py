@@ -23,8 +23,10 @@ from gymnasium import spaces
 from vlv.sim.agent import Pose
 from vlv.sim.classes import NUM_CLASSES, STOP, SUCCESS_DISTANCE
 from vlv.sim.episodes import MAX_START_DISTANCE, Episode, make_episode
+from vlv.sim.generate import generate_house
 from vlv.sim.house import House
 from vlv.sim.scene import RENDERERS
+from vlv.sim.splits import split_seeds
 from vlv.sim.world import World
 
 MAX_DEPTH = 10.0
@@ -33,8 +35,6 @@ SPLITS = ("train", "test", "video")
 
 
 def _generate(seed: int, n_rooms: tuple[int, int], one_finish: float = 0.0) -> House:
-    from vlv.sim.generate import generate_house
-
     return generate_house(int(seed), tuple(n_rooms), one_finish=one_finish)
 
 
@@ -46,8 +46,6 @@ def resolve_house_seeds(house_seeds: Sequence[int] | None, split: str | None, wo
     elif split is not None:
         if split not in SPLITS:
             raise ValueError(f"unknown split {split!r}; expected one of {SPLITS}")
-        from vlv.sim.splits import split_seeds
-
         seeds = list(split_seeds(world_seed, split))
         if n_houses is not None:
             if n_houses <= 0:

@@ -24,6 +24,7 @@ from vlv.sim.furniture import sample_size
 from vlv.sim.house import House, Room, SceneObject
 from vlv.sim.materials import object_colour, sample_room_materials, uniform_finish
 from vlv.sim.placement import OPPOSITE, SIDES, Member, RoomFurnisher, side_of
+from vlv.sim.topdown import save_topdown
 
 __all__ = ["generate_house", "furnish_room"]
 
@@ -334,8 +335,6 @@ def main(argv: list[str] | None = None) -> dict:
         objects.append(len(h.objects))
         boxes.append(len(h.walls) + len(h.floors) + sum(len(o.parts) for o in h.objects))
         if args.maps:
-            from vlv.sim.topdown import save_topdown
-
             save_topdown(h, f"{args.maps}/house_{seed}.png")
     out = {"bench": "sim.generate", "houses": args.houses, "mean_s": round(float(np.mean(times)), 4),
            "max_s": round(float(np.max(times)), 4), "rooms_mean": round(float(np.mean(rooms)), 2),

@@ -24,7 +24,11 @@ from tqdm import tqdm  # noqa: E402
 
 from vlv.sim.agent import Pose  # noqa: E402
 from vlv.sim.classes import CONTEXT_CLASSES, SEG_CONTEXT_OFFSET, SEG_TARGET_OFFSET, TARGET_CLASSES  # noqa: E402
+from vlv.sim.fixtures import two_room_house  # noqa: E402
+from vlv.sim.generate import generate_house  # noqa: E402
 from vlv.sim.house import House  # noqa: E402
+from vlv.sim.splits import split_seeds  # noqa: E402
+from vlv.sim.topdown import save_topdown  # noqa: E402
 from vlv.sim.world import World  # noqa: E402
 
 DEFAULTS = {"split": "test", "n": "5", "out": "show", "world_seed": "0", "size": "128", "fixture": "0",
@@ -87,42 +91,6 @@ def view_poses(world: World, probe_size: int = 48) -> list[tuple[str, Pose]]:
     return out
 
 
-def draw_map(house: House, world: World, poses: list[tuple[str, Pose]], path: Path) -> None:
-    """A minimal top-down map: navigable cells, walls, object footprints, doors and the view poses."""
-    g = world.grid
-    x0, y0 = g.origin
-    ext = (x0, x0 + g.shape[1] * g.resolution, y0, y0 + g.shape[0] * g.resolution)
-    fig, ax = plt.subplots(figsize=(8, 8 * g.shape[0] / max(g.shape[1], 1) + 0.5))
-    ax.imshow(g.navigable, origin="lower", extent=ext, cmap="Greys", vmin=-1, vmax=1.5,
-              interpolation="nearest")
-    tab = plt.get_cmap("tab10")
-    for room in house.rooms:
-        rx0, ry0, rx1, ry1 = room.rect
-        ax.text((rx0 + rx1) / 2, ry1 - 0.25, room.kind, ha="center", va="top", fontsize=7, color="0.3")
-    for w in house.walls:
-        ax.add_patch(_rect_patch(w.center[0], w.center[1], w.half_extents[0], w.half_extents[1], w.yaw,
-                                 color="0.15"))
-    for obj in house.objects:
-        if obj.category in TARGET_CLASSES:
-            c = tab(TARGET_CLASSES.index(obj.category))
-            ax.add_patch(_rect_patch(*obj.footprint, color=c, alpha=0.9))
-            ax.text(obj.footprint[0], obj.footprint[1], obj.category, fontsize=6, ha="center", va="center")
-        else:
-            ax.add_patch(_rect_patch(*obj.footprint, color="tan", alpha=0.6 if obj.obstacle else 0.25))
-    for d in house.doors:
-        ax.plot([d.x], [d.y], marker="s", color="limegreen", markersize=4)
-    for k, (_, pose) in enumerate(poses):
-        ax.arrow(pose.x, pose.y, 0.5 * math.cos(pose.yaw), 0.5 * math.sin(pose.yaw), width=0.05, color="red")
-        ax.text(pose.x, pose.y - 0.3, str(k), color="red", fontsize=8)
-    ax.set_xlim(ext[0], ext[1])
-    ax.set_ylim(ext[2], ext[3])
-    ax.set_aspect("equal")
-    ax.set_title(f"house seed {house.seed}: {len(house.rooms)} rooms, {len(house.objects)} objects")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
 def _rect_patch(cx: float, cy: float, hx: float, hy: float, yaw: float, **kw) -> patches.Polygon:
     c, s = math.cos(yaw), math.sin(yaw)
     pts = [(cx + c * u - s * v, cy + s * u + c * v) for u, v in ((-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy))]
@@ -153,13 +121,7 @@ def draw_views(world: World, poses: list[tuple[str, Pose]], size: int, path: Pat
 
 
 def save_topdown_map(house: House, world: World, poses: list[tuple[str, Pose]], path: Path) -> None:
-    """sim-gen's `vlv.sim.topdown.save_topdown` (navigable grid under the plan, view poses as points)
-    when it exists, else `draw_map`."""
-    try:
-        from vlv.sim.topdown import save_topdown
-    except ImportError:
-        draw_map(house, world, poses, path)
-        return
+    """`vlv.sim.topdown.save_topdown`: the navigable grid under the plan, view poses as points."""
     pts = np.array([[q.x, q.y] for _, q in poses]).reshape(-1, 2)
     save_topdown(house, path, grid=world.grid, points=pts, values=np.arange(len(pts), dtype=float),
                  title=f"house seed {house.seed}: view poses coloured by index")
@@ -168,16 +130,10 @@ def save_topdown_map(house: House, world: World, poses: list[tuple[str, Pose]], 
 def houses_for(args: dict[str, str]) -> list[House]:
     """The houses the arguments name: the fixture, explicit seeds, or the first n of a split."""
     if args["fixture"] not in ("0", ""):
-        from vlv.sim.fixtures import two_room_house
-
         return [two_room_house()]
-    from vlv.sim.generate import generate_house
-
     if args["seeds"]:
         seeds = [int(s) for s in args["seeds"].split(",")]
     else:
-        from vlv.sim.splits import split_seeds
-
         seeds = list(split_seeds(int(args["world_seed"]), args["split"]))[: int(args["n"])]
     one = float(args["one_finish"])
     return [generate_house(s, one_finish=one) for s in tqdm(seeds, desc="generate houses")]
