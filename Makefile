@@ -27,8 +27,9 @@ test: install ## run the whole test suite (tiny scale, includes slow end-to-end 
 test-fast: install ## run the tests not marked slow
 	WANDB_MODE=offline $(BIN)/pytest -q -m "not slow" $(PYTEST_PAR)
 
-lint: install ## ruff check of src/ and tests/
+lint: install ## ruff check of src/ and tests/, then the one-way import layers (lint-imports, pyproject.toml)
 	$(BIN)/ruff check src tests
+	$(BIN)/lint-imports
 
 format: install ## ruff format + fix
 	$(BIN)/ruff format src tests && $(BIN)/ruff check --fix src tests
