@@ -35,8 +35,8 @@ def run_dir_of(cfg: DictConfig) -> Path:
 
 def train(cfg: DictConfig, run_dir: Path | None = None) -> dict[str, Any]:
     """Run the stages listed in `cfg.stages` (and what they depend on); return the run's metrics."""
-    # Deferred with lightning: the pipeline imports every stage's packages (lightning, torchvision, sb3),
-    # which `--help` and a config error need not wait for (about 2.5 s here instead of 6 s).
+    # Deferred, with lightning: the pipeline imports every stage's packages (lightning, torchvision, sb3),
+    # which `--help` and Hydra's own config errors need not wait for (about 3 s instead of 6 s on 2 cores).
     from lightning.pytorch import seed_everything
 
     from vlv.pipeline.stages import Pipeline
