@@ -21,6 +21,8 @@ defaults:
 seed: 0
 torch_threads: null       # N: every stage, learners included, uses N torch threads; null: one per core, learners VLV_TORCH_THREADS (default 1)
 experiment_name: default  # set by each conf/experiment file; groups runs in W&B and vlv.compare
-table: null               # Table 1 row label, the paper's active-frame figure and supervision, set by each experiment
+# The row this run is: each conf/experiment file sets its label (row), table (table1 | s6 | branching) and
+# place (order), and the paper's active-frame figure, reward and supervision columns (vlv.compare.rows)
+table: {name: table1, order: 1000, row: "${experiment_name}", paper_frames: "-", reward: "-", other: "-"}
 # Stages to run; vlv.train resolves and caches their inputs (world -> data -> labels -> learner -> eval).
 stages: [data, inverse, detector, labels, learner, calibrate, evaluate]

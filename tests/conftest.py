@@ -12,10 +12,14 @@ import pytest
 from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig
 
+from vlv.compare.rows import register_resolvers
+
 CONF_DIR = str(Path(__file__).resolve().parents[1] / "conf")
 
 os.environ.setdefault("WANDB_MODE", "offline")
 os.environ.setdefault("WANDB_SILENT", "true")
+
+register_resolvers()  # the sweeps list their rows through ${vlv_table:...}, as under vlv.train
 
 
 # The files whose tests take longest (`make test` prints the slowest), slowest first: they start first,

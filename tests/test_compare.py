@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from vlv.compare.__main__ import compare
-from vlv.compare.tables import TABLE1_ROWS
+from vlv.compare.rows import experiment_rows
 from vlv.evaluate.bootstrap import two_level_ci
 
 
@@ -185,7 +185,7 @@ def test_runs_with_other_options_are_their_own_rows(tmp_path: Path):
     assert rows["Ours (VLV), V_yt"]["Seeds"] == "0,1"
     assert rows["VLV_YT [model.return_bound=true]"]["OS-SPL"].startswith("0.800")
     assert rows["VLV_YT [model.return_bound=true]"]["Seeds"] == "0,1"
-    assert len(rows) == len(TABLE1_ROWS) + 1
+    assert len(rows) == len(experiment_rows("table1")) + 1
     with paths["table_s6__ablations__e_train__oracle_stop"].open() as f:
         abl = {r["Ablation"]: r for r in csv.DictReader(f)}
     assert abl["+ true rewards"]["OS-SPL"].startswith("0.200")

@@ -1,3 +1,3 @@
 # @package _global_
 # Table S6 base: V_syn, pseudo-labelled actions, detector rewards, l = (1, 0, 1) (set by the experiment).
-ablation: {name: base, true_actions: false}
+ablation: {name: base, label: "Base (V_syn, pseudo-labels, detector rewards, l=(1,0,1))", order: 1, true_actions: false}

@@ -1,4 +1,4 @@
 # @package _global_
 # Train on 360-degree videos: the Q-network sees V_syn's 4-view panorama.
-ablation: {name: pano360, true_actions: false}
+ablation: {name: pano360, label: "+ 360-degree videos", order: 7, true_actions: false}
 model: {views: 4}

@@ -1,3 +1,3 @@
 # @package _global_
 # The simulator's true actions instead of the inverse model's pseudo-labels.
-ablation: {name: true_actions, true_actions: true}
+ablation: {name: true_actions, label: "+ true actions", order: 2, true_actions: true}

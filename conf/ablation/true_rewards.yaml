@@ -1,4 +1,4 @@
 # @package _global_
 # Reward 1 where the camera is truly within the success distance of an instance.
-ablation: {name: true_rewards, true_actions: false}
+ablation: {name: true_rewards, label: "+ true rewards", order: 4, true_actions: false}
 reward: {source: true_rewards}

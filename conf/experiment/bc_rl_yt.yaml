@@ -22,4 +22,4 @@ model:
   reward: dense
   env_splits: [train]
   budget: {tiny: 64, small: 50000, paper: 12000000}
-table: {row: "Behavior Cloning + RL, V_yt", paper_frames: "12M (E_train)", reward: "Dense", other: "V_yt (pseudo-labelled)"}
+table: {name: table1, order: 9, row: "Behavior Cloning + RL, V_yt", paper_frames: "12M (E_train)", reward: "Dense", other: "V_yt (pseudo-labelled)"}

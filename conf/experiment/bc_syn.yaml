@@ -7,4 +7,4 @@ defaults:
 
 experiment_name: bc_syn
 stages: [data, inverse, detector, labels, learner, calibrate, evaluate]
-table: {row: "Behavior Cloning, V_syn", paper_frames: "40K (E_train)", reward: "-", other: "V_syn (pseudo-labelled)"}
+table: {name: table1, order: 11, row: "Behavior Cloning, V_syn", paper_frames: "40K (E_train)", reward: "-", other: "V_syn (pseudo-labelled)"}

@@ -8,7 +8,7 @@ defaults:
 
 experiment_name: branching
 stages: [branching]
-table: {row: "Branching environment (${model.name})", paper_frames: "-", reward: "true", other: "T1/T2/T3 videos"}
+table: {name: branching, row: "Branching environment (${model.name})", paper_frames: "-", reward: "true", other: "T1/T2/T3 videos"}
 
 model:                    # small, fast nets: the world has a few hundred states
   arch: small

@@ -7,4 +7,4 @@ defaults:
 
 experiment_name: detection_seeker
 stages: [detector, calibrate, evaluate]
-table: {row: "Detection Seeker", paper_frames: "-", reward: "-", other: "-"}
+table: {name: table1, order: 2, row: "Detection Seeker", paper_frames: "-", reward: "-", other: "-"}

@@ -12,4 +12,4 @@ model:
   reward: dense
   env_splits: [train]
   budget: {tiny: 64, small: 50000, paper: 38000000}
-table: {row: "RL (Depth 3CNN)", paper_frames: "38M (E_train)", reward: "Dense", other: "-"}
+table: {name: table1, order: 7, row: "RL (Depth 3CNN), dense", paper_frames: "38M (E_train)", reward: "Dense", other: "-"}

@@ -12,4 +12,4 @@ model:
   reward: dense
   env_splits: [train]
   budget: {tiny: 64, small: 50000, paper: 20000000}
-table: {row: "RL (RGB ResNet)", paper_frames: "20M (E_train)", reward: "Dense", other: "-"}
+table: {name: table1, order: 6, row: "RL (RGB ResNet), dense", paper_frames: "20M (E_train)", reward: "Dense", other: "-"}

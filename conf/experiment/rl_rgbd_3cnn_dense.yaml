@@ -12,4 +12,4 @@ model:
   reward: dense
   env_splits: [train, video]
   budget: {tiny: 64, small: 50000, paper: 38000000}
-table: {row: "RL (RGB-D 3CNN)", paper_frames: "38M (E_train + E_video)", reward: "Dense", other: "-"}
+table: {name: table1, order: 5, row: "RL (RGB-D 3CNN), dense", paper_frames: "38M (E_train + E_video)", reward: "Dense", other: "-"}

@@ -12,4 +12,4 @@ model:
   reward: sparse
   env_splits: [train]
   budget: {tiny: 64, small: 100000, paper: 100000}
-table: {row: "RL (RGB-D ResNet+3CNN)", paper_frames: "100K (E_train)", reward: "Sparse", other: "-"}
+table: {name: table1, order: 3, row: "RL (RGB-D ResNet+3CNN), 100K, sparse", paper_frames: "100K (E_train)", reward: "Sparse", other: "-"}

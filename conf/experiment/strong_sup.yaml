@@ -7,4 +7,4 @@ defaults:
 
 experiment_name: strong_sup
 stages: [data, detector, learner, calibrate, evaluate]
-table: {row: "Strong Supervision Values", paper_frames: "-", reward: "-", other: "Labelled maps (E_video)"}
+table: {name: table1, order: 14, row: "Strong Supervision Values", paper_frames: "-", reward: "-", other: "Labelled maps (E_video)"}

@@ -7,4 +7,4 @@ defaults:
 
 experiment_name: strong_sup_vlv
 stages: [data, inverse, detector, labels, learner, calibrate, evaluate]
-table: {row: "Strong Supervision + VLV", paper_frames: "40K (E_train)", reward: "-", other: "Labelled maps (E_video) + V_yt"}
+table: {name: table1, order: 15, row: "Strong Supervision + VLV", paper_frames: "40K (E_train)", reward: "-", other: "Labelled maps (E_video) + V_yt"}

@@ -7,4 +7,4 @@ defaults:
 
 experiment_name: topological_exploration
 stages: [detector, calibrate, evaluate]
-table: {row: "Topological Exploration", paper_frames: "-", reward: "-", other: "-"}
+table: {name: table1, order: 1, row: "Topological Exploration", paper_frames: "-", reward: "-", other: "-"}

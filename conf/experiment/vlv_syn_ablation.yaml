@@ -10,4 +10,4 @@ defaults:
 experiment_name: vlv_syn_ablation
 stages: [data, inverse, detector, labels, learner, evaluate]
 eval: {split: train, stop: oracle}
-table: {row: "VLV ablation (${ablation.name})", paper_frames: "40K (E_train)", reward: "-", other: "V_syn"}
+table: {name: s6, row: "VLV ablation (${ablation.name})", paper_frames: "40K (E_train)", reward: "-", other: "V_syn"}

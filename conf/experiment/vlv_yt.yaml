@@ -7,4 +7,4 @@ defaults:
 
 experiment_name: vlv_yt
 stages: [data, inverse, detector, labels, learner, calibrate, evaluate]
-table: {row: "Ours (VLV), V_yt", paper_frames: "40K (E_train)", reward: "-", other: "V_yt (pseudo-labelled)"}
+table: {name: table1, order: 10, row: "Ours (VLV), V_yt", paper_frames: "40K (E_train)", reward: "-", other: "V_yt (pseudo-labelled)"}

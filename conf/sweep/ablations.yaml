@@ -1,9 +1,10 @@
 # @package _global_
-# Table S6: python -m vlv.train +sweep=ablations
+# Table S6: python -m vlv.train +sweep=ablations. The rows are the ablation files that give
+# ablation.order (vlv.compare.rows), each on the base experiment, three seeds.
 hydra:
   mode: MULTIRUN
   sweeper:
     params:
       +experiment: vlv_syn_ablation
-      ablation: base,true_actions,true_detections,true_rewards,no_video_noise,dcoco_score,pano360
+      ablation: ${vlv_ablations:}
       seed: 0,1,2

@@ -15,6 +15,7 @@ from typing import Any
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
+from vlv.compare.rows import register_resolvers
 from vlv.config import validate
 from vlv.evaluate.results import retire_metrics
 from vlv.fileio import write_atomic
@@ -63,6 +64,9 @@ def _in_sweep() -> bool:
     from hydra.types import RunMode
 
     return HydraConfig.initialized() and HydraConfig.get().mode == RunMode.MULTIRUN
+
+
+register_resolvers()  # ${vlv_table:...} and ${vlv_ablations:} in the sweep configs
 
 
 @hydra.main(version_base="1.3", config_path="../../conf", config_name="train")

@@ -9,40 +9,12 @@ from typing import Any
 import numpy as np
 
 from vlv.compare.collect import Run
+from vlv.compare.rows import ablation_rows, experiment_rows, experiment_table
 from vlv.evaluate.bootstrap import two_level_ci, two_level_paired_change_ci
 
 MODES = ("oracle_stop", "policy_stop")
 METRICS = ("spl", "success")
 DIFFICULTIES = ("easy", "medium", "hard")
-
-# Table 1 rows in the paper's order (experiment name, label). RL rows arrive with the RL issue.
-TABLE1_ROWS: tuple[tuple[str, str], ...] = (
-    ("topological_exploration", "Topological Exploration"),
-    ("detection_seeker", "Detection Seeker"),
-    ("rl_rgbd_resnet_sparse_100k", "RL (RGB-D ResNet+3CNN), 100K, sparse"),
-    ("rl_rgbd_resnet_dense", "RL (RGB-D ResNet+3CNN), dense"),
-    ("rl_rgbd_3cnn_dense", "RL (RGB-D 3CNN), dense"),
-    ("rl_rgb_resnet_dense", "RL (RGB ResNet), dense"),
-    ("rl_depth_3cnn_dense", "RL (Depth 3CNN), dense"),
-    ("bc_yt", "Behavior Cloning, V_yt"),
-    ("bc_rl_yt", "Behavior Cloning + RL, V_yt"),
-    ("vlv_yt", "Ours (VLV), V_yt"),
-    ("bc_syn", "Behavior Cloning, V_syn"),
-    ("bc_rl_syn", "Behavior Cloning + RL, V_syn"),
-    ("vlv_syn", "Ours (VLV), V_syn"),
-    ("strong_sup", "Strong Supervision Values"),
-    ("strong_sup_vlv", "Strong Supervision + VLV"),
-)
-ABLATION_ROWS: tuple[tuple[str, str], ...] = (
-    ("base", "Base (V_syn, pseudo-labels, detector rewards, l=(1,0,1))"),
-    ("true_actions", "+ true actions"),
-    ("true_detections", "+ true detections"),
-    ("true_rewards", "+ true rewards"),
-    ("no_video_noise", "+ no noise in videos"),
-    ("dcoco_score", "+ detector score for short-term goals"),
-    ("pano360", "+ 360-degree videos"),
-)
-
 
 def episode_value(ep: dict[str, Any], mode: str, metric: str) -> float | None:
     """One episode's value of a metric under a stop mode (nested `ep[mode][metric]`), or None."""
@@ -193,13 +165,23 @@ def per_seed(agg: Agg) -> str:
                       for _, v in sorted(agg.seed_os_spl.items()))
 
 
+def table_of(agg: Agg) -> str:
+    """The table a row belongs to: the one its run recorded (`table.name`), else the one its experiment file
+    names (runs made before `table.name`), else Table 1."""
+    return str(agg.table.get("name") or experiment_table(agg.experiment).get("name") or "table1")
+
+
 def table1(aggs: list[Agg]) -> tuple[list[str], list[list[str]]]:
-    """The paper's Table 1: every row in order, missing rows marked as missing, never invented."""
-    known = {name for name, _ in TABLE1_ROWS}
-    nav_rows = [a for a in aggs if a.experiment in known and a.ablation in ("none", "base")]
-    rows = [_row(label, _find(nav_rows, name)) for name, label in TABLE1_ROWS]
-    extra = [a for a in aggs
-             if (a.experiment not in known or a.variant) and a.experiment != "vlv_syn_ablation"]
+    """The paper's Table 1: the experiments whose files name `table1`, in their order and with their labels,
+    missing rows marked as missing, never invented; then rows of Table 1 that no file here declares
+    (labelled as their runs recorded) and the variants (`[pretrain=none]`, options)."""
+    specs = experiment_rows("table1")
+    declared = {r.key for r in specs}
+    mine = [a for a in aggs if table_of(a) == "table1"]
+    plain = [a for a in mine if not a.variant and a.ablation in ("none", "base")]
+    rows = [_row(r.label, _find(plain, r.key)) for r in specs]
+    extra = [a for a in mine if a.experiment not in declared or a.variant]
+    extra.sort(key=lambda a: (float(a.table.get("order", 1000)), a.experiment, a.variant))
     rows += [_row(a.label, a) for a in extra]
     return HEAD, rows
 
@@ -233,7 +215,8 @@ def ablation_table(aggs: list[Agg]) -> tuple[list[str], list[list[str]]]:
     for var in variants:
         suffix = f" [{var}]" if var else ""
         base = _find(aggs, "vlv_syn_ablation", "base", var)
-        for name, label in ABLATION_ROWS:
+        for spec in ablation_rows():
+            name, label = spec.key, spec.label
             a = _find(aggs, "vlv_syn_ablation", name, var)
             if a is None:
                 rows.append([label + suffix] + ["missing"] * (len(head) - 1))
