@@ -92,6 +92,7 @@ detector:
   width: 12
   depth: 3
   stem_stride: 2
+  channels_last: true
   lr: 0.002
   weight_decay: 0.0001
   class_weight_power: 0.5
@@ -139,7 +140,7 @@ model:
   double: true
   return_bound: false
   n_step: 1
-  channels_last: false
+  channels_last: true
   compile: false
   pretrained_path: null
   ckpt_every: 500
@@ -200,6 +201,7 @@ pretrain:
   eval_images: ${scale.pretrain.eval_images}
   lr: 0.002
   weight_decay: 0.0001
+  channels_last: true
   class_weight_power: 0.5
   class_weight_cap: 5.0
   look_at_prob: 0.7

@@ -1,7 +1,7 @@
 sim:
   world_seed: 0
   renderer: tiny
-  image_size: 64
+  image_size: ${scale.image_size}
   grid_resolution: 0.05
   rooms:
   - 5
@@ -49,8 +49,8 @@ scale:
   calib_episodes: 30
   max_steps: 500
 paths:
-  root: /work/runs/cold2
-  cache_dir: /work/runs/cold2/.cache/vlv
+  root: ${oc.env:VLV_ROOT,.}
+  cache_dir: ${paths.root}/.cache/vlv
   output_dir: null
 dataset:
   name: yt
@@ -71,45 +71,46 @@ dataset:
     analysis_size: 160
   person_detector: null
 inverse:
-  trunk_layers: 3
-  width: 32
+  trunk_layers: ${oc.select:scale.inverse.trunk_layers,3}
+  width: ${oc.select:scale.inverse.width,32}
   conv_channels: 128
   fc_hidden: 256
   pool: 4
   lr: 0.001
   weight_decay: 0.0001
   pretrained_path: null
-  steps: 800
-  batch: 64
+  steps: ${scale.inverse.steps}
+  batch: ${scale.inverse.batch}
   val_fraction: 0.1
   val_every_n_epochs: 5
   view: 0
   num_workers: 0
-  seed: 0
+  seed: ${seed}
 detector:
   name: ours
   arch: unet
   width: 12
   depth: 3
   stem_stride: 2
+  channels_last: true
   lr: 0.002
   weight_decay: 0.0001
   class_weight_power: 0.5
   class_weight_cap: 5.0
-  images: 3000
-  steps: 1500
-  batch: 32
+  images: ${scale.detector.images}
+  steps: ${scale.detector.steps}
+  batch: ${scale.detector.batch}
   split: external
-  houses: 15
-  image_size: 64
+  houses: ${scale.houses.external}
+  image_size: ${scale.image_size}
   look_at_prob: 0.7
   score_topk: 0.01
   mask_threshold: 0.5
   min_area: 0.003
   stop_score: 0.75
-  eval_images: 300
-  renderer: tiny
-  seed: 0
+  eval_images: ${oc.select:scale.detector.eval_images,200}
+  renderer: ${sim.renderer}
+  seed: ${seed}
 reward:
   source: detector
   rule: top_detections
@@ -125,21 +126,21 @@ reward:
   - 0
 model:
   name: dqn
-  arch: small
+  arch: ${scale.net.arch}
   width: 16
   views: 1
   fusion: early
   lr: 0.0001
   gamma: 0.99
-  batch_size: 32
-  steps: 4000
+  batch_size: ${scale.learner.batch}
+  steps: ${scale.learner.steps}
   target_sync: 1000
   tau: 0.0
   loss: mse
   double: true
   return_bound: false
   n_step: 1
-  channels_last: false
+  channels_last: true
   compile: false
   pretrained_path: null
   ckpt_every: 500
@@ -172,10 +173,10 @@ eval:
   - 1.5
   - 1.75
   - 2.0
-  calib_episodes: 30
+  calib_episodes: ${scale.calib_episodes}
   workers: 2
-  max_steps: 500
-  episodes: 150
+  max_steps: ${scale.max_steps}
+  episodes: ${scale.test_episodes}
   split: test
   classes:
   - bed
@@ -193,17 +194,18 @@ eval:
 pretrain:
   name: seg
   split: external
-  houses: 15
-  images: 10000
-  steps: 8000
-  batch: 32
-  eval_images: 300
+  houses: ${scale.houses.external}
+  images: ${scale.pretrain.images}
+  steps: ${scale.pretrain.steps}
+  batch: ${scale.pretrain.batch}
+  eval_images: ${scale.pretrain.eval_images}
   lr: 0.002
   weight_decay: 0.0001
+  channels_last: true
   class_weight_power: 0.5
   class_weight_cap: 5.0
   look_at_prob: 0.7
-  renderer: tiny
+  renderer: ${sim.renderer}
   seed: 0
 ablation:
   name: none
@@ -212,7 +214,7 @@ logger:
   wandb:
     project: vlv
     mode: offline
-    group: vlv_yt
+    group: ${oc.select:experiment_name,default}
     tags: []
   csv: true
   tensorboard: false
@@ -223,7 +225,7 @@ trainer:
   precision: 32-true
   log_every_n_steps: 10
   enable_progress_bar: true
-seed: 0
+seed: 2
 torch_threads: null
 experiment_name: vlv_yt
 table:

@@ -1,0 +1,2 @@
+- +experiment=detection_seeker
+- seed=2
