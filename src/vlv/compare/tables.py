@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from vlv.compare.collect import Run
-from vlv.compare.rows import ablation_rows, experiment_rows, experiment_table
+from vlv.compare.rows import DEFAULT_TABLE, LAST, ablation_rows, experiment_rows, experiment_table
 from vlv.evaluate.bootstrap import two_level_ci, two_level_paired_change_ci
 
 MODES = ("oracle_stop", "policy_stop")
@@ -168,20 +168,20 @@ def per_seed(agg: Agg) -> str:
 def table_of(agg: Agg) -> str:
     """The table a row belongs to: the one its run recorded (`table.name`), else the one its experiment file
     names (runs made before `table.name`), else Table 1."""
-    return str(agg.table.get("name") or experiment_table(agg.experiment).get("name") or "table1")
+    return str(agg.table.get("name") or experiment_table(agg.experiment).get("name") or DEFAULT_TABLE)
 
 
 def table1(aggs: list[Agg]) -> tuple[list[str], list[list[str]]]:
     """The paper's Table 1: the experiments whose files name `table1`, in their order and with their labels,
     missing rows marked as missing, never invented; then rows of Table 1 that no file here declares
     (labelled as their runs recorded) and the variants (`[pretrain=none]`, options)."""
-    specs = experiment_rows("table1")
+    specs = experiment_rows(DEFAULT_TABLE)
     declared = {r.key for r in specs}
-    mine = [a for a in aggs if table_of(a) == "table1"]
+    mine = [a for a in aggs if table_of(a) == DEFAULT_TABLE]
     plain = [a for a in mine if not a.variant and a.ablation in ("none", "base")]
     rows = [_row(r.label, _find(plain, r.key)) for r in specs]
     extra = [a for a in mine if a.experiment not in declared or a.variant]
-    extra.sort(key=lambda a: (float(a.table.get("order", 1000)), a.experiment, a.variant))
+    extra.sort(key=lambda a: (float(a.table.get("order", LAST)), a.experiment, a.variant))
     rows += [_row(a.label, a) for a in extra]
     return HEAD, rows
 
@@ -212,10 +212,11 @@ def ablation_table(aggs: list[Agg]) -> tuple[list[str], list[list[str]]]:
     rows = []
     # the plain rows, then (only where such runs exist) the same rows for each variant
     variants = [""] + sorted({a.variant for a in aggs if a.experiment == "vlv_syn_ablation"} - {""})
+    specs = ablation_rows()  # the ablation files, read once for every variant
     for var in variants:
         suffix = f" [{var}]" if var else ""
         base = _find(aggs, "vlv_syn_ablation", "base", var)
-        for spec in ablation_rows():
+        for spec in specs:
             name, label = spec.key, spec.label
             a = _find(aggs, "vlv_syn_ablation", name, var)
             if a is None:

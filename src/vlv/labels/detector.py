@@ -102,7 +102,7 @@ class DetectorModule(pl.LightningModule):
         self.normalize = Normalize()
         self.net = build_segnet(arch, width, depth, stem_stride)
         # NHWC weights and activations: oneDNN's faster convolution layout (1.4-1.9x per training step on
-        # this 2-core CPU, the same on a GPU); only the rounding of the sums differs from NCHW
+        # a 2-core CPU); only the rounding of the sums differs from NCHW
         self.memory_format = torch.channels_last if channels_last else torch.contiguous_format
         w = torch.ones(NUM_SEG_CLASSES) if class_weights is None else torch.tensor(class_weights).float()
         if w.numel() != NUM_SEG_CLASSES:
