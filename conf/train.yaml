@@ -26,3 +26,7 @@ experiment_name: default  # set by each conf/experiment file; groups runs in W&B
 table: {name: table1, order: 1000, row: "${experiment_name}", paper_frames: "-", reward: "-", other: "-"}
 # Stages to run; vlv.train resolves and caches their inputs (world -> data -> labels -> learner -> eval).
 stages: [data, inverse, detector, labels, learner, calibrate, evaluate]
+# Stages to build in a second process from the start, beside this run (vlv.pipeline.prefetch): those that
+# need no other stage, e.g. [pretrain, detector], which a cold run would otherwise build after the videos.
+# Same artifacts either way; `make run` sets [pretrain, detector].
+prefetch: []

@@ -40,9 +40,11 @@ def train(cfg: DictConfig, run_dir: Path | None = None) -> dict[str, Any]:
     # which `--help` and Hydra's own config errors need not wait for (about 3 s instead of 6 s on 2 cores).
     from lightning.pytorch import seed_everything
 
+    from vlv.pipeline.prefetch import prefetch_stages, start_prefetch
     from vlv.pipeline.stages import Pipeline
 
     validate(cfg)
+    prefetch_stages(cfg)  # a bad `prefetch` fails here, before anything is written
     run_dir = Path(run_dir) if run_dir is not None else run_dir_of(cfg)
     run_dir.mkdir(parents=True, exist_ok=True)
     metrics_path = run_dir / "metrics.json"
@@ -52,8 +54,16 @@ def train(cfg: DictConfig, run_dir: Path | None = None) -> dict[str, Any]:
     threads = cfg.get("torch_threads")
     pipeline = Pipeline(cfg, run_dir)
     with pinned_threads(None if threads is None else int(threads)):
-        for stage in cfg.stages:
-            pipeline.get(str(stage))
+        prefetch = start_prefetch(cfg, run_dir)  # a second process (vlv.pipeline.prefetch)
+        try:
+            for stage in cfg.stages:
+                pipeline.get(str(stage))
+        except BaseException:
+            if prefetch is not None:
+                prefetch.stop()
+            raise
+        if prefetch is not None:
+            prefetch.finish()
     metrics = json.loads(metrics_path.read_text()) if metrics_path.exists() else {}
     write_atomic(run_dir / "artifacts.json", json.dumps(pipeline.artifact_paths(), indent=2))
     return metrics

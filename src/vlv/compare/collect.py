@@ -75,14 +75,14 @@ def _override_value(overrides: list[str], key: str) -> str | None:
 
 
 # Overrides that say which row and seed a run is, or where and how it ran, rather than what it computed.
-_NOT_OPTIONS = ("experiment", "ablation", "seed", "sweep", "pretrain", "model.pretrained_path")
+_NOT_OPTIONS = ("experiment", "ablation", "seed", "sweep", "pretrain", "model.pretrained_path", "prefetch")
 _NOT_OPTION_PREFIXES = ("hydra", "paths", "logger", "trainer")
 
 
 def _option_overrides(overrides: list[str]) -> dict[str, str]:
     """{key: override} of the overrides that can change a run's result. Left out: the row and seed keys,
     the trunk's start (its own tag), and where and how a run ran (`hydra.*`, `paths.*`, `logger`,
-    `trainer.*`, worker counts)."""
+    `trainer.*`, worker counts, `prefetch`)."""
     keep = {}
     for o in overrides:
         key = o.lstrip("+~").partition("=")[0]

@@ -48,6 +48,9 @@ PIPELINE_VERSION = 1
 # PPO artifacts since their sha256 is recorded (vlv.rl.agent.load_ppo refuses older ones): in the key, so
 # an older cached policy is rebuilt once rather than refused.
 PPO_FORMAT = 2
+# The stage names `stages` (and `prefetch`) may list, in data-flow order.
+STAGES = ("interaction", "walkthrough", "data", "inverse", "detector", "pretrain", "labels", "learner",
+          "calibrate", "evaluate", "branching")
 
 
 def _replaced(cfg: DictConfig, **subtrees: Any) -> DictConfig:
@@ -72,19 +75,7 @@ class Pipeline:
         self.run_dir = Path(run_dir)
         self.cache_dir = Path(cfg.paths.cache_dir).resolve()
         self._paths: dict[str, Path] = {}
-        self._stages: dict[str, Callable[[], Path]] = {
-            "interaction": self._interaction,
-            "walkthrough": self._walkthrough,
-            "data": self._data,
-            "inverse": self._inverse,
-            "detector": self._detector,
-            "pretrain": self._pretrain,
-            "labels": self._labels,
-            "learner": self._learner,
-            "calibrate": self._calibrate,
-            "evaluate": self._evaluate,
-            "branching": self._branching,
-        }
+        self._stages: dict[str, Callable[[], Path]] = {name: getattr(self, f"_{name}") for name in STAGES}
 
     # -- plumbing -------------------------------------------------------------------------------
     def get(self, stage: str) -> Path:
