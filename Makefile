@@ -34,10 +34,8 @@ lint: install ## ruff check of src/ and tests/, then the one-way import layers (
 format: install ## ruff format + fix
 	$(BIN)/ruff format src tests && $(BIN)/ruff check --fix src tests
 
-# The inverse model and the trunk pretraining need nothing else: a second process builds them from the start
-# (vlv.pipeline.prefetch), the same artifacts as without it.
 run: install ## the main job: vlv_yt end to end at scale=small
-	WANDB_MODE=offline $(BIN)/python -m vlv.train +experiment=vlv_yt 'prefetch=[inverse,pretrain]'
+	WANDB_MODE=offline $(BIN)/python -m vlv.train +experiment=vlv_yt
 
 bench: install ## all benchmarks (sim, data, labels, learn, nav)
 	$(BIN)/python -m vlv.bench all

@@ -28,5 +28,6 @@ table: {name: table1, order: 1000, row: "${experiment_name}", paper_frames: "-",
 stages: [data, inverse, detector, labels, learner, calibrate, evaluate]
 # Stages to build in a second process from the start, beside this run (vlv.pipeline.prefetch): those that
 # need no other stage, e.g. [pretrain, detector], which a cold run would otherwise build after the videos.
-# Same artifacts either way; `make run` sets [pretrain, detector].
+# Same artifacts either way. It pays where cores are spare: on 2 cores a cold vlv_yt took 32.4 min with
+# [inverse, pretrain], slower than one stage at a time (each torch stage ran at half speed or less).
 prefetch: []
