@@ -3,7 +3,7 @@
 `calibrate_stop` chooses the per-class threshold d_c of `vlv.nav.stopping.StopCriterion` that maximises
 Policy Stop SPL on training episodes: it runs them once through the evaluation loop with STOP never
 honoured, the agent recording every stop check, and scores every candidate d from those records
-(`spl_by_threshold`).
+(`vlv.evaluate.outcomes.spl_by_threshold`).
 """
 
 from __future__ import annotations
@@ -14,27 +14,10 @@ from typing import Any
 import numpy as np
 
 from vlv.evaluate.loop import run_episodes
+from vlv.evaluate.outcomes import spl_by_threshold
 from vlv.nav.stopping import DEFAULT_D, save_thresholds
 from vlv.sim.classes import TARGET_CLASSES, class_of
-from vlv.sim.metrics import reference_length, spl
-
-
-def spl_by_threshold(
-    probes: list[tuple[int, float, float, bool]], shortest: float, d_grid: np.ndarray
-) -> np.ndarray:
-    """SPL the episode would get under each threshold of `d_grid`, from its recorded stop checks.
-
-    The stop fires at the first check whose proxy <= d; the episode then succeeds iff it was within
-    the success distance at that moment, with the path length travelled so far. Never firing is a
-    failure (SPL 0).
-    """
-    out = np.zeros(len(d_grid))
-    for k, d in enumerate(d_grid):
-        for _, proxy, path, reached in probes:
-            if proxy <= d:
-                out[k] = spl(reached, shortest, path)
-                break
-    return out
+from vlv.sim.metrics import reference_length
 
 
 def calibrate_stop(

@@ -28,19 +28,20 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
 import torch
 from tqdm import tqdm
 
 from vlv.data.parallel import spawn_context
+from vlv.evaluate.outcomes import Probe, Trajectory, oracle_outcome, policy_outcome
+from vlv.nav.interface import Agent, Observation
 from vlv.nav.timing import Timers
+from vlv.sim.agent import Pose
 from vlv.sim.classes import HFOV_DEG, STOP, SUCCESS_DISTANCE, TARGET_CLASSES, class_of
-from vlv.sim.episodes import difficulty_of
-from vlv.sim.metrics import reference_length, spl
+from vlv.sim.episodes import Episode, difficulty_of
+from vlv.sim.metrics import reference_length
+from vlv.sim.world import Frame, World
 
 STOP_MODES = ("oracle", "policy", "both")
-STUCK_WINDOW = 50  # steps; an unsuccessful episode whose last STUCK_WINDOW positions all lie
-STUCK_RADIUS = 0.5  # within STUCK_RADIUS metres of its final position ended "stuck"
 
 
 @dataclass
@@ -55,7 +56,7 @@ class EpisodeResult:
     steps: int
     oracle_stop: dict[str, Any] | None
     policy_stop: dict[str, Any] | None
-    probes: list[tuple[int, float, float, bool]] = field(default_factory=list)  # step, proxy, path, reached
+    probes: list[Probe] = field(default_factory=list)  # step, proxy, path, reached
     timers: dict[str, float] = field(default_factory=dict)
 
     def record(self) -> dict[str, Any]:
@@ -72,7 +73,7 @@ class EpisodeResult:
         }
 
 
-def make_obs(frame: Any, pose: Any, c: int, stop_armed: bool) -> dict[str, Any]:
+def make_obs(frame: Frame, pose: Pose, c: int, stop_armed: bool) -> Observation:
     """The observation dict agents receive."""
     return {
         "rgb": frame.rgb,
@@ -84,27 +85,10 @@ def make_obs(frame: Any, pose: Any, c: int, stop_armed: bool) -> dict[str, Any]:
     }
 
 
-def _stuck(positions: list[tuple[float, float]]) -> bool:
-    if len(positions) < STUCK_WINDOW:
-        return False
-    tail = np.asarray(positions[-STUCK_WINDOW:])
-    return bool(np.hypot(*(tail - tail[-1]).T).max() < STUCK_RADIUS)
-
-
-def _outcome(success: bool, shortest: float, path: float, steps: int, mode: str) -> dict[str, Any]:
-    return {
-        "success": float(success),
-        "spl": spl(success, shortest, path),
-        "path_length": float(path),
-        "steps": int(steps),
-        "failure_mode": mode,
-    }
-
-
 def run_episode(
-    agent: Any,
-    world: Any,
-    episode: Any,
+    agent: Agent,
+    world: World,
+    episode: Episode,
     index: int = 0,
     stop: str = "both",
     max_steps: int = 500,
@@ -113,7 +97,8 @@ def run_episode(
     timers: Timers | None = None,
     spl_reference: str = "nearest_instance",
 ) -> EpisodeResult:
-    """Run one episode; see the module docstring for the stop settings.
+    """Run one episode, recording its `Trajectory`; its outcomes come from `vlv.evaluate.outcomes`. See
+    the module docstring for the stop settings.
 
     `stop="probe"` (stop calibration) never honours STOP and runs to `max_steps`, recording every
     stop-criterion check (agent.probes) with the step, path length and success at that moment; it
@@ -130,74 +115,44 @@ def run_episode(
     if agent_timers is not None:
         agent_timers.total.clear()
     start_distance = float(episode.start_distance)
-    shortest = reference_length(start_distance, spl_reference)
-    path, moves, actions = 0.0, 0, 0
-    positions = [(pose[0], pose[1])]
-    reached_at: tuple[int, float] | None = None
-    stop_at: tuple[int, float, bool] | None = None
-    probes: list[tuple[int, float, float, bool]] = []
+    t = Trajectory(reference_length(start_distance, spl_reference), positions=[(pose[0], pose[1])])
     want_policy = stop in ("policy", "both")
     with timers("rendering"):
         frame = world.observe(pose, hfov=hfov)
     while True:
         reached = grid.distance_to_class(pose[0], pose[1], c) <= SUCCESS_DISTANCE
-        if reached and reached_at is None:
-            reached_at = (moves, path)
-        oracle_done = reached_at is not None or moves >= max_steps
-        policy_done = stop_at is not None or actions >= max_steps
-        if stop == "oracle" and oracle_done:
+        if reached and t.reached_at is None:
+            t.reached_at = (t.moves, t.path)
+        if _finished(t, stop, max_steps):
             break
-        if stop == "policy" and policy_done:
-            break
-        if stop == "both" and oracle_done and policy_done:
-            break
-        if stop == "probe" and moves >= max_steps:
-            break
-        armed = want_policy and stop_at is None and actions < max_steps
+        armed = want_policy and t.stop_at is None and t.actions < max_steps
         n_probes = len(getattr(agent, "probes", ()))
         with timers("agent"):
-            a = int(agent.act(make_obs(frame, pose, c, armed)))
-        for p in getattr(agent, "probes", ())[n_probes:]:
-            probes.append((moves, float(p), path, bool(reached)))
-        if (
-            stop == "probe"
-            and probe_floor is not None
-            and probes
-            and min(q[1] for q in probes) <= probe_floor
-        ):
-            break
+            a: int | None = int(agent.act(make_obs(frame, pose, c, armed)))
+        new_probes = getattr(agent, "probes", ())[n_probes:]
+        t.probes.extend((t.moves, float(p), t.path, bool(reached)) for p in new_probes)
+        lowest = min((q[1] for q in t.probes), default=math.inf)
+        if stop == "probe" and probe_floor is not None and lowest <= probe_floor:
+            break  # every candidate threshold has fired
         if a == STOP:
             if armed:
-                actions += 1
-                stop_at = (actions, path, bool(reached))
+                t.actions += 1
+                t.stop_at = (t.actions, t.path, bool(reached))
                 continue
             a = None  # a STOP that ends nothing: a no-op that still costs a step
-        if stop != "oracle" and stop_at is None:
-            actions += 1
-        moves += 1
+        if stop != "oracle" and t.stop_at is None:
+            t.actions += 1
+        t.moves += 1
         if a is not None:
             new_pose, _ = world.step(pose, a)
-            path += math.hypot(new_pose[0] - pose[0], new_pose[1] - pose[1])
+            t.path += math.hypot(new_pose[0] - pose[0], new_pose[1] - pose[1])
             if new_pose != pose:
                 with timers("rendering"):
                     frame = world.observe(new_pose, hfov=hfov)
             pose = new_pose
-        positions.append((pose[0], pose[1]))
-    stuck = _stuck(positions)
-    oracle = policy = None
-    if stop in ("oracle", "both", "probe"):
-        if reached_at is not None:
-            oracle = _outcome(True, shortest, reached_at[1], reached_at[0], "success")
-        else:
-            oracle = _outcome(False, shortest, path, moves, "stuck" if stuck else "out_of_steps")
-    if want_policy:
-        if stop_at is not None:
-            mode = "success" if stop_at[2] else "stopped_wrong"
-            policy = _outcome(stop_at[2], shortest, stop_at[1], stop_at[0], mode)
-        else:
-            policy = _outcome(False, shortest, path, actions, "stuck" if stuck else "out_of_steps")
-    t = dict(timers.total)
-    t.update(getattr(getattr(agent, "timers", None), "total", {}))
+        t.positions.append((pose[0], pose[1]))
+    timings = dict(timers.total)
+    timings.update(getattr(getattr(agent, "timers", None), "total", {}))
     diff = getattr(episode, "difficulty", None) or difficulty_of(start_distance)
     return EpisodeResult(
         index,
@@ -205,12 +160,21 @@ def run_episode(
         TARGET_CLASSES[c],
         str(diff),
         start_distance,
-        moves,
-        oracle,
-        policy,
-        probes,
-        t,
+        t.moves,
+        oracle_outcome(t) if stop in ("oracle", "both", "probe") else None,
+        policy_outcome(t) if want_policy else None,
+        t.probes,
+        timings,
     )
+
+
+def _finished(t: Trajectory, stop: str, max_steps: int) -> bool:
+    """Whether the run under `stop` is over: Oracle Stop at the first arrival or after `max_steps` moves,
+    Policy Stop at its STOP or after `max_steps` actions, "both" when both are, "probe" after `max_steps`."""
+    oracle_done = t.reached_at is not None or t.moves >= max_steps
+    policy_done = t.stop_at is not None or t.actions >= max_steps
+    return {"oracle": oracle_done, "policy": policy_done, "both": oracle_done and policy_done,
+            "probe": t.moves >= max_steps}[stop]
 
 
 # ---------------------------------------------------------------------------------- workers
@@ -221,16 +185,18 @@ class EvaluationWorkerError(RuntimeError):
     """An evaluation worker could not build its agent, or died while it ran episodes."""
 
 
-def _init_worker(
-    agent_factory: Callable[[], Any], world_factory: Callable[[int], Any], options: dict
-) -> None:
+AgentFactory = Callable[[], Agent]  # picklable (vlv.nav.factory): each worker builds its own agent
+WorldFactory = Callable[[int], World]  # house seed -> World
+
+
+def _init_worker(agent_factory: AgentFactory, world_factory: WorldFactory, options: dict[str, Any]) -> None:
     torch.set_num_threads(1)
     _WORKER.clear()
     _WORKER.update(agent=agent_factory(), world_factory=world_factory, worlds={}, options=options)
 
 
 def _init_pool_worker(
-    agent_factory: Callable[[], Any], world_factory: Callable[[int], Any], options: dict, started: Any
+    agent_factory: AgentFactory, world_factory: WorldFactory, options: dict[str, Any], started: Any
 ) -> None:
     """`_init_worker` in a pool process. A failure is kept and raised by the first episode, because
     an initializer that raises only logs in the child and the pool reports a nameless broken pool."""
@@ -241,7 +207,7 @@ def _init_pool_worker(
     _WORKER["started"] = started
 
 
-def _world(house: int) -> Any:
+def _world(house: int) -> World:
     worlds = _WORKER["worlds"]
     if house not in worlds:
         for old in list(worlds):
@@ -250,7 +216,7 @@ def _world(house: int) -> Any:
     return worlds[house]
 
 
-def _run_one(item: tuple[int, Any]) -> EpisodeResult:
+def _run_one(item: tuple[int, Episode]) -> EpisodeResult:
     index, episode = item
     if "init_error" in _WORKER:
         cause, tb = _WORKER["init_error"]
@@ -270,9 +236,9 @@ def _close_worlds() -> None:
 
 
 def run_episodes(
-    agent_factory: Callable[[], Any],
-    episodes: Sequence[Any],
-    world_factory: Callable[[int], Any],
+    agent_factory: AgentFactory,
+    episodes: Sequence[Episode],
+    world_factory: WorldFactory,
     workers: int = 1,
     stop: str = "both",
     max_steps: int = 500,
@@ -306,8 +272,8 @@ def run_episodes(
     return sorted(results, key=lambda r: r.index)
 
 
-def _run_in_pool(agent_factory: Callable[[], Any], world_factory: Callable[[int], Any], options: dict,
-                 items: list[tuple[int, Any]], workers: int, desc: str) -> list[EpisodeResult]:
+def _run_in_pool(agent_factory: AgentFactory, world_factory: WorldFactory, options: dict[str, Any],
+                 items: list[tuple[int, Episode]], workers: int, desc: str) -> list[EpisodeResult]:
     """Every item in `workers` spawned processes; the first failure ends the run (see module doc)."""
     ctx = spawn_context()
     started = ctx.Queue()  # episode indices as workers begin them: what a dead worker may have held
@@ -338,7 +304,8 @@ def _drain(q: Any, into: set[int], timeout: float) -> None:
             return
 
 
-def _died(items: list[tuple[int, Any]], done: list[EpisodeResult], begun: set[int], factory: Any) -> str:
+def _died(items: list[tuple[int, Episode]], done: list[EpisodeResult], begun: set[int],
+          factory: AgentFactory) -> str:
     """What to say when a worker died: the episodes begun but not finished (one was the dead
     worker's), how far the run got, and the agent it ran."""
     finished = {r.index for r in done}
