@@ -27,9 +27,10 @@ test: install ## run the whole test suite (tiny scale, includes slow end-to-end 
 test-fast: install ## run the tests not marked slow
 	WANDB_MODE=offline $(BIN)/pytest -q -m "not slow" $(PYTEST_PAR)
 
-lint: install ## ruff check of src/ and tests/, then the one-way import layers (lint-imports, pyproject.toml)
+lint: install ## ruff check of src/ and tests/, the one-way import layers (lint-imports), mypy over src/vlv (pyproject.toml)
 	$(BIN)/ruff check src tests
 	$(BIN)/lint-imports
+	$(BIN)/mypy
 
 format: install ## ruff format + fix
 	$(BIN)/ruff format src tests && $(BIN)/ruff check --fix src tests

@@ -39,7 +39,7 @@ def _positive(v: Any) -> bool:
     return isinstance(v, int | float) and not isinstance(v, bool) and float(v) > 0.0
 
 
-def _one_of(*options: str) -> Callable[[Any], bool]:
+def _one_of(*options: str | int) -> Callable[[Any], bool]:
     def check(v: Any) -> bool:
         return v in options
 

@@ -22,7 +22,7 @@ def config_hash(obj: Any) -> str:
     return hashlib.sha256(blob).hexdigest()
 
 
-def file_sha256(path: str | os.PathLike[str], chunk: int = 1 << 20) -> str:
+def file_sha256(path: str | bytes | os.PathLike[str], chunk: int = 1 << 20) -> str:
     """sha256 hex of a file's bytes, read in chunks."""
     h = hashlib.sha256()
     with open(path, "rb") as f:

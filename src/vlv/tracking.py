@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from omegaconf import DictConfig, OmegaConf
 
@@ -73,7 +73,7 @@ def log_summary(cfg: DictConfig, run_dir: Path, metrics: dict[str, Any]) -> None
         tags=[*list(wcfg.get("tags", [])), f"ablation:{ablation}", f"scale:{cfg.scale.name}"],
         dir=str(run_dir),
         mode=wcfg.get("mode", "offline"),
-        config=OmegaConf.to_container(cfg, resolve=True),
+        config=cast(dict[str, Any], OmegaConf.to_container(cfg, resolve=True)),
         reinit="finish_previous",
     )
     flat = {}

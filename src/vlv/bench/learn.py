@@ -142,7 +142,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         real = QuadrupleDataset(store, labels)
         frames, actions, rewards = zip(*videos, strict=True)
         memory = VideoQuadruples(list(frames), list(actions), list(rewards))
-        loader = make_loader(real, args.batch, 20, args.workers)
+        loader: torch.utils.data.DataLoader = make_loader(real, args.batch, 20, args.workers)
         t0 = time.perf_counter()
         n = sum(len(b["obs"]) for b in loader)
         result["loader_alone_sps"] = round(n / (time.perf_counter() - t0), 1)

@@ -16,7 +16,7 @@ import argparse
 import json
 import time
 from functools import partial
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import torch
@@ -104,7 +104,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         if workers == 1:
             out.update(_shares(res))
             out["mean_steps"] = float(np.mean([r.steps for r in res]))
-            out["oracle_success"] = float(np.mean([r.oracle_stop["success"] for r in res]))
+            # stop="both": every episode has its oracle-stop outcome
+            oracle = [cast(dict[str, Any], r.oracle_stop) for r in res]
+            out["oracle_success"] = float(np.mean([o["success"] for o in oracle]))
     # 1075 episodes split over 2 workers at the in-episode time measured with 2 running at once
     # (start-up, ~once per worker, is negligible at that length); "_free" if both cores were idle
     out["projected_paper_eval_h_2w"] = round(PAPER_EPISODES / 2 * out["episode_s_2w"] / 3600.0, 2)

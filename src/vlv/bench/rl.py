@@ -14,6 +14,7 @@ import argparse
 import json
 import tempfile
 import time
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -48,7 +49,7 @@ SMALL_POLICY = {
 }
 
 
-def _env_kwargs(n_envs: int, size: int, houses: int) -> list[dict[str, Any]]:
+def _env_kwargs(n_envs: int, size: int, houses: int) -> list[Mapping[str, Any]]:
     seeds = list(split_seeds(0, "train"))[:houses]
     base = {"img_size": size, "max_steps": 500, "reward": "dense", "allow_stop": False}
     return [{**base, "house_seeds": hs} for hs in split_houses(seeds, n_envs)]

@@ -62,6 +62,7 @@ def run_pair(house: House, size: int, n: int, seed: int, block: int = 20) -> dic
         w0, c0 = time.perf_counter(), time.process_time()
         for a in actions[start:start + block]:
             _, _, term, trunc, _ = env.step(int(a))
+            assert env.pose is not None  # set by reset()
             poses.append(env.pose)
             if term or trunc:
                 env.reset()

@@ -7,7 +7,7 @@ import json
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import yaml
 from omegaconf import DictConfig, OmegaConf
@@ -107,8 +107,8 @@ class _Unreadable:
 
 def _value(run: Run, key: str) -> Any:
     try:
-        return OmegaConf.to_container(OmegaConf.create({"v": OmegaConf.select(
-            run.config, key, default=None, throw_on_resolution_failure=True)}), resolve=True)["v"]
+        return cast(dict[str, Any], OmegaConf.to_container(OmegaConf.create({"v": OmegaConf.select(
+            run.config, key, default=None, throw_on_resolution_failure=True)}), resolve=True))["v"]
     except _UNREADABLE as e:
         return _Unreadable(key, e)
 

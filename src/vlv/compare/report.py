@@ -60,6 +60,7 @@ def spl_bars(aggs: list[Agg], mode: str = "oracle_stop") -> plt.Figure:
     fig, ax = plt.subplots(figsize=(max(4, 0.7 * len(items) + 2), 3.5))
     for i, a in enumerate(items):
         c = a.summary[mode]["spl"]
+        assert c.mean is not None  # items without a mean are left out above
         lo, hi = c.ci90 or (c.mean, c.mean)
         ax.bar(i, c.mean, color="tab:blue" if a.experiment.startswith("vlv") else "tab:gray")
         ax.errorbar(i, c.mean, yerr=[[c.mean - lo], [hi - c.mean]], color="k", capsize=4)

@@ -12,9 +12,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
-from omegaconf import OmegaConf
+from omegaconf import DictConfig, OmegaConf
 
 from vlv.paths import CONF_DIR
 
@@ -33,8 +33,10 @@ class RowSpec:
 
 def _node(path: Path, key: str) -> dict[str, Any]:
     """The `key` block of a config file as written (interpolations kept as text)."""
-    node = OmegaConf.load(path).get(key)
-    return OmegaConf.to_container(node, resolve=False) if OmegaConf.is_config(node) else {}
+    node = cast(DictConfig, OmegaConf.load(path)).get(key)  # a config file is a mapping
+    if not OmegaConf.is_config(node):
+        return {}
+    return cast(dict[str, Any], OmegaConf.to_container(node, resolve=False))
 
 
 def experiment_table(name: str, conf_dir: Path = CONF_DIR) -> dict[str, Any]:

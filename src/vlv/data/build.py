@@ -20,7 +20,7 @@ from __future__ import annotations
 import os
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from vlv.data import interaction, tours
 from vlv.data.filters import FilterConfig, load_person_detector
@@ -187,9 +187,10 @@ def build_dataset(
             **common,
         )
     if name == "walkthrough":
-        vg = Videographer(
-            **{k: tuple(v) if isinstance(v, list) else v for k, v in (ds.get("videographer") or {}).items()}
-        )
+        vg_kw: dict[str, Any] = {
+            k: tuple(v) if isinstance(v, list) else v for k, v in (ds.get("videographer") or {}).items()
+        }
+        vg = Videographer(**vg_kw)
         return generate_walkthrough(
             out_dir,
             world_seed,
@@ -212,7 +213,8 @@ def build_dataset(
     if src is None:
         wt = dataset_config("walkthrough", scale)
         key = config_hash({"walkthrough": wt, "sim": sim_key(sim)})[:12]
-        src = build_dataset(wt, scale, sim, Path(out_dir).resolve().parent / f"walkthrough_{key}")
+        # a walkthrough builds a folder of videos (a Path), not a FrameStore
+        src = cast(Path, build_dataset(wt, scale, sim, Path(out_dir).resolve().parent / f"walkthrough_{key}"))
     return ingest_videos(
         src,
         out_dir,

@@ -23,7 +23,7 @@ from __future__ import annotations
 import os
 from collections import OrderedDict
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import torch
@@ -39,7 +39,7 @@ class _StoreReader:
     def __init__(self, store: FrameStore | str | os.PathLike[str], in_memory: bool = False,
                  max_open: int | None = None):
         st = store if isinstance(store, FrameStore) else FrameStore(store)
-        self.max_open = max(1, int(max_open or os.environ.get("VLV_MAX_OPEN_VIDEOS", 128)))
+        self.max_open = max(1, int(max_open or cast(str | int, os.environ.get("VLV_MAX_OPEN_VIDEOS", 128))))
         st.set_max_open(self.max_open)
         self.root = st.root
         self.names = [v.name for v in st.videos]

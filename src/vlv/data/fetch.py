@@ -23,7 +23,7 @@ import json
 import os
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from vlv.data.ingest.cli import main as ingest_main
 from vlv.fileio import atomic_write
@@ -203,7 +203,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("out_dir")
     ap.add_argument("overrides", nargs="*", help="key=value: fetch options and the ingest options")
     args = ap.parse_args(argv)
-    given = OmegaConf.to_container(OmegaConf.from_dotlist(args.overrides))
+    given = cast(dict[str, Any], OmegaConf.to_container(OmegaConf.from_dotlist(args.overrides)))
     assert isinstance(given, dict)
     fetch_opts = {k: given.pop(k) for k in list(given) if k in FETCH_DEFAULTS}
     manifest = fetch_urls(args.urls_file, args.out_dir, fetch_opts, progress=sys.stderr.isatty())

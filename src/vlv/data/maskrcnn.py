@@ -19,6 +19,7 @@ import numpy as np
 import torch
 from torch import nn
 from torchvision.models.detection import maskrcnn_resnet50_fpn
+from torchvision.models.detection.mask_rcnn import MaskRCNN as TorchvisionMaskRCNN
 
 from vlv.checkpoints import load_matching_state
 from vlv.data.tensors import as_batch_tensor
@@ -60,7 +61,8 @@ def map_coco_output(out: Mapping[str, torch.Tensor], mask_threshold: float = 0.5
     return cls_scores, insts, person
 
 
-def load_maskrcnn(weights_path: str | Path, min_size: int = 800, max_size: int = 1333) -> nn.Module:
+def load_maskrcnn(weights_path: str | Path, min_size: int = 800,
+                  max_size: int = 1333) -> TorchvisionMaskRCNN:
     """Mask R-CNN with the COCO state dict at `weights_path` (clear errors for a missing/wrong file)."""
     path = Path(weights_path)
     if not path.is_file():

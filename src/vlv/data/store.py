@@ -585,7 +585,8 @@ class VideoFileWriter:
                 )
             checked[k] = a
         # temporary names are fixed per video, so a rerun of a killed write replaces its leftovers
-        _replace_into(self.root / self.meta_file, lambda f: np.savez(f, **checked))
+        # numpy's stub checks **arrays against savez's allow_pickle: bool keyword
+        _replace_into(self.root / self.meta_file, lambda f: np.savez(f, **checked))  # type: ignore[arg-type]
         if self._tar is not None:
             self._tar.close()
             offsets = np.stack(self._offsets)

@@ -25,7 +25,9 @@ class Mp4Writer:
         self.size = (int(size[0]), int(size[1]))  # (width, height)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.tmp = self.path.with_name(f".{self.path.stem}.tmp{self.path.suffix}")
-        self._vw = cv2.VideoWriter(str(self.tmp), cv2.VideoWriter_fourcc(*fourcc), float(fps), self.size)
+        # cv2's stubs lack the VideoWriter_fourcc alias of VideoWriter.fourcc
+        fourcc_code = cv2.VideoWriter_fourcc(*fourcc)  # type: ignore[attr-defined]
+        self._vw = cv2.VideoWriter(str(self.tmp), fourcc_code, float(fps), self.size)
         if not self._vw.isOpened():
             raise ValueError(f"OpenCV cannot write {fourcc!r} video to {self.tmp}")
         self.frames = 0

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Hashable, Mapping, Sequence
+from typing import TypeVar
 
 import numpy as np
 
@@ -64,11 +65,12 @@ def paired_change_ci(
 # uncertainty has two sources: which episodes were drawn and how training went. Resampling the S*E values
 # as if independent leaves out the second, so the two-level bootstrap below draws S seeds and E episodes
 # with replacement in each resample and averages the crossed cells (a missing cell is left out).
-ByDraw = Mapping[int, Mapping[Hashable, float]]   # seed -> episode key -> value
+K = TypeVar("K", bound=Hashable)                 # an episode key
+ByDraw = Mapping[int, Mapping[K, float]]   # seed -> episode key -> value
 
 
-def seed_episode_matrix(by_seed: ByDraw, episodes: Sequence[Hashable] | None = None
-                        ) -> tuple[np.ndarray, list[int], list[Hashable]]:
+def seed_episode_matrix(by_seed: ByDraw[K], episodes: Sequence[K] | None = None
+                        ) -> tuple[np.ndarray, list[int], list[K]]:
     """(S, E) float matrix of `by_seed` (NaN where a seed lacks an episode), with its seeds and episodes."""
     seeds = sorted(by_seed)
     keys = list(episodes) if episodes is not None else sorted(
@@ -97,7 +99,7 @@ def _crossed(m: np.ndarray, si: np.ndarray, ei: np.ndarray) -> np.ndarray:
     return m[si[:, :, None], ei[:, None, :]]
 
 
-def two_level_ci(by_seed: ByDraw, level: float = 0.90, resamples: int = 1000,
+def two_level_ci(by_seed: ByDraw[K], level: float = 0.90, resamples: int = 1000,
                  seed: int = 0) -> tuple[float, float, float]:
     """Mean over every (seed, episode) value and its two-level percentile bootstrap interval.
 
@@ -118,7 +120,7 @@ def two_level_ci(by_seed: ByDraw, level: float = 0.90, resamples: int = 1000,
     return float(np.nanmean(m)), float(lo), float(hi)
 
 
-def two_level_paired_change_ci(mine: ByDraw, theirs: ByDraw, level: float = 0.90, resamples: int = 1000,
+def two_level_paired_change_ci(mine: ByDraw[K], theirs: ByDraw[K], level: float = 0.90, resamples: int = 1000,
                                seed: int = 0) -> tuple[float, float, float, int, int]:
     """Relative change of `mine` against `theirs` on the (seed, episode) cells both have, with its two-level
     paired interval: each resample draws seeds and episodes once and applies the draw to both sides, so what

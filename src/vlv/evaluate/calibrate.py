@@ -8,6 +8,7 @@ honoured, the agent recording every stop check, and scores every candidate d fro
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +25,7 @@ def calibrate_stop(
     agent_factory: Any,
     episodes: list[Any],
     world_factory: Any,
-    d_grid: list[float] | np.ndarray = (0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0),
+    d_grid: Sequence[float] | np.ndarray = (0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0),
     max_steps: int = 500,
     workers: int = 1,
     out_path: str | Path | None = None,

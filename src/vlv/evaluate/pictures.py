@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import torch
@@ -27,7 +27,7 @@ def save_episode_pictures(
     """Re-run `episodes` serially (same seeds, same trajectories as in the evaluation) and draw each:
     trajectory with nodes and goals, and the panorama of its most promising node."""
     if dataclasses.is_dataclass(agent_factory) and hasattr(agent_factory, "keep_images"):
-        agent_factory = dataclasses.replace(agent_factory, keep_images=True)
+        agent_factory = dataclasses.replace(cast(Any, agent_factory), keep_images=True)  # an instance
     agent = agent_factory()
     if not isinstance(agent, HierarchicalAgent):
         return []  # a step-level policy has no reasoning nodes to draw

@@ -14,7 +14,7 @@ import pickle
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import cv2
 import lightning.pytorch as pl
@@ -29,6 +29,9 @@ from vlv.labels.detector_data import render_detector_set
 from vlv.labels.segnet import NUM_SEG_CLASSES, build_segnet
 from vlv.labels.trunk import Normalize
 from vlv.sim.classes import NUM_CLASSES
+
+if TYPE_CHECKING:
+    from lightning.fabric.utilities.data import AttributeDict
 
 CKPT_NAME = "detector.ckpt"
 Instance = tuple[int, float, np.ndarray]  # (class index 0..4, score, bool mask H x W)
@@ -82,6 +85,12 @@ def instances_from_probs(probs: np.ndarray, threshold: float, min_area: int) -> 
 
 class DetectorModule(pl.LightningModule):
     """The segmentation net and its training step (weighted per-pixel cross-entropy)."""
+
+    if TYPE_CHECKING:  # save_hyperparameters() fills an AttributeDict (Lightning types any mapping)
+        @property
+        def hparams(self) -> AttributeDict: ...
+
+    class_weights: torch.Tensor  # a buffer (register_buffer)
 
     def __init__(
         self,

@@ -88,7 +88,7 @@ def render_views(
 def render_detector_set(
     world_seed: int,
     split: str,
-    n_houses: int,
+    n_houses: int | None,
     n_images: int,
     image_size: int,
     seed: int = 0,
@@ -98,8 +98,8 @@ def render_detector_set(
     one_finish: float = 0.0,
     n_rooms: tuple[int, int] = (5, 12),
 ) -> tuple[np.ndarray, np.ndarray]:
-    """`render_views` over the first `n_houses` houses of `split` ("external", "train", "test") of
-    `world_seed` (`n_rooms` and `one_finish` as in `vlv.sim.generate.generate_house`)."""
+    """`render_views` over the first `n_houses` (all when None) houses of `split` ("external", "train",
+    "test") of `world_seed` (`n_rooms` and `one_finish` as in `vlv.sim.generate.generate_house`)."""
     houses = make_split(world_seed, split, n_houses, tuple(n_rooms), one_finish=one_finish)
     return render_views(houses, n_images, image_size, seed, look_at_prob, renderer, progress)
 

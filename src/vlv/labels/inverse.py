@@ -13,7 +13,7 @@ import pickle
 import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import lightning.pytorch as pl
 import numpy as np
@@ -29,11 +29,18 @@ from vlv.data.tensors import to_chw
 from vlv.labels.trunk import Normalize, ResNetTrunk, load_trunk_weights
 from vlv.sim.classes import ACTIONS, NUM_MOVE_ACTIONS
 
+if TYPE_CHECKING:
+    from lightning.fabric.utilities.data import AttributeDict
+
 CKPT_NAME = "inverse.ckpt"
 
 
 class InverseModel(pl.LightningModule):
     """psi: uint8 frames (B,3,H,W) x 2 -> logits (B, 3) over forward / left / right."""
+
+    if TYPE_CHECKING:  # save_hyperparameters() fills an AttributeDict (Lightning types any mapping)
+        @property
+        def hparams(self) -> AttributeDict: ...
 
     def __init__(
         self,

@@ -15,13 +15,14 @@ import json
 import os
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import torch
 
 from vlv.fileio import write_atomic
 from vlv.labels.detector import fit_detector, load_detector
 from vlv.labels.detector_data import evaluate_detector, render_detector_set
+from vlv.labels.segnet import TrunkSegNet
 
 TRUNK_NAME = "trunk.pt"
 TRUNK_LAYERS = 3  # the Q-network's trunk: ResNet-18 minus layer4
@@ -77,7 +78,7 @@ def pretrain_trunk(
     fit_cfg = {**cfg, "arch": "trunk", "width": int(width), "depth": int(layers)}
     ckpt = fit_detector(images, labels, fit_cfg, out_dir, trainer_cfg, logger)
     det = load_detector(ckpt)
-    net = det.module.net
+    net = cast(TrunkSegNet, det.module.net)  # arch="trunk"
     tmp = out_dir / f".{TRUNK_NAME}.tmp"
     torch.save(net.trunk.state_dict(), tmp)
     os.replace(tmp, out_dir / TRUNK_NAME)

@@ -37,7 +37,7 @@ def _atomic_savez(path: Path, **arrays: np.ndarray) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as f:
-            np.savez(f, **arrays)
+            np.savez(f, **arrays)  # type: ignore[arg-type]  # numpy stub: **arrays vs allow_pickle: bool
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -115,6 +115,7 @@ def pseudo_label(
                 raise ValueError(f"true_actions=True but video {v.name!r} has no (or unknown) true actions")
             actions[v.name], confs[v.name] = known, np.ones(v.length - 1, np.float32)
             continue
+        assert model is not None  # loaded above unless true_actions
         front = store.frames(v.name)[:, 0]
         a, c = np.zeros(0, np.int64), np.zeros(0, np.float32)
         for i in range(0, v.length - 1, batch_size):  # chunks keep memory flat on long videos

@@ -8,7 +8,7 @@ write `training_step`. The network outputs (B, n_actions, 5); `n_actions=1` is a
 from __future__ import annotations
 
 import copy
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import lightning.pytorch as pl
 import torch
@@ -16,6 +16,9 @@ from torch.nn import functional as F
 
 from vlv.learn.nets import QNet
 from vlv.sim.classes import NUM_CLASSES, NUM_MOVE_ACTIONS
+
+if TYPE_CHECKING:
+    from lightning.fabric.utilities.data import AttributeDict
 
 LOSSES = ("mse", "huber")
 
@@ -31,6 +34,10 @@ def regression_loss(pred: torch.Tensor, target: torch.Tensor, kind: str) -> torc
 
 class ValueLearner(pl.LightningModule):
     """Base of the value learners. `learner_name` is written into checkpoints (`load_value_function`)."""
+
+    if TYPE_CHECKING:  # save_hyperparameters() fills an AttributeDict (Lightning types any mapping)
+        @property
+        def hparams(self) -> AttributeDict: ...
 
     learner_name = "base"
     n_actions = NUM_MOVE_ACTIONS

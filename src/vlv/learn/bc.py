@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import cv2
 import lightning.pytorch as pl
@@ -32,6 +32,9 @@ from vlv.learn.datamodule import _chw
 from vlv.learn.nets import make_trunk, to_float
 from vlv.sim.classes import NUM_CLASSES, NUM_MOVE_ACTIONS, STOP
 from vlv.sim.episodes import episode_seed
+
+if TYPE_CHECKING:
+    from lightning.fabric.utilities.data import AttributeDict
 
 IGNORE = -100  # label of padded steps (cross-entropy ignore_index)
 
@@ -122,6 +125,10 @@ class BCNet(nn.Module):
 
 class BCLearner(pl.LightningModule):
     """Cross-entropy behaviour cloning of the pseudo-labelled actions on demonstration segments."""
+
+    if TYPE_CHECKING:  # save_hyperparameters() fills an AttributeDict (Lightning types any mapping)
+        @property
+        def hparams(self) -> AttributeDict: ...
 
     learner_name = "bc"
 

@@ -20,7 +20,7 @@ import json
 import os
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import torch
@@ -324,7 +324,7 @@ def run_branching(cfg: Mapping[str, Any], out_dir: str | Path) -> dict[str, Any]
 
 def plot_sweep(sweep_dir: str | Path, out: str | Path, seed: int = 0, actions: str | None = None) -> Path:
     """The three learners' value maps and rollouts side by side from a sweep's runs (one seed)."""
-    from omegaconf import OmegaConf
+    from omegaconf import DictConfig, OmegaConf
 
     found: dict[str, dict[str, Any]] = {}
     world = None
@@ -334,7 +334,8 @@ def plot_sweep(sweep_dir: str | Path, out: str | Path, seed: int = 0, actions: s
             continue
         mp = json.loads(mapf.read_text())
         cfgf = run / "resolved_config.yaml"  # the pipeline's copy; a bare run_branching has the map's
-        run_seed = mp.get("seed", OmegaConf.load(cfgf).get("seed", 0) if cfgf.is_file() else 0)
+        run_seed = mp.get("seed",
+                          cast(DictConfig, OmegaConf.load(cfgf)).get("seed", 0) if cfgf.is_file() else 0)
         if int(run_seed) != seed:
             continue
         m = json.loads(mpath.read_text())
@@ -389,11 +390,11 @@ def main(argv: list[str] | None = None) -> dict[str, dict[str, Any]]:
         print(plot_sweep(args[0], args[1], int(args[2]) if len(args) > 2 else 0,
                          args[3] if len(args) > 3 else None))
         return {}
-    cfgs = {}
+    cfgs: dict[str, dict[str, Any]] = {}
     for name in ("dqn", "td0", "mc"):
         with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
             cfg = compose("train", overrides=["+experiment=branching", *overrides, f"model={name}"])
-        cfgs[name] = OmegaConf.to_container(cfg, resolve=False)
+        cfgs[name] = cast(dict[str, Any], OmegaConf.to_container(cfg, resolve=False))
         cfgs[name]["model"] = OmegaConf.to_container(cfg.model, resolve=True)
         cfgs[name]["branching"] = OmegaConf.to_container(cfg.branching, resolve=True)
     base = cfgs["dqn"]

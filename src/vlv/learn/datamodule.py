@@ -11,8 +11,8 @@ run and `max_steps` ends it; a run resumed from `last.ckpt` keeps its global ste
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
-from typing import Any
+from collections.abc import Callable, Mapping, Sequence, Sized
+from typing import Any, cast
 
 import numpy as np
 import torch
@@ -287,9 +287,11 @@ class StoreStrongDataset(Dataset):
 class StreamLoader(DataLoader):
     """A DataLoader over a seeded with-replacement sampler; `reseed(step)` gives a resumed run fresh draws."""
 
+    base_seed: int  # set by make_loader
+
     def reseed(self, step: int) -> None:
         """Continue with a stream that depends on the resume step (instead of replaying the first batches)."""
-        self.sampler.generator.manual_seed(int(self.base_seed) * 1_000_003 + int(step))
+        cast(RandomSampler, self.sampler).generator.manual_seed(int(self.base_seed) * 1_000_003 + int(step))
 
 
 def make_loader(
@@ -301,7 +303,8 @@ def make_loader(
     if batch_size < 1 or steps < 1:
         raise ValueError(f"batch_size and steps must be >= 1, got {batch_size} and {steps}")
     g = torch.Generator().manual_seed(int(seed))
-    sampler = RandomSampler(dataset, replacement=True, num_samples=int(steps) * int(batch_size), generator=g)
+    sampler = RandomSampler(cast(Sized, dataset), replacement=True, num_samples=int(steps) * int(batch_size),
+                            generator=g)
     loader = StreamLoader(dataset, batch_size=int(batch_size), sampler=sampler, num_workers=int(num_workers),
                           persistent_workers=num_workers > 0, drop_last=True,
                           multiprocessing_context=loader_context(int(num_workers)))

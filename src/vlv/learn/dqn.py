@@ -68,6 +68,7 @@ class DQNLearner(ValueLearner):
         obs, action = batch["obs"], batch["action"]
         q = self.net(obs)                                           # (B, A, C)
         q_taken = taken(q, action)                                  # (B, C)
+        assert self.target_net is not None  # uses_target
         with torch.no_grad():
             if self.hparams.n_step > 1:                             # bootstrap n frames on
                 for key in ("nstep_obs", "nstep_reward", "nstep_discount"):
@@ -76,7 +77,7 @@ class DQNLearner(ValueLearner):
                                          "with with_nstep)")
                 next_obs = batch["nstep_obs"]
                 reward = batch["nstep_reward"].float().to(self.device)              # (B, C)
-                gamma = batch["nstep_discount"].float().to(self.device)             # (B, C)
+                gamma: torch.Tensor | float = batch["nstep_discount"].float().to(self.device)  # (B, C)
             else:
                 next_obs = batch["next_obs"]
                 reward = batch["reward"].float().to(self.device)                    # (B, C)

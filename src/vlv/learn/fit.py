@@ -24,13 +24,14 @@ import lightning.pytorch as pl
 from lightning.pytorch.callbacks import Callback, ModelCheckpoint
 
 from vlv.checkpoints import load_checkpoint
+from vlv.learn.base import ValueLearner
 from vlv.learn.bc import BCLearner
 from vlv.learn.dqn import DQNLearner
 from vlv.learn.policy_eval import MCLearner, TD0Learner
 from vlv.learn.strong import StrongLearner, StrongVLVLearner
 from vlv.threads import capped_threads
 
-LEARNERS: dict[str, type[pl.LightningModule]] = {
+LEARNERS: dict[str, type[ValueLearner]] = {
     "dqn": DQNLearner, "td0": TD0Learner, "mc": MCLearner,
     "strong": StrongLearner, "strong_vlv": StrongVLVLearner,
 }

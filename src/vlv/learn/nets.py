@@ -20,6 +20,7 @@ view keeps the 64 channels a single-view network has instead of a quarter of the
 from __future__ import annotations
 
 from pathlib import Path
+from typing import cast
 
 import torch
 from torch import nn
@@ -116,8 +117,9 @@ class QNet(nn.Module):
 
     def forward(self, images: torch.Tensor) -> torch.Tensor:
         self.check_images(images)
-        x = to_float(images, self.conv[0].weight.device)             # (B, 3V, H, W) float
-        if self.conv[0].weight.is_contiguous(memory_format=torch.channels_last):
+        conv0 = cast(nn.Conv2d, self.conv[0])
+        x = to_float(images, conv0.weight.device)             # (B, 3V, H, W) float
+        if conv0.weight.is_contiguous(memory_format=torch.channels_last):
             x = x.contiguous(memory_format=torch.channels_last)
         b = x.shape[0]
         f = self.trunk(x.reshape(b * self.views, 3, *x.shape[2:]))  # (B*V, F, h, w), shared trunk

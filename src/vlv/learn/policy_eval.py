@@ -29,6 +29,7 @@ class TD0Learner(ValueLearner):
         obs, next_obs = batch["obs"], batch["next_obs"]
         reward = batch["reward"].float().to(self.device)            # (B, C)
         v = self.net(obs)[:, 0]                                     # (B, C)
+        assert self.target_net is not None  # uses_target
         with torch.no_grad():
             v_next = self.target_net(next_obs)[:, 0]                # (B, C)
             y = (reward + float(self.hparams.gamma) * v_next).clamp(0.0, 1.0)

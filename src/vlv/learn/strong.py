@@ -42,7 +42,9 @@ class StrongLearner(DQNLearner):
     learner_name = "strong"
     uses_target = False
 
-    def strong_loss(self, batch: Mapping[str, torch.Tensor], prefix: str = "train") -> torch.Tensor:
+    # self: any DQNLearner, as StrongVLVLearner borrows this method
+    def strong_loss(self: DQNLearner, batch: Mapping[str, torch.Tensor],
+                    prefix: str = "train") -> torch.Tensor:
         if "steps_next" not in batch:
             raise ValueError("the strong learner needs batch key 'steps_next' (B, 3, 5) "
                              "(the frame store meta; see StoreStrongDataset)")

@@ -88,6 +88,7 @@ def value_batch(value_fn: Any, rgbs: np.ndarray, c: int, poses: np.ndarray) -> n
 
 def reset_policy(policy: Any, episode: Any, world: Any) -> None:
     """`policy.reset(episode, world)`, or `policy.reset(episode)` for policies that take no world."""
+    params: Mapping[str, inspect.Parameter]
     try:
         params = inspect.signature(policy.reset).parameters
     except (TypeError, ValueError):
@@ -105,6 +106,8 @@ def _pose(obs: Mapping[str, Any]) -> tuple[float, float, float]:
 
 class HierarchicalAgent:
     """The paper's hierarchical policy; see the module docstring."""
+
+    _obs: dict[str, Any]  # the observation last sent to the policy generator (set in _policy)
 
     def __init__(
         self,

@@ -215,13 +215,13 @@ def choose_action(field: DistanceField, x: float, y: float, yaw: float, lookahea
         k = -best[2]
         return FORWARD if k == 0 else (LEFT if k > 0 else RIGHT)
     # no heading makes progress: turn toward the best cell a short lookahead away
-    a, b = field.local(x, y)
+    ca, cb = field.local(x, y)
     vals = field.values
     h, w = vals.shape
     r = max(1, int(round(lookahead / field.omap.resolution)))
-    a0, a1, b0, b1 = max(a - r, 0), min(a + r + 1, h), max(b - r, 0), min(b + r + 1, w)
+    a0, a1, b0, b1 = max(ca - r, 0), min(ca + r + 1, h), max(cb - r, 0), min(cb + r + 1, w)
     ii, jj = np.mgrid[a0:a1, b0:b1]
-    sub = np.where((ii - a) ** 2 + (jj - b) ** 2 <= r * r, vals[a0:a1, b0:b1], np.inf)
+    sub = np.where((ii - ca) ** 2 + (jj - cb) ** 2 <= r * r, vals[a0:a1, b0:b1], np.inf)
     kk = int(np.argmin(sub))
     tx, ty = field.omap.cell_to_world(ii.ravel()[kk] + field.window[0], jj.ravel()[kk] + field.window[1])
     rel = _wrap(math.atan2(ty - y, tx - x) - yaw)

@@ -20,6 +20,7 @@ import signal
 import subprocess
 import sys
 from pathlib import Path
+from typing import cast
 
 import torch
 from lightning.pytorch import seed_everything
@@ -110,7 +111,7 @@ def main(argv: list[str] | None = None) -> None:
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="[%(asctime)s][%(name)s][%(levelname)s] - %(message)s")
     torch.set_num_threads(args.threads)
-    cfg = OmegaConf.load(args.config)
+    cfg = cast(DictConfig, OmegaConf.load(args.config))  # a run config is a mapping
     seed_everything(int(cfg.seed), workers=True)
     pipeline = Pipeline(cfg, Path(args.run_dir))
     for stage in args.stages:

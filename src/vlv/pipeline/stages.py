@@ -16,7 +16,7 @@ import json
 import logging
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from omegaconf import DictConfig, OmegaConf
 
@@ -55,7 +55,7 @@ STAGES = ("interaction", "walkthrough", "data", "inverse", "detector", "pretrain
 
 def _replaced(cfg: DictConfig, **subtrees: Any) -> DictConfig:
     """A resolved copy of `cfg` with the given top-level subtrees replaced."""
-    out = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
+    out = cast(DictConfig, OmegaConf.create(OmegaConf.to_container(cfg, resolve=True)))  # from a DictConfig
     for key, value in subtrees.items():
         out[key] = value
     return out

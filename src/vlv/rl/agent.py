@@ -105,12 +105,12 @@ class PPOAgent:
         if episode is not None:
             self.rng = torch.Generator().manual_seed(episode_seed(episode, self.seed))
 
-    def _obs(self, obs: Mapping[str, Any]) -> dict[str, np.ndarray]:
+    def _obs(self, obs: Mapping[str, Any]) -> dict[str, np.ndarray | np.int64]:
         for key in ("rgb", "depth", "goal"):
             if key not in obs:
                 raise ValueError(f"PPOAgent.act needs obs[{key!r}]; got keys {sorted(obs)}")
-        rgb = np.asarray(obs["rgb"], dtype=np.uint8)
-        depth = np.asarray(obs["depth"], dtype=np.float32)
+        rgb: np.ndarray = np.asarray(obs["rgb"], dtype=np.uint8)
+        depth: np.ndarray = np.asarray(obs["depth"], dtype=np.float32)
         depth = depth[..., 0] if depth.ndim == 3 else depth
         if rgb.shape[:2] != (self.size, self.size):
             rgb = cv2.resize(rgb, (self.size, self.size), interpolation=cv2.INTER_AREA)

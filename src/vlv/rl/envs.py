@@ -76,8 +76,9 @@ class EpisodeStats(gym.Wrapper):
 
 def make_env(env_kwargs: Mapping[str, Any]) -> gym.Env:
     """One training env: `ObjectNavEnv(**env_kwargs)`, move-only when STOP is not allowed, with stats."""
-    env: gym.Env = ObjectNavEnv(**dict(env_kwargs))
-    if not env.allow_stop:
+    nav = ObjectNavEnv(**dict(env_kwargs))
+    env: gym.Env = nav
+    if not nav.allow_stop:
         env = MoveOnly(env)
     return EpisodeStats(env)
 

@@ -78,6 +78,9 @@ class ResNetEncoder(nn.Module):
     `arch="paper"`: ResNet-18's widths (64..512 with `layers=4`); "small": `width` channels first.
     """
 
+    mean: torch.Tensor  # buffers (register_buffer)
+    std: torch.Tensor
+
     def __init__(
         self, arch: str = "paper", width: int = 16, layers: int = 4, pretrained_path: str | None = None
     ) -> None:
@@ -121,7 +124,10 @@ class NavEncoder(BaseFeaturesExtractor):
                 raise ValueError(
                     f"NavEncoder needs observation key {key!r}; got {list(observation_space.spaces)}"
                 )
-        size = int(observation_space["depth"].shape[0])
+        depth_shape = observation_space["depth"].shape
+        if depth_shape is None:
+            raise ValueError("NavEncoder needs a depth observation space with a shape")
+        size = int(depth_shape[0])
         self.sensors, self.rgb_kind = sensors, rgb_encoder
         self.rgb: nn.Module | None = None
         self.depth: nn.Module | None = None

@@ -247,7 +247,7 @@ def stage_house_seeds(cfg: DictConfig) -> list[int]:
     return seeds
 
 
-def stage_env_kwargs(cfg: DictConfig) -> list[dict[str, Any]]:
+def stage_env_kwargs(cfg: DictConfig) -> list[Mapping[str, Any]]:
     """`ObjectNavEnv` arguments per env process from the run config (houses dealt round-robin)."""
     m = _plain(cfg, "model")
     n_envs = int(m["n_envs"])

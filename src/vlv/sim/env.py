@@ -175,12 +175,16 @@ class ObjectNavEnv(gym.Env):
 
     # ------------------------------------------------------------------ gym API
     def _obs(self) -> dict[str, Any]:
+        if self.episode is None or self.pose is None:
+            raise RuntimeError("call reset() before step()")
         frame = self.world.observe(self.pose)
         self._rgb = frame.rgb
         depth = np.minimum(frame.depth, MAX_DEPTH)[..., None]
         return {"rgb": frame.rgb, "depth": depth, "goal": int(self.episode.target)}
 
     def _info(self, distance: float, collided: bool, success: bool) -> dict[str, Any]:
+        if self.pose is None:
+            raise RuntimeError("call reset() before step()")
         return {"pose": tuple(self.pose), "distance_to_goal": float(distance), "collided": bool(collided),
                 "success": bool(success), "episode": self.episode}
 

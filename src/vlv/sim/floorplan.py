@@ -18,6 +18,7 @@ each side shows its own room's colour) plus an exterior skin, with door openings
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -209,7 +210,7 @@ def place_doors(rng: np.random.Generator, plan: Plan) -> list[Door] | None:
     """Doors on a minimum spanning tree of allowed room pairs, plus a few extras; None if disconnected."""
     edges = []
     for i, j, axis, line, lo, hi in shared_walls(plan):
-        cost = DOOR_COST.get(tuple(sorted((plan.kinds[i], plan.kinds[j]))))
+        cost = DOOR_COST.get(cast(tuple[str, str], tuple(sorted((plan.kinds[i], plan.kinds[j])))))
         usable = (lo + WALL_T / 2 + DOOR_END_MARGIN, hi - WALL_T / 2 - DOOR_END_MARGIN)
         if cost is not None and usable[1] - usable[0] >= MIN_DOOR:
             edges.append((cost + float(rng.uniform(0.0, 1.5)), i, j, axis, line, usable))

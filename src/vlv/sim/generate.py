@@ -265,7 +265,7 @@ def furnish_room(f: RoomFurnisher, kinds: list[str]) -> None:
         raise ValueError(f"unknown room type {f.kind!r}")
 
 
-def generate_house(seed: int, n_rooms: tuple[int, int] = (5, 12),
+def generate_house(seed: int, n_rooms: tuple[int, ...] = (5, 12),
                    require: tuple[str, ...] = TARGET_CLASSES, max_tries: int = 20,
                    one_finish: float = 0.0) -> House:
     """A procedural house determined by `seed` (and `one_finish`) alone.

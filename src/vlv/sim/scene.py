@@ -86,7 +86,7 @@ def camera_vectors(x: float, y: float, yaw: float, height: float, pitch: float,
     cp, sp = math.cos(pitch), math.sin(pitch)
     cy, sy = math.cos(yaw), math.sin(yaw)
     f = (cp * cy, cp * sy, sp)
-    u0 = (-sp * cy, -sp * sy, cp)
+    u0: tuple[float, ...] = (-sp * cy, -sp * sy, cp)
     if roll:
         left = (f[1] * u0[2] - f[2] * u0[1], f[2] * u0[0] - f[0] * u0[2], f[0] * u0[1] - f[1] * u0[0])
         cr, sr = math.cos(roll), math.sin(roll)

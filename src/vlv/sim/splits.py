@@ -64,7 +64,7 @@ def split_seeds(world_seed: int, split: str) -> list[int]:
     return seeds
 
 
-def make_split(world_seed: int, split: str, n: int | None = None, n_rooms: tuple[int, int] = (5, 12),
+def make_split(world_seed: int, split: str, n: int | None = None, n_rooms: tuple[int, ...] = (5, 12),
                progress: bool = True, one_finish: float = 0.0) -> list[House]:
     """The first `n` houses (all when None) of `split` under `world_seed`, with a progress bar.
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from vlv.sim.agent import Pose, step_pose
@@ -29,7 +31,7 @@ class World:
     def img_size(self) -> int:
         return self.scene.img_size
 
-    def observe(self, pose: Pose, **camera: float) -> Frame:
+    def observe(self, pose: Pose, **camera: Any) -> Frame:
         """Render the first-person frame at `pose`; `camera`: height/pitch/roll/hfov/size of Scene.render."""
         return self.scene.render(pose.x, pose.y, pose.yaw, **camera)
 

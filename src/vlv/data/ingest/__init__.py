@@ -96,7 +96,7 @@ def display_name(path: str | os.PathLike[str]) -> str:
 def find_videos(
     video_dir: str | os.PathLike[str],
     extensions: Iterable[str] = VIDEO_EXTENSIONS,
-    symlinks: list[dict[str, str]] | None = None,
+    symlinks: list[dict[str, Any]] | None = None,
 ) -> tuple[list[Path], list[dict[str, str]]]:
     """Video files under `video_dir` (recursive, sorted; hidden files such as unfinished writes are
     ignored) and the folders that could not be read. Symlinked folders are followed unless they

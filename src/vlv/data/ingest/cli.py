@@ -11,7 +11,7 @@ import sys
 import time
 import warnings
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from omegaconf import OmegaConf
 
@@ -39,11 +39,12 @@ def cli_config(overrides: list[str]) -> dict[str, Any]:
     """`conf/dataset/yt.yaml` (less `name`/`video_dir`) plus CLI_DEFAULTS, with `key=value` overrides
     (OmegaConf dotlist syntax: `filters.blur_threshold=0`, `extensions=[mp4,mkv]`)."""
     conf = CONF_DIR / "dataset" / "yt.yaml"
-    base = OmegaConf.to_container(OmegaConf.load(conf)) if conf.is_file() else {}
+    base = cast(dict[str, Any], OmegaConf.to_container(OmegaConf.load(conf))) if conf.is_file() else {}
     assert isinstance(base, dict)
     for k in ("name", "video_dir", "split"):
         base.pop(k, None)
-    cfg = OmegaConf.merge({**base, **CLI_DEFAULTS}, OmegaConf.from_dotlist(overrides))
+    merged: dict[str, Any] = {**base, **CLI_DEFAULTS}
+    cfg = OmegaConf.merge(merged, OmegaConf.from_dotlist(overrides))
     out = OmegaConf.to_container(cfg)
     assert isinstance(out, dict)
     unknown = sorted(set(out) - set(base) - set(CLI_DEFAULTS))
