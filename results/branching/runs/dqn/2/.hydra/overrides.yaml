@@ -1,6 +1,0 @@
-- +experiment=branching
-- model=dqn
-- +sweep=branching
-- seed=2
-- logger=csv
-- trainer.enable_progress_bar=False

@@ -1,6 +1,0 @@
-- +experiment=branching
-- model=mc
-- +sweep=branching
-- seed=1
-- logger=csv
-- trainer.enable_progress_bar=False

@@ -1,0 +1,4 @@
+- +experiment=branching
+- model=dqn
+- +sweep=branching
+- seed=2

@@ -1,0 +1,4 @@
+- +experiment=branching
+- model=td0
+- +sweep=branching
+- seed=1

@@ -1,0 +1,4 @@
+- +experiment=branching
+- model=mc
+- +sweep=branching
+- seed=2

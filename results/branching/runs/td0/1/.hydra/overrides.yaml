@@ -1,6 +1,0 @@
-- +experiment=branching
-- model=td0
-- +sweep=branching
-- seed=1
-- logger=csv
-- trainer.enable_progress_bar=False
