@@ -1,0 +1,2 @@
+- +experiment=bc_yt
+- seed=2

@@ -1,0 +1,2 @@
+- +experiment=topological_exploration
+- seed=2

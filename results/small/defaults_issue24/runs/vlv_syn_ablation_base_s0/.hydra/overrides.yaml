@@ -1,0 +1,3 @@
+- +experiment=vlv_syn_ablation
+- ablation=base
+- seed=0
