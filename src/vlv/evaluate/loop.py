@@ -131,9 +131,9 @@ def run_episode(
             a: int | None = int(agent.act(make_obs(frame, pose, c, armed)))
         new_probes = getattr(agent, "probes", ())[n_probes:]
         t.probes.extend((t.moves, float(p), t.path, bool(reached)) for p in new_probes)
-        lowest = min((q[1] for q in t.probes), default=math.inf)
-        if stop == "probe" and probe_floor is not None and lowest <= probe_floor:
-            break  # every candidate threshold has fired
+        # every candidate threshold has fired (the earlier checks were all above the floor, or it would have)
+        if stop == "probe" and probe_floor is not None and any(float(p) <= probe_floor for p in new_probes):
+            break
         if a == STOP:
             if armed:
                 t.actions += 1
