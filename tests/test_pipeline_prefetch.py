@@ -7,9 +7,10 @@ from pathlib import Path
 
 import pytest
 import torch
+from omegaconf import OmegaConf
 
 from vlv.pipeline.cache import MARKER
-from vlv.pipeline.prefetch import LOG_NAME, prefetch_stages, start_prefetch
+from vlv.pipeline.prefetch import LOG_NAME, Prefetch, prefetch_stages
 from vlv.pipeline.stages import Pipeline
 
 
@@ -27,9 +28,8 @@ def test_bad_prefetch_is_named(tiny_cfg, overrides, message):
         prefetch_stages(tiny_cfg(*overrides))
 
 
-def test_no_prefetch_starts_nothing(tiny_cfg, tmp_path):
+def test_no_prefetch_by_default(tiny_cfg):
     assert prefetch_stages(tiny_cfg()) == []
-    assert start_prefetch(tiny_cfg(), tmp_path) is None
 
 
 def _state(ckpt: Path) -> dict[str, torch.Tensor]:
@@ -43,8 +43,9 @@ def test_prefetched_detector_is_the_one_built_here(tiny_cfg, tmp_path):
     cfg = tiny_cfg("prefetch=[detector]", f"paths.cache_dir={tmp_path / 'cache_a'}")
     run_dir = tmp_path / "run"
     run_dir.mkdir()
-    prefetch = start_prefetch(cfg, run_dir)
-    assert prefetch is not None
+    resolved = run_dir / "resolved_config.yaml"  # as vlv.train writes it
+    resolved.write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    prefetch = Prefetch(resolved, run_dir, prefetch_stages(cfg))
     assert prefetch.finish() == 0, (run_dir / LOG_NAME).read_text()[-3000:]
     assert "[cache] detector: building" in (run_dir / LOG_NAME).read_text()
     shared = Pipeline(cfg, run_dir).get("detector")  # reused, not built again

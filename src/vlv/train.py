@@ -40,21 +40,23 @@ def train(cfg: DictConfig, run_dir: Path | None = None) -> dict[str, Any]:
     # which `--help` and Hydra's own config errors need not wait for (about 3 s instead of 6 s on 2 cores).
     from lightning.pytorch import seed_everything
 
-    from vlv.pipeline.prefetch import prefetch_stages, start_prefetch
+    from vlv.pipeline.prefetch import Prefetch, prefetch_stages
     from vlv.pipeline.stages import Pipeline
 
     validate(cfg)
-    prefetch_stages(cfg)  # a bad `prefetch` fails here, before anything is written
+    ahead = prefetch_stages(cfg)  # a bad `prefetch` fails here, before anything is written
     run_dir = Path(run_dir) if run_dir is not None else run_dir_of(cfg)
     run_dir.mkdir(parents=True, exist_ok=True)
     metrics_path = run_dir / "metrics.json"
     retire_metrics(metrics_path)
-    write_atomic(run_dir / "resolved_config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
+    resolved = run_dir / "resolved_config.yaml"
+    write_atomic(resolved, OmegaConf.to_yaml(cfg, resolve=True))
     seed_everything(int(cfg.seed), workers=True)
     threads = cfg.get("torch_threads")
     pipeline = Pipeline(cfg, run_dir)
     with pinned_threads(None if threads is None else int(threads)):
-        prefetch = start_prefetch(cfg, run_dir)  # a second process (vlv.pipeline.prefetch)
+        # a second process from the same config and threads (vlv.pipeline.prefetch)
+        prefetch = Prefetch(resolved, run_dir, ahead) if ahead else None
         try:
             for stage in cfg.stages:
                 pipeline.get(str(stage))

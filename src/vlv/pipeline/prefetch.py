@@ -2,9 +2,9 @@
 
 A cold run spends its first minutes on stages that need nothing else (rendering the walkthrough videos,
 pretraining the trunk, training the detector) one after the other. With `prefetch`, `vlv.train` starts
-`python -m vlv.pipeline.prefetch` on the run's resolved config, which builds the listed stages into the
-same cache while the run builds its own. The cache's build locks (`vlv.pipeline.cache`) make each artifact
-be built once: whichever process reaches a stage first builds it and the other waits and reuses it.
+`python -m vlv.pipeline.prefetch` on the resolved config the run wrote, which builds the listed stages
+into the same cache while the run builds its own. The cache's build locks (`vlv.pipeline.cache`) make each
+artifact be built once: whichever process reaches a stage first builds it and the other waits and reuses it.
 
 The second process uses the run's torch thread count, so what it builds is what the run would have built
 itself (same key, same seed, same arithmetic). It is only a head start: if it fails, the run builds what it
@@ -26,11 +26,10 @@ import torch
 from lightning.pytorch import seed_everything
 from omegaconf import DictConfig, OmegaConf
 
-from vlv.pipeline.stages import STAGES, Pipeline
+from vlv.pipeline.stages import STAGES, Pipeline, uses_pretrain
 
 log = logging.getLogger("vlv.pipeline")
 
-CONFIG_NAME = "prefetch_config.yaml"
 LOG_NAME = "prefetch.log"
 
 
@@ -46,7 +45,7 @@ def prefetch_stages(cfg: DictConfig) -> list[str]:
     unknown = [s for s in stages if s not in STAGES]
     if unknown:
         raise ValueError(f"prefetch={stages!r}: unknown stage(s) {unknown}; expected some of {list(STAGES)}")
-    if "pretrain" in stages and OmegaConf.select(cfg, "pretrain.name", default="none") == "none":
+    if "pretrain" in stages and not uses_pretrain(cfg):
         raise ValueError("prefetch lists 'pretrain' but this run has pretrain=none: nothing to pretrain")
     for s in ("evaluate", "calibrate"):
         if s in stages:
@@ -58,11 +57,11 @@ def prefetch_stages(cfg: DictConfig) -> list[str]:
 class Prefetch:
     """The second process building `stages`; `finish()` waits for it, `stop()` ends it early."""
 
-    def __init__(self, cfg: DictConfig, run_dir: Path, stages: list[str]):
+    def __init__(self, config_path: Path, run_dir: Path, stages: list[str]):
+        """`config_path`: the run's resolved config (`vlv.train` writes `resolved_config.yaml`);
+        `stages`: as `prefetch_stages` checked them."""
         self.stages = stages
         self.log_path = Path(run_dir) / LOG_NAME
-        config_path = Path(run_dir) / CONFIG_NAME
-        config_path.write_text(OmegaConf.to_yaml(cfg, resolve=True))
         env = dict(os.environ)
         # Its intra-op threads sleep when they wait instead of spinning: it shares the cores with the run.
         env.setdefault("OMP_WAIT_POLICY", "PASSIVE")
@@ -93,12 +92,6 @@ class Prefetch:
             except subprocess.TimeoutExpired:
                 os.killpg(self.proc.pid, signal.SIGKILL)
                 self.proc.wait()
-
-
-def start_prefetch(cfg: DictConfig, run_dir: Path) -> Prefetch | None:
-    """Start building `cfg.prefetch`'s stages in a second process (None when the list is empty)."""
-    stages = prefetch_stages(cfg)
-    return Prefetch(cfg, run_dir, stages) if stages else None
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -53,6 +53,11 @@ STAGES = ("interaction", "walkthrough", "data", "inverse", "detector", "pretrain
           "calibrate", "evaluate", "branching")
 
 
+def uses_pretrain(cfg: DictConfig) -> bool:
+    """Whether a run's trunk learners start from the pretrain stage (`pretrain` is not `none`)."""
+    return OmegaConf.select(cfg, "pretrain.name", default="none") != "none"
+
+
 def _replaced(cfg: DictConfig, **subtrees: Any) -> DictConfig:
     """A resolved copy of `cfg` with the given top-level subtrees replaced."""
     out = cast(DictConfig, OmegaConf.create(OmegaConf.to_container(cfg, resolve=True)))  # from a DictConfig
@@ -242,8 +247,8 @@ class Pipeline:
         return self.cached("pretrain", deps, build)
 
     def pretrained(self) -> bool:
-        """Whether this run's trunk learners start from the pretrain stage (`pretrain` is not `none`)."""
-        return OmegaConf.select(self.cfg, "pretrain.name", default="none") != "none"
+        """Whether this run's trunk learners start from the pretrain stage (`uses_pretrain`)."""
+        return uses_pretrain(self.cfg)
 
     def pretrained_cfg(self, deps: dict[str, Any]) -> DictConfig:
         """This run's config with `model.pretrained_path` set to the pretrain stage's trunk when
