@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import os
@@ -10,9 +11,11 @@ from pathlib import Path
 
 import pytest
 from hydra import compose, initialize_config_dir
+from hydra.utils import instantiate
 from omegaconf import DictConfig
 
 from vlv.compare.rows import register_resolvers
+from vlv.nav.params import NavParams
 
 CONF_DIR = str(Path(__file__).resolve().parents[1] / "conf")
 
@@ -71,6 +74,11 @@ def compose_cfg(overrides: list[str], config_name: str = "train") -> DictConfig:
     """The composed (unresolved) config for the given command-line overrides."""
     with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
         return compose(config_name=config_name, overrides=overrides)
+
+
+def nav(**changes: float) -> NavParams:
+    """The navigation settings of conf/nav/vlv.yaml with `changes` (e.g. the weights l1, l2, l3)."""
+    return dataclasses.replace(instantiate(compose_cfg(["nav=vlv"]).nav), **changes)
 
 
 @pytest.fixture

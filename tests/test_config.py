@@ -103,7 +103,7 @@ def test_ablation_base_uses_the_papers_weights():
         ("model.gamma=2", "model.gamma"),
         ("eval.step_policy=argmax", "eval.step_policy"),
         ("model.snapshots=[0,100]", "model.snapshots"),
-        ("model.return_bound=3", "model.return_bound"),
+        ("model.return_bound=maybe", "model.return_bound"),   # a bool in vlv.schema: fails at compose
         ("model.n_step=0", "model.n_step"),
         ("sim.one_finish=1.5", "sim.one_finish"),
         ("model.fusion=middle", "model.fusion"),
@@ -114,9 +114,9 @@ def test_ablation_base_uses_the_papers_weights():
     ],
 )
 def test_bad_values_name_the_key(override: str, key: str):
-    cfg = compose_cfg(["+experiment=vlv_syn", "scale=tiny", "paths.output_dir=/tmp/x", override])
-    with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
-        validate(cfg)
+    # a value of the wrong type fails at compose (the schemas); a typed but unusable one in validate
+    with pytest.raises((ConfigError, ConfigCompositionException), match=key.replace(".", r"\.")):
+        validate(compose_cfg(["+experiment=vlv_syn", "scale=tiny", "paths.output_dir=/tmp/x", override]))
 
 
 def test_unknown_experiment_group_or_key_is_hydras_error():

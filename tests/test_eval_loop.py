@@ -8,6 +8,7 @@ from functools import partial
 
 import pytest
 
+from tests.conftest import nav
 from vlv.evaluate import HouseWorlds, evaluate
 from vlv.evaluate.calibrate import calibrate_stop
 from vlv.evaluate.loop import run_episode
@@ -83,7 +84,7 @@ def test_scripted_episodes_hand_worked(world) -> None:
 
 def test_both_equals_separate_runs(world) -> None:
     agent = HierarchicalAgent(
-        OracleValueFunction(), TrueDetector(), {"l1": 1, "l2": 1, "l3": 1}, {"thresholds": 1.5}
+        OracleValueFunction(), TrueDetector(), nav(l1=1, l2=1, l3=1), {"thresholds": 1.5}
     )
     ep = make_episode(
         0, 0, "test", Pose(1.0, 1.0, 0.0), TOILET, world.grid.distance_to_class(1.0, 1.0, TOILET)
@@ -115,7 +116,7 @@ def test_parallel_equals_serial_and_metrics_file(world, tmp_path) -> None:
         HierarchicalAgent,
         OracleValueFunction(),
         TrueDetector(),
-        {"l1": 1, "l2": 1, "l3": 1},
+        nav(l1=1, l2=1, l3=1),
         {"thresholds": 1.0},
     )
     worlds = HouseWorlds(img_size=48, houses={0: two_room_house()})
@@ -144,7 +145,7 @@ def test_calibrate_stop_returns_a_grid_value_per_class(world, tmp_path) -> None:
         HierarchicalAgent,
         OracleValueFunction(),
         TrueDetector(),
-        {"l1": 1, "l2": 1, "l3": 1},
+        nav(l1=1, l2=1, l3=1),
         {"thresholds": 1.0},
     )
     grid = [0.5, 1.0, 1.5, 2.0]

@@ -18,6 +18,7 @@ from pathlib import Path
 import pytest
 import torch
 
+from tests.conftest import nav
 from vlv.checkpoints import UnsafeCheckpointError
 from vlv.evaluate import HouseWorlds, evaluate
 from vlv.evaluate.loop import EvaluationWorkerError
@@ -30,7 +31,7 @@ from vlv.sim.fixtures import two_room_house
 from vlv.sim.world import World
 
 REPO = Path(__file__).resolve().parents[1]
-NAV = {"l1": 1, "l2": 1, "l3": 1}
+NAV = nav(l1=1, l2=1, l3=1)
 
 
 class _WritesMarker:

@@ -49,7 +49,8 @@ def test_sequences_are_padded_and_end_with_stop():
 def test_bc_trains_and_rollouts_reach_the_goal(tmp_path):
     torch.manual_seed(0)
     seqs = _chain_sequences(40)
-    cfg = {"name": "bc", "width": 4, "hidden": 32, "lr": 3e-3, "bc_horizon": 6}
+    cfg = {"_target_": "vlv.learn.bc.BCLearner", "name": "bc", "width": 4, "hidden": 32, "lr": 3e-3,
+           "bc_horizon": 6}
     learner = build_learner(cfg, image_size=8)
     assert isinstance(learner, BCLearner)
     # 300 steps: at 120 the greedy first step from state 3 was on the edge between FORWARD and the

@@ -22,6 +22,7 @@ from vlv.learn.branching import (
     run_branching,
     train_branching_inverse,
     video_counts,
+    with_learner,
 )
 from vlv.learn.branching_world import EAST, BranchingWorld
 from vlv.sim.classes import FORWARD, LEFT, RIGHT
@@ -106,7 +107,7 @@ def test_default_config_q_learning_reaches_near_goal_policy_evaluation_far(tmp_p
     base["trainer"] = {"enable_progress_bar": False}
     near, far = {}, {}
     for name in ("dqn", "td0", "mc"):
-        model = {**base["model"], "name": name, **({} if name == "dqn" else {"steps": 500})}
+        model = {**with_learner(base["model"], name), **({} if name == "dqn" else {"steps": 500})}
         m = run_branching({**base, "model": model}, tmp_path / name)
         near[name], far[name] = m["reach_near"], m["reach_far"]
         if name == "dqn":   # what the rollout compares at B: arriving north beats arriving south
@@ -120,7 +121,8 @@ def test_default_config_q_learning_reaches_near_goal_policy_evaluation_far(tmp_p
 @pytest.mark.slow
 def test_compare_branching_writes_figure_and_metrics(tmp_path):
     cfg = {
-        "model": {"name": "dqn", "arch": "small", "width": 4, "lr": 3e-3, "gamma": 0.99, "tau": 0.1,
+        "model": {"_target_": "vlv.learn.dqn.DQNLearner", "name": "dqn", "arch": "small", "width": 4,
+                  "lr": 3e-3, "gamma": 0.99, "tau": 0.1,
                   "steps": 20, "batch_size": 16, "num_workers": 0},
         "branching": {"videos": 20, "far": 6, "image_size": 14, "rollouts": 2, "max_steps": 20, "seed": 0},
         "trainer": {"enable_progress_bar": False},

@@ -40,11 +40,13 @@ def test_branching_experiment_sets_sizes_for_every_learner():
 
 
 def test_bad_model_values_are_rejected_by_name():
+    dqn, td0 = "vlv.learn.dqn.DQNLearner", "vlv.learn.policy_eval.TD0Learner"
     with pytest.raises(ValueError, match="model.loss"):
-        build_learner({"name": "dqn", "loss": "l1"}, image_size=16)
-    with pytest.raises(ValueError, match="unknown model.name"):
-        build_learner({"name": "ppo"}, image_size=16)
+        build_learner({"_target_": dqn, "name": "dqn", "loss": "l1"}, image_size=16)
+    with pytest.raises(ValueError, match="non-class"):  # PPO is built by a function, not a learner class
+        build_learner({"_target_": "vlv.rl.ppo.build_model", "name": "ppo"}, image_size=16)
     with pytest.raises(ValueError, match="unknown arch"):
-        build_learner({"name": "td0", "arch": "huge"}, image_size=16)
+        build_learner({"_target_": td0, "name": "td0", "arch": "huge"}, image_size=16)
     with pytest.raises(FileNotFoundError, match="weights not found"):
-        build_learner({"name": "dqn", "arch": "paper", "pretrained_path": "/no/r18.pt"}, image_size=32)
+        build_learner({"_target_": dqn, "name": "dqn", "arch": "paper", "pretrained_path": "/no/r18.pt"},
+                      image_size=32)

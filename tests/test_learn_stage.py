@@ -7,6 +7,7 @@ import pytest
 import torch
 from omegaconf import OmegaConf
 
+from tests.conftest import compose_cfg
 from vlv.data.datasets import QuadrupleDataset
 from vlv.data.store import FrameStore
 from vlv.labels.rewards import mc_returns
@@ -14,6 +15,12 @@ from vlv.learn import load_value_function
 from vlv.learn.bc import load_bc_policy
 from vlv.learn.datamodule import with_returns
 from vlv.learn.stage import train_value_learner
+from vlv.schema import plain
+
+
+def _model(name: str) -> dict:
+    """conf/model/<name>.yaml as the learner stage gets it (every key; sizes changed by each test)."""
+    return plain(compose_cfg([f"model={name}", "scale=tiny"]), "model")
 
 
 @pytest.fixture(scope="module")
@@ -49,11 +56,11 @@ def test_mc_returns_follow_the_store_videos(store_and_labels):
 @pytest.mark.parametrize("name,views", [("dqn", 1), ("mc", 1), ("strong", 1), ("strong_vlv", 4), ("bc", 1)])
 def test_stage_trains_each_learner(store_and_labels, tmp_path, name, views):
     store, labels = store_and_labels
+    model = {**_model(name), "arch": "small", "width": 4,
+             "views": views, "lr": 1e-3, "batch_size": 4, "steps": 3, "num_workers": 0, "ckpt_every": 2}
+    model.update({"bc_horizon": 4, "hidden": 16} if name == "bc" else {"gamma": 0.9, "target_sync": 2})
     cfg = OmegaConf.create({
-        "seed": 0, "scale": {"image_size": 16},
-        "model": {"name": name, "arch": "small", "width": 4, "views": views, "lr": 1e-3, "gamma": 0.9,
-                  "batch_size": 4, "steps": 3, "target_sync": 2, "tau": 0.0, "loss": "mse", "num_workers": 0,
-                  "bc_horizon": 4, "hidden": 16, "with_stop": True, "ckpt_every": 2},
+        "seed": 0, "scale": {"image_size": 16}, "model": model,
         "trainer": {"accelerator": "cpu", "enable_progress_bar": False, "log_every_n_steps": 1},
     })
     ckpt = train_value_learner(cfg, store, labels if name != "strong" else None, tmp_path)
@@ -76,10 +83,10 @@ def test_stage_gives_dqn_returns_and_nstep_targets(store_and_labels, tmp_path, o
     (the learner raises when a batch lacks them), for Double DQN alone and for its stream in
     Strong Supervision + VLV."""
     store, labels = store_and_labels
+    model = {**_model(name), "width": 4, "gamma": 0.9, "batch_size": 4, "steps": 2, "target_sync": 2,
+             "num_workers": 0, **options}
     cfg = OmegaConf.create({
-        "seed": 0, "scale": {"image_size": 16},
-        "model": {"name": name, "width": 4, "gamma": 0.9, "batch_size": 4, "steps": 2, "target_sync": 2,
-                  "num_workers": 0, **options},
+        "seed": 0, "scale": {"image_size": 16}, "model": model,
         "trainer": {"accelerator": "cpu", "enable_progress_bar": False, "log_every_n_steps": 1},
     })
     ckpt = train_value_learner(cfg, store, labels, tmp_path)
@@ -90,7 +97,7 @@ def test_stage_gives_dqn_returns_and_nstep_targets(store_and_labels, tmp_path, o
 
 def test_stage_needs_labels_for_q_learning(store_and_labels, tmp_path):
     store, _ = store_and_labels
-    cfg = OmegaConf.create({"model": {"name": "dqn", "width": 4, "steps": 1, "batch_size": 2}})
+    cfg = OmegaConf.create({"seed": 0, "model": {**_model("dqn"), "width": 4, "steps": 1, "batch_size": 2}})
     with pytest.raises(ValueError, match="pseudo-labels"):
         train_value_learner(cfg, store, None, tmp_path)
 

@@ -77,7 +77,9 @@ def test_strong_learner_fits_true_q(tmp_path):
 def test_strong_vlv_trains_on_two_streams(tmp_path):
     strong = _chain_with_distances(10)
     vlv = chain.videos(10, seed=5)
-    learner = build_learner({"name": "strong_vlv", "width": 4, "vlv_weight": 0.5, "tau": 0.1}, image_size=8)
+    cfg = {"_target_": "vlv.learn.strong.StrongVLVLearner", "name": "strong_vlv", "width": 4,
+           "vlv_weight": 0.5, "tau": 0.1}
+    learner = build_learner(cfg, image_size=8)
     loader = joint_loader(make_loader(strong, 8, 5), make_loader(vlv, 8, 5))
     ckpt = fit_learner(learner, loader, tmp_path, 5, QUIET, logger=False)
     vf = load_value_function(ckpt)

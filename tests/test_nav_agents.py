@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import torch
 
+from tests.conftest import nav
 from vlv.evaluate.loop import run_episode
 from vlv.nav.agents import HierarchicalAgent
 from vlv.nav.oracle_values import OracleValueFunction, TrueDetector
@@ -56,7 +57,7 @@ def test_true_detector_reads_segmentation(world) -> None:
 
 
 def test_oracle_values_reach_goal_with_high_spl(world) -> None:
-    agent = HierarchicalAgent(OracleValueFunction(), TrueDetector(), {"l1": 1, "l2": 1, "l3": 1})
+    agent = HierarchicalAgent(OracleValueFunction(), TrueDetector(), nav(l1=1, l2=1, l3=1))
     eps = [
         episode(world, 1.0, 1.0, 0.0, TOILET),
         episode(world, 6.5, 1.5, math.pi, BED),
@@ -67,7 +68,7 @@ def test_oracle_values_reach_goal_with_high_spl(world) -> None:
     spl = np.mean([r.oracle_stop["spl"] for r in res])
     assert spl >= 0.6
     # the same episodes without the value function (Topological Exploration) are far less efficient
-    te = HierarchicalAgent(None, None, {"l1": 0, "l2": 0, "l3": 1})
+    te = HierarchicalAgent(None, None, nav(l1=0, l2=0, l3=1))
     te_spl = np.mean(
         [
             run_episode(te, world, e, i, stop="oracle", max_steps=120).oracle_stop["spl"]
@@ -80,7 +81,7 @@ def test_oracle_values_reach_goal_with_high_spl(world) -> None:
 
 
 def test_topological_exploration_covers_the_house(world) -> None:
-    agent = HierarchicalAgent(None, None, {"l1": 0, "l2": 0, "l3": 1})
+    agent = HierarchicalAgent(None, None, nav(l1=0, l2=0, l3=1))
     e = episode(world, 1.0, 1.0, 0.0, TOILET)
     g = world.grid
     ii, jj = np.nonzero(g.navigable)
@@ -101,7 +102,7 @@ def test_pictures(world, tmp_path) -> None:
     from vlv.nav.viz import plot_panorama, plot_trajectory, plot_value_map, value_map
 
     agent = HierarchicalAgent(
-        OracleValueFunction(), TrueDetector(), {"l1": 1, "l2": 1, "l3": 1}, keep_images=True
+        OracleValueFunction(), TrueDetector(), nav(l1=1, l2=1, l3=1), keep_images=True
     )
     run_episode(agent, world, episode(world, 5.0, 1.0, 0.0, TOILET), stop="oracle", max_steps=40)
     assert plot_trajectory(world, agent, TOILET, tmp_path / "traj.png").stat().st_size > 0

@@ -61,7 +61,8 @@ def _bc_checkpoint(out, rnn: str = "gru"):
         with_stop=True,
     )
     learner = build_learner(
-        {"name": "bc", "arch": "small", "width": 8, "hidden": 32, "lr": 3e-3, "bc_horizon": 6, "rnn": rnn},
+        {"_target_": "vlv.learn.bc.BCLearner", "name": "bc", "arch": "small", "width": 8, "hidden": 32,
+         "lr": 3e-3, "bc_horizon": 6, "rnn": rnn},
         image_size=SIZE,
     )
     return fit_learner(

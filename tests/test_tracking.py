@@ -15,12 +15,12 @@ SCRIPT = f"""
 import sys
 from pathlib import Path
 from hydra import compose, initialize_config_dir
-from vlv.tracking import finish_wandb, log_summary, make_loggers
+from vlv.tracking import finish_wandb, log_summary, stage_loggers
 with initialize_config_dir(config_dir={str(CONF)!r}, version_base="1.3"):
     cfg = compose("train", overrides=["scale=tiny"])
 root = Path(sys.argv[1])
 log_summary(cfg, root / "job0", {{"summary": {{"oracle_stop": {{"spl": 0.5}}}}}})
-[wb] = [lg for lg in make_loggers(cfg, root / "job1", "learner") if type(lg).__name__ == "WandbLogger"]
+[wb] = [lg for lg in stage_loggers(cfg, root / "job1", "learner") if type(lg).__name__ == "WandbLogger"]
 wb.log_metrics({{"train/loss": 1.0}}, step=0)
 print("mode", wb.experiment.settings.mode)
 finish_wandb()

@@ -1,6 +1,10 @@
 # Our detector D (vlv.labels.detector): a semantic-segmentation net trained on renders of E_external (our
 # stand-in for COCO: houses no experiment navigates, films or evaluates in) with the simulator's true masks; per class score = mean of the top `score_topk` pixel probabilities, instances =
 # connected components of the confident arg-max map.
+defaults:
+  - /schema/detector/ours@_here_   # typed keys (vlv.schema): a misspelt key fails at compose
+  - _self_
+_target_: vlv.labels.detector.train_detector
 name: ours
 arch: unet                # unet (small, ours, torchvision BasicBlocks) | lraspp (torchvision LR-ASPP MobileNetV3)
 width: 12                 # unet: channels of the first stage

@@ -21,5 +21,5 @@ model:
   allow_stop: false
   reward: dense
   env_splits: [train]
-  budget: {tiny: 64, small: 50000, paper: 12000000}
+  paper_frames: 12000000   # the paper's budget for this row (scale.rl: how much runs)
 table: {name: table1, order: 9, row: "Behavior Cloning + RL, V_yt", paper_frames: "12M (E_train)", reward: "Dense", other: "V_yt (pseudo-labelled)"}

@@ -11,5 +11,5 @@ model:
   rgb_encoder: 3cnn
   reward: dense
   env_splits: [train]
-  budget: {tiny: 64, small: 50000, paper: 38000000}
+  paper_frames: 38000000   # the paper's budget for this row (scale.rl: how much runs)
 table: {name: table1, order: 7, row: "RL (Depth 3CNN), dense", paper_frames: "38M (E_train)", reward: "Dense", other: "-"}

@@ -11,5 +11,5 @@ model:
   rgb_encoder: resnet
   reward: dense
   env_splits: [train]
-  budget: {tiny: 64, small: 50000, paper: 20000000}
+  paper_frames: 20000000   # the paper's budget for this row (scale.rl: how much runs)
 table: {name: table1, order: 6, row: "RL (RGB ResNet), dense", paper_frames: "20M (E_train)", reward: "Dense", other: "-"}

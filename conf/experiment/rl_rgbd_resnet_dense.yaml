@@ -11,5 +11,5 @@ model:
   rgb_encoder: resnet
   reward: dense
   env_splits: [train, video]
-  budget: {tiny: 64, small: 50000, paper: 10000000}
+  paper_frames: 10000000   # the paper's budget for this row (scale.rl: how much runs)
 table: {name: table1, order: 4, row: "RL (RGB-D ResNet+3CNN), dense", paper_frames: "10M (E_train + E_video)", reward: "Dense", other: "-"}

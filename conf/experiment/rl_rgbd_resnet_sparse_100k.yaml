@@ -11,5 +11,5 @@ model:
   rgb_encoder: resnet
   reward: sparse
   env_splits: [train]
-  budget: {tiny: 64, small: 100000, paper: 100000}
+  paper_frames: 100000   # the paper's budget for this row (scale.rl: how much runs)
 table: {name: table1, order: 3, row: "RL (RGB-D ResNet+3CNN), 100K, sparse", paper_frames: "100K (E_train)", reward: "Sparse", other: "-"}

@@ -1,4 +1,8 @@
 # Behaviour cloning (BCO(0)) on pseudo-labelled video segments that reach a detection. vlv.learn.bc
+defaults:
+  - /schema/model/bc@_here_   # typed keys (vlv.schema): a misspelt key fails at compose
+  - _self_
+_target_: vlv.learn.bc.BCLearner
 name: bc
 arch: ${scale.net.arch}   # CNN trunk per frame (small | paper), pooled, + class one-hot -> recurrent core
 width: 16

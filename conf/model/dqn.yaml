@@ -1,4 +1,8 @@
 # Double DQN on pseudo-labelled quadruples (the paper's method). vlv.learn.dqn.DQNLearner
+defaults:
+  - /schema/model/dqn@_here_   # typed keys (vlv.schema): a misspelt key fails at compose
+  - _self_
+_target_: vlv.learn.dqn.DQNLearner
 name: dqn
 arch: ${scale.net.arch}   # small (CPU, narrow trunk) | paper (ResNet-18 minus layer4, conv 64, FC 512-256-15)
 width: 16                 # trunk channels of the small arch (paper: 64, fixed)

@@ -1,4 +1,8 @@
 # Monte Carlo policy evaluation of V(I, c): regresses clipped discounted returns along each video.
+defaults:
+  - /schema/model/value_learner@_here_   # typed keys (vlv.schema): a misspelt key fails at compose
+  - _self_
+_target_: vlv.learn.policy_eval.MCLearner
 name: mc
 arch: ${scale.net.arch}   # small (CPU, narrow trunk) | paper (ResNet-18 minus layer4, conv 64, FC 512-256-15)
 width: 16                 # trunk channels of the small arch (paper: 64, fixed)

@@ -1,4 +1,8 @@
 # Strong supervision: regress gamma^steps from geodesic distances of labelled maps (V_syn). vlv.learn.strong
+defaults:
+  - /schema/model/value_learner@_here_   # typed keys (vlv.schema): a misspelt key fails at compose
+  - _self_
+_target_: vlv.learn.strong.StrongLearner
 name: strong
 arch: ${scale.net.arch}   # small (CPU, narrow trunk) | paper (ResNet-18 minus layer4, conv 64, FC 512-256-15)
 width: 16                 # trunk channels of the small arch (paper: 64, fixed)

@@ -1,4 +1,8 @@
 # Strong supervision jointly with Double DQN on a second (V_yt) quadruple stream.
+defaults:
+  - /schema/model/strong_vlv@_here_   # typed keys (vlv.schema): a misspelt key fails at compose
+  - _self_
+_target_: vlv.learn.strong.StrongVLVLearner
 name: strong_vlv
 arch: ${scale.net.arch}   # small (CPU, narrow trunk) | paper (ResNet-18 minus layer4, conv 64, FC 512-256-15)
 width: 16                 # trunk channels of the small arch (paper: 64, fixed)

@@ -1,4 +1,8 @@
 # TD(0) policy evaluation of V(I, c): action-agnostic, bootstraps on consecutive frames. vlv.learn.policy_eval
+defaults:
+  - /schema/model/value_learner@_here_   # typed keys (vlv.schema): a misspelt key fails at compose
+  - _self_
+_target_: vlv.learn.policy_eval.TD0Learner
 name: td0
 arch: ${scale.net.arch}   # small (CPU, narrow trunk) | paper (ResNet-18 minus layer4, conv 64, FC 512-256-15)
 width: 16                 # trunk channels of the small arch (paper: 64, fixed)

@@ -1,5 +1,9 @@
 # Ours (VLV): learned value + detector + spatial consistency (supplementary S1 and S4 item 1).
 # f_comb = l1 f(I,c) + l2 1[D(I,c) >= 0.5] (1 + D(I,c)) + 0.05 l3 max(10 - d, 0)
+defaults:
+  - /schema/nav/nav@_here_   # typed keys (vlv.schema): a misspelt key fails at compose
+  - _self_
+_target_: vlv.nav.params.NavParams
 name: vlv
 l1: 1.0
 l2: 1.0

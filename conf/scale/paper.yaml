@@ -12,6 +12,8 @@ detector: {images: 20000, steps: 20000, batch: 16, eval_images: 1000}
 pretrain: {images: 20000, steps: 20000, batch: 32, eval_images: 1000}   # trunk pretraining (pretrain=seg)
 learner: {steps: 300000, batch: 16}
 bc: {steps: 60000, batch: 16}      # 21-frame sequences per batch element
+ppo: {rgb_arch: paper, rgb_width: 64, cnn_dim: 512, hidden: 512, n_envs: 8, rollout: 128}   # end-to-end RL's encoders, LSTM, env processes, rollout length
+rl: {frames: null, paper_up_to: null}   # RL frames: the row's paper_frames when <= paper_up_to (null: always), else frames
 test_episodes: 1075
 calib_episodes: 100
 max_steps: 500

@@ -12,6 +12,8 @@ detector: {images: 48, steps: 20, batch: 16, eval_images: 16}
 pretrain: {images: 48, steps: 20, batch: 16, eval_images: 16}
 learner: {steps: 20, batch: 16}
 bc: {steps: 20, batch: 8}
+ppo: {rgb_arch: small, rgb_width: 8, cnn_dim: 32, hidden: 32, n_envs: 1, rollout: 32}   # end-to-end RL's encoders, LSTM, env processes, rollout length
+rl: {frames: 64, paper_up_to: 0}   # RL frames: the row's paper_frames when <= paper_up_to (null: always), else frames
 test_episodes: 3
 calib_episodes: 2
 max_steps: 60

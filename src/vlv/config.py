@@ -120,8 +120,10 @@ RULES: list[tuple[str, Callable[[Any], bool], str]] = [
 
 
 def validate(cfg: DictConfig) -> None:
-    """Raise ConfigError naming the first key whose value is unusable."""
-    problems = []
+    """Raise ConfigError naming every key whose value is unusable, or that a schema (vlv.schema)
+    requires and no YAML file set (`???`)."""
+    problems = [f"{key} is not set (`???`): its conf/ file or the experiment must give it"
+                for key in sorted(OmegaConf.missing_keys(cfg))]
     for key, check, expected in RULES:
         value = OmegaConf.select(cfg, key, default="__absent__", throw_on_missing=False)
         if isinstance(value, str) and value == "__absent__":

@@ -7,38 +7,46 @@ Runs are grouped by `experiment_name` and tagged with the ablation, so the dashb
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, cast
 
+from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 
-def make_loggers(cfg: DictConfig, run_dir: Path, stage: str) -> list[Any]:
-    """Lightning loggers for one training stage of a run (CSV always; W&B and TensorBoard when configured)."""
+def stage_loggers(cfg: DictConfig, run_dir: Path, stage: str) -> list[Any]:
+    """The loggers `cfg.logger` builds (`_target_: vlv.tracking.make_loggers`, partial) for one stage."""
+    build = instantiate(cfg.logger, _convert_="all")
+    return cast(list[Any], build(cfg, Path(run_dir), stage))
+
+
+def make_loggers(cfg: DictConfig, run_dir: Path, stage: str, *, csv: bool, tensorboard: bool,
+                 wandb: Mapping[str, Any] | None) -> list[Any]:
+    """Lightning loggers for one training stage of a run: CSV, TensorBoard and W&B as asked (`wandb`:
+    project, mode, group, tags; None or mode=disabled: none)."""
     from lightning.pytorch.loggers import CSVLogger, TensorBoardLogger, WandbLogger
 
     loggers: list[Any] = []
-    lcfg = cfg.logger
-    if lcfg.get("csv", True):
+    if csv:
         loggers.append(CSVLogger(save_dir=str(run_dir / "logs"), name=stage, version=""))
-    if lcfg.get("tensorboard", False):
+    if tensorboard:
         loggers.append(TensorBoardLogger(save_dir=str(run_dir / "tb"), name=stage, version=""))
-    wcfg = lcfg.get("wandb")
-    if wcfg and wcfg.get("mode", "offline") != "disabled":
+    if wandb and wandb["mode"] != "disabled":
         os.environ.setdefault("WANDB_SILENT", "true")
         ablation = OmegaConf.select(cfg, "ablation.name", default="none")
         loggers.append(
             WandbLogger(
-                project=wcfg.project,
+                project=wandb["project"],
                 name=f"{cfg.experiment_name}-{stage}-s{cfg.seed}",
-                group=str(cfg.experiment_name),
+                group=str(wandb["group"]),
                 job_type=stage,
-                tags=[*list(wcfg.get("tags", [])), f"ablation:{ablation}", f"scale:{cfg.scale.name}"],
+                tags=[*list(wandb["tags"]), f"ablation:{ablation}", f"scale:{cfg.scale.name}"],
                 save_dir=str(run_dir),
                 # the mode goes straight to wandb.init: Lightning's `offline=True` sets the legacy
                 # WANDB_MODE=dryrun, which after an earlier wandb.init in the same sweep process
                 # asked for a login (no API key) instead of running offline
-                mode=wcfg.get("mode", "offline"),
+                mode=wandb["mode"],
                 config=OmegaConf.to_container(cfg, resolve=True),
             )
         )

@@ -18,6 +18,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig, OmegaConf
 
 from vlv.config import validate
@@ -45,8 +46,17 @@ def parse_args(argv: list[str]) -> tuple[dict[str, str], list[str]]:
     return special, dotted
 
 
+def _composed(overrides: list[str]) -> DictConfig:
+    """`conf/train.yaml` composed with `overrides`, as `vlv.train` would."""
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return compose("train", overrides=overrides)
+
+
 def load_config(args: dict[str, str], dotted: list[str]) -> tuple[DictConfig, dict[str, str]]:
-    """The run's resolved config with nav / stop / dotted overrides, and its artifact paths."""
+    """The run's resolved config with nav / stop / dotted overrides, and its artifact paths.
+
+    A run's config is laid over today's defaults for its model and nav, so a run written before a
+    key existed still has every key (and the `_target_`s) the evaluation builds from."""
     artifacts: dict[str, str] = {}
     if "run_dir" in args:
         run = Path(args["run_dir"])
@@ -55,21 +65,19 @@ def load_config(args: dict[str, str], dotted: list[str]) -> tuple[DictConfig, di
             path = run / ".hydra" / "config.yaml"
         if not path.is_file():
             raise FileNotFoundError(f"run config not found: {path} (nor resolved_config.yaml beside it)")
-        cfg = OmegaConf.load(path)
+        run_cfg = OmegaConf.load(path)
+        base = _composed([f"model={OmegaConf.select(run_cfg, 'model.name', default='none')}",
+                          f"nav={OmegaConf.select(run_cfg, 'nav.name', default='vlv')}"])
+        cfg = OmegaConf.merge(OmegaConf.to_container(base), run_cfg)
         if (run / "artifacts.json").is_file():
             artifacts = json.loads((run / "artifacts.json").read_text())
     else:
-        cfg = OmegaConf.merge(
-            {"scale": OmegaConf.load(CONF_DIR / "scale" / "small.yaml")},
-            {"sim": OmegaConf.load(CONF_DIR / "sim" / "default.yaml")},
-            {"eval": OmegaConf.load(CONF_DIR / "eval" / "default.yaml")},
-            {"nav": OmegaConf.load(CONF_DIR / "nav" / "vlv.yaml")},
-        )
+        cfg = _composed([])
     if "nav" in args:
-        nav_file = CONF_DIR / "nav" / f"{args['nav']}.yaml"
-        if not nav_file.is_file():
-            raise FileNotFoundError(f"unknown nav config {args['nav']!r}: {nav_file} not found")
-        cfg = OmegaConf.merge(cfg, {"nav": OmegaConf.load(nav_file)})
+        if not (CONF_DIR / "nav" / f"{args['nav']}.yaml").is_file():
+            raise FileNotFoundError(f"unknown nav config {args['nav']!r}: no {args['nav']}.yaml in "
+                                    f"{CONF_DIR / 'nav'}")
+        cfg.nav = _composed([f"nav={args['nav']}"]).nav
     if "stop" in args:
         cfg = OmegaConf.merge(cfg, {"eval": {"stop": args["stop"]}})
     if dotted:
@@ -107,8 +115,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         episodes = load_episodes(args["episodes"])
         worlds = house_worlds(cfg, [])
     else:
-        episodes, worlds = split_episodes(cfg, split, int(cfg.eval.episodes), int(cfg.eval.get("seed", 0)))
-    name = f"{cfg.nav.get('name', 'nav')}_{stop}"
+        episodes, worlds = split_episodes(cfg, split, int(cfg.eval.episodes), int(cfg.eval.seed))
+    name = f"{cfg.nav.name}_{stop}"
     out = Path(args["out"]) if "out" in args else Path(args.get("run_dir", ".")) / "reeval" / name
     meta = {
         "split": split,

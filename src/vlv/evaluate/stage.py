@@ -11,14 +11,16 @@ import logging
 from pathlib import Path
 from typing import Any
 
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from vlv.evaluate.calibrate import calibrate_stop
 from vlv.evaluate.pictures import save_episode_pictures
 from vlv.evaluate.runner import HouseWorlds, evaluate
 from vlv.nav.factory import AgentFactory, StepPolicyFactory
+from vlv.nav.params import nav_params
 from vlv.nav.stopping import DEFAULT_D, load_thresholds
 from vlv.rl.agent import PPOAgentFactory
+from vlv.schema import plain
 from vlv.sim.classes import class_index
 from vlv.sim.episodes import sample_episodes
 from vlv.sim.splits import house_options, make_split
@@ -28,22 +30,17 @@ STOP_FILE = "stop.json"
 AGENT_SEED_STRIDE = 1000  # agent seed = eval.seed + stride * run seed (seed 0 keeps eval.seed)
 
 
-def _plain(cfg: DictConfig, key: str, default: Any = None) -> Any:
-    v = OmegaConf.select(cfg, key, default=default)
-    return OmegaConf.to_container(v, resolve=True) if OmegaConf.is_config(v) else v
-
-
 def split_houses(cfg: DictConfig, split: str) -> list[Any]:
     """The houses of `split` this scale uses."""
-    n = int(_plain(cfg, f"scale.houses.{split}"))
-    return make_split(int(cfg.sim.world_seed), split, n, **house_options(_plain(cfg, "sim")))
+    n = int(plain(cfg, f"scale.houses.{split}"))
+    return make_split(int(cfg.sim.world_seed), split, n, **house_options(plain(cfg, "sim")))
 
 
 def split_episodes(cfg: DictConfig, split: str, n: int, seed: int) -> tuple[list[Any], HouseWorlds]:
     """`n` episodes over the split's houses and a World factory holding those houses."""
     houses = split_houses(cfg, split)
     episodes = sample_episodes(
-        houses, int(n), int(seed), split=split, resolution=float(_plain(cfg, "sim.grid_resolution", 0.05))
+        houses, int(n), int(seed), split=split, resolution=float(plain(cfg, "sim.grid_resolution"))
     )
     return episodes, house_worlds(cfg, houses)
 
@@ -52,10 +49,10 @@ def house_worlds(cfg: DictConfig, houses: list[Any]) -> HouseWorlds:
     """The World factory of a run's sim settings over `houses` (others are generated on demand)."""
     return HouseWorlds(
         int(cfg.scale.image_size),
-        str(_plain(cfg, "sim.renderer", "tiny")),
-        float(_plain(cfg, "sim.grid_resolution", 0.05)),
+        str(plain(cfg, "sim.renderer")),
+        float(plain(cfg, "sim.grid_resolution")),
         {h.seed: h for h in houses},
-        **house_options(_plain(cfg, "sim")),
+        **house_options(plain(cfg, "sim")),
     )
 
 
@@ -71,7 +68,7 @@ def evaluate_with(cfg: DictConfig, factory: Any, episodes: list[Any], worlds: Ho
         stop=stop,
         max_steps=int(cfg.eval.max_steps),
         bootstrap=int(cfg.eval.bootstrap),
-        seed=int(_plain(cfg, "eval.seed", 0)),
+        seed=int(plain(cfg, "eval.seed")),
         spl_reference=str(cfg.eval.spl_reference),
         meta=meta,
     )
@@ -87,33 +84,33 @@ def agent_factory(
     the learner stage), or, for `model=bc` / `model=ppo`, the step-level policy with the stop
     criterion checked at every step."""
     # `eval.detector=true` on a Hydra command line arrives as the boolean True
-    det = str(_plain(cfg, "eval.detector", "learned")).lower()
+    det = str(plain(cfg, "eval.detector")).lower()
     if det not in ("learned", "true"):
         raise ValueError(f"eval.detector must be 'learned' or 'true', got {det!r}")
-    val = str(_plain(cfg, "eval.value_fn", "learned")).lower()
+    val = str(plain(cfg, "eval.value_fn")).lower()
     if val not in ("learned", "oracle"):
         raise ValueError(f"eval.value_fn must be 'learned' or 'oracle', got {val!r}")
     detector = "true" if det == "true" else (str(detector_dir) if detector_dir is not None else None)
     tau = float(cfg.eval.tau)
     # the episodes come from eval.seed alone (paired across runs); the agent's own random choices
     # (goal sampling, PPO actions) also follow the run seed, so seeds differ for every method
-    seed = int(_plain(cfg, "eval.seed", 0)) + AGENT_SEED_STRIDE * int(_plain(cfg, "seed", 0))
-    model = str(_plain(cfg, "model.name", "none"))
+    seed = int(plain(cfg, "eval.seed")) + AGENT_SEED_STRIDE * int(plain(cfg, "seed"))
+    model = str(plain(cfg, "model.name"))
     if model in ("bc", "ppo"):
         if learner_dir is None:
             raise ValueError(f"model={model} needs its learner stage (no learner directory given)")
         if model == "bc":
-            sample = str(_plain(cfg, "eval.step_policy", "sample")) == "sample"  # checked by vlv.config
+            sample = str(plain(cfg, "eval.step_policy")) == "sample"  # checked by vlv.config
             return StepPolicyFactory(str(learner_dir), "bc", detector, thresholds, tau, sample, seed)
-        deterministic = bool(_plain(cfg, "model.deterministic", False))
+        deterministic = bool(plain(cfg, "model.deterministic"))
         return PPOAgentFactory(str(learner_dir), detector, thresholds, tau, seed, deterministic)
     value = "oracle" if val == "oracle" else (str(learner_dir) if learner_dir is not None else None)
-    return AgentFactory(dict(_plain(cfg, "nav")), value, detector, thresholds, tau, seed)
+    return AgentFactory(nav_params(plain(cfg, "nav")), value, detector, thresholds, tau, seed)
 
 
 def calibrate_run(cfg: DictConfig, learner_dir: Path | None, detector_dir: Path | None, out: Path) -> Path:
     """Choose d_c per class on E_train episodes; writes out/stop.json."""
-    seed = int(_plain(cfg, "eval.seed", 0)) + 1
+    seed = int(plain(cfg, "eval.seed")) + 1
     episodes, worlds = split_episodes(cfg, "train", int(cfg.eval.calib_episodes), seed)
     factory = agent_factory(cfg, learner_dir, detector_dir, DEFAULT_D)
     calibrate_stop(
@@ -138,8 +135,8 @@ def evaluate_run(
 ) -> dict[str, Any]:
     """Evaluate the run's agent on `eval.split` and write run_dir/metrics.json."""
     split = str(cfg.eval.split)
-    episodes, worlds = split_episodes(cfg, split, int(cfg.eval.episodes), int(_plain(cfg, "eval.seed", 0)))
-    classes = _plain(cfg, "eval.classes")
+    episodes, worlds = split_episodes(cfg, split, int(cfg.eval.episodes), int(plain(cfg, "eval.seed")))
+    classes = plain(cfg, "eval.classes")
     if classes is not None:  # the same episodes as a full run, restricted to these classes
         keep = {class_index(c) for c in classes}
         episodes = [e for e in episodes if e.target in keep]
@@ -156,14 +153,14 @@ def evaluate_run(
     factory = agent_factory(cfg, learner_dir, detector_dir, thresholds)
     meta = {
         "split": split,
-        "model": _plain(cfg, "model.name", "none"),
-        "nav": _plain(cfg, "nav"),
+        "model": plain(cfg, "model.name"),
+        "nav": plain(cfg, "nav"),
         "thresholds": thresholds,
         "value_fn": getattr(factory, "value_fn", None),
         "detector": factory.detector,
     }
     metrics = evaluate_with(cfg, factory, episodes, worlds, run_dir, stop, meta)
-    n_pics = int(_plain(cfg, "eval.pictures", 0) or 0)
+    n_pics = int(plain(cfg, "eval.pictures") or 0)
     if n_pics > 0:
         save_episode_pictures(
             factory, episodes[:n_pics], worlds, Path(run_dir) / "pictures", stop, int(cfg.eval.max_steps)

@@ -219,17 +219,17 @@ def fit_detector(
         raise ValueError(f"labels must be in 0..{NUM_SEG_CLASSES - 1}, got max {labels.max()}")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    pl.seed_everything(int(cfg.get("seed", 0)), verbose=False)
-    weights = pixel_class_weights(labels, float(cfg.get("class_weight_power", 0.5)),
-                                  float(cfg.get("class_weight_cap", 5.0)))
+    pl.seed_everything(int(cfg["seed"]), verbose=False)
+    weights = pixel_class_weights(labels, float(cfg["class_weight_power"]),
+                                  float(cfg["class_weight_cap"]))
     module = DetectorModule(**{k: cfg[k] for k in MODEL_KEYS if k in cfg}, class_weights=weights)
     ds = TensorDataset(torch.from_numpy(images).permute(0, 3, 1, 2).contiguous(), torch.from_numpy(labels))
-    batch = int(cfg.get("batch", 16))
+    batch = int(cfg["batch"])
     dl = DataLoader(ds, batch_size=batch, shuffle=True, drop_last=len(ds) > batch)
     targs = dict(trainer_cfg or {})
     targs.setdefault("enable_progress_bar", True)
     trainer = pl.Trainer(
-        max_steps=int(cfg.get("steps", 100)), max_epochs=-1, limit_val_batches=0,
+        max_steps=int(cfg["steps"]), max_epochs=-1, limit_val_batches=0,
         logger=logger if logger is not None else pl.loggers.CSVLogger(str(out_dir), name="detector_logs"),
         enable_checkpointing=False, enable_model_summary=False, default_root_dir=str(out_dir), **targs,
     )
@@ -275,8 +275,8 @@ def train_detector(
     stand-in, by default; biased to look at objects) with their true masks and train our detector on them;
     returns the checkpoint path."""
     images, labels = render_detector_set(
-        world_seed, str(cfg.get("split", "external")), n_houses, n_images, image_size,
-        seed=int(cfg.get("seed", 0)), look_at_prob=float(cfg.get("look_at_prob", 0.7)),
-        renderer=str(cfg.get("renderer", "tiny")), one_finish=one_finish, n_rooms=n_rooms,
+        world_seed, str(cfg["split"]), n_houses, n_images, image_size,
+        seed=int(cfg["seed"]), look_at_prob=float(cfg["look_at_prob"]),
+        renderer=str(cfg["renderer"]), one_finish=one_finish, n_rooms=n_rooms,
     )
     return fit_detector(images, labels, cfg, out_dir, trainer_cfg, logger)

@@ -131,12 +131,15 @@ class BCLearner(pl.LightningModule):
         def hparams(self) -> AttributeDict: ...
 
     learner_name = "bc"
+    train_data = "demonstrations"  # pseudo-labelled segments that end at a detection (BCSequences)
 
     def __init__(self, arch: str = "small", width: int = 16, hidden: int = 128, with_stop: bool = True,
                  lr: float = 1e-3, image_size: int = 64, bc_horizon: int = 20,
-                 pretrained_path: str | None = None, rnn: str = "gru") -> None:
+                 pretrained_path: str | None = None, rnn: str = "gru", views: int = 1) -> None:
         super().__init__()
-        self.save_hyperparameters()
+        if int(views) != 1:
+            raise ValueError(f"model.views={views}: behaviour cloning sees the front view only (views=1)")
+        self.save_hyperparameters(ignore=["views"])
         self.net = BCNet(arch, width, hidden, NUM_MOVE_ACTIONS + int(with_stop), pretrained_path, rnn)
 
     def training_step(self, batch: Mapping[str, torch.Tensor], batch_idx: int) -> torch.Tensor:

@@ -30,7 +30,7 @@ from vlv.labels.inverse import build_inverse, predict_actions
 from vlv.learn.branching_world import EAST, HEADINGS, NORTH, SOUTH, BranchingWorld
 from vlv.learn.datamodule import VideoQuadruples, make_loader
 from vlv.learn.fit import build_learner, fit_learner
-from vlv.learn.value_fn import load_value_function
+from vlv.learn.value_fn import LEARNERS, load_value_function
 from vlv.paths import CONF_DIR
 from vlv.sim.classes import FORWARD, NUM_MOVE_ACTIONS
 
@@ -352,19 +352,26 @@ def plot_sweep(sweep_dir: str | Path, out: str | Path, seed: int = 0, actions: s
     return plot_branching(world, {n: found[n] for n in order}, out)
 
 
+def with_learner(model_cfg: Mapping[str, Any], name: str) -> dict[str, Any]:
+    """`model_cfg` (the branching nets' sizes and rates) for another value learner: its name and the
+    class it builds (`_target_`) change, nothing else."""
+    cls = LEARNERS[name]
+    return {**dict(model_cfg), "name": name, "_target_": f"{cls.__module__}.{cls.__qualname__}"}
+
+
 def compare_branching(cfg: Mapping[str, Any], out_dir: str | Path,
                       learners: tuple[str, ...] = ("dqn", "td0", "mc"),
                       model_cfgs: Mapping[str, Mapping[str, Any]] | None = None) -> dict[str, dict[str, Any]]:
     """All three learners in one process, drawn side by side as in the paper's figure.
 
-    `model_cfgs[name]` replaces `cfg.model` for that learner (default: cfg.model with name changed).
+    `model_cfgs[name]` replaces `cfg.model` for that learner (default: `with_learner(cfg.model, name)`).
     Writes `<out_dir>/branching.png` and `<out_dir>/branching_metrics.json`.
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     results = {}
     for name in learners:
-        mcfg = dict((model_cfgs or {}).get(name) or {**dict(cfg["model"]), "name": name})
+        mcfg = dict((model_cfgs or {}).get(name) or with_learner(cfg["model"], name))
         results[name] = train_and_probe({**dict(cfg), "model": mcfg}, out_dir)
     world = next(iter(results.values()))["world"]
     plot_branching(world, results, out_dir / "branching.png")

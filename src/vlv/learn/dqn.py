@@ -57,6 +57,7 @@ class DQNLearner(ValueLearner):
     """Q(I, a, c) by (Double) DQN. `double=False` uses the vanilla max target (for comparison)."""
 
     learner_name = "dqn"
+    train_data = "q_learning"  # quadruples, with n-step parts and the return bound when configured
 
     def __init__(self, double: bool = True, return_bound: bool = False, n_step: int = 1, **kwargs) -> None:
         if int(n_step) < 1:

@@ -21,45 +21,30 @@ from pathlib import Path
 from typing import Any
 
 import lightning.pytorch as pl
+from hydra.utils import get_class
 from lightning.pytorch.callbacks import Callback, ModelCheckpoint
 
 from vlv.checkpoints import load_checkpoint
-from vlv.learn.base import ValueLearner
-from vlv.learn.bc import BCLearner
-from vlv.learn.dqn import DQNLearner
-from vlv.learn.policy_eval import MCLearner, TD0Learner
-from vlv.learn.strong import StrongLearner, StrongVLVLearner
+from vlv.schema import TRAINING_KEYS
 from vlv.threads import capped_threads
-
-LEARNERS: dict[str, type[ValueLearner]] = {
-    "dqn": DQNLearner, "td0": TD0Learner, "mc": MCLearner,
-    "strong": StrongLearner, "strong_vlv": StrongVLVLearner,
-}
-# Model-config keys handed to the learner's constructor (the rest: name, batch_size, steps, ...).
-LEARNER_KEYS = ("arch", "width", "views", "fusion", "lr", "gamma", "target_sync", "tau", "loss",
-                "channels_last", "pretrained_path", "double", "return_bound", "n_step", "vlv_weight",
-                "bc_horizon", "hidden", "with_stop", "rnn", "compile")
-
-
-def learner_class(name: str) -> type[pl.LightningModule]:
-    """The LightningModule class of a learner name (dqn, td0, mc, strong, strong_vlv, bc)."""
-    if name == "bc":
-        return BCLearner
-    if name not in LEARNERS:
-        raise ValueError(f"unknown model.name {name!r}; expected one of {(*LEARNERS, 'bc')}")
-    return LEARNERS[name]
 
 
 def build_learner(model_cfg: Mapping[str, Any], image_size: int) -> pl.LightningModule:
-    """An untrained learner from a `conf/model/*.yaml` config."""
-    if "name" not in model_cfg:
-        raise ValueError("model config lacks key 'name'")
-    cls = learner_class(str(model_cfg["name"]))
-    kwargs = {k: model_cfg[k] for k in LEARNER_KEYS if k in model_cfg and model_cfg[k] is not None}
-    if cls.__name__ == "BCLearner":
-        kwargs = {k: v for k, v in kwargs.items() if k in ("arch", "width", "lr", "hidden", "with_stop",
-                                                             "pretrained_path", "bc_horizon", "rnn")}
-    return cls(image_size=int(image_size), **kwargs)
+    """An untrained learner from a `conf/model/*.yaml` config: the class its `_target_` names, given
+    every key but the training loop's (`vlv.schema.TRAINING_KEYS`: steps, batch_size, ...)."""
+    target = model_cfg.get("_target_")
+    if not target:
+        raise ValueError(f"model config {model_cfg.get('name', '?')!r} lacks `_target_` (the learner class)")
+    cls = get_class(str(target))
+    if not (isinstance(cls, type) and issubclass(cls, pl.LightningModule)):
+        raise ValueError(f"model._target_={target!r} is not a LightningModule class")
+    kwargs = {k: v for k, v in model_cfg.items() if k not in TRAINING_KEYS}
+    learner = cls(image_size=int(image_size), **kwargs)
+    name = model_cfg.get("name")
+    if name is not None and name != getattr(learner, "learner_name", name):
+        raise ValueError(f"model.name={name!r} but model._target_={target!r} builds "
+                         f"{getattr(learner, 'learner_name', '?')!r}")
+    return learner
 
 
 def fit_learner(

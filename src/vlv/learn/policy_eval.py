@@ -23,6 +23,7 @@ class TD0Learner(ValueLearner):
     """V(I, c) by TD(0) on consecutive frames; ignores the action labels."""
 
     learner_name = "td0"
+    train_data = "quadruples"  # the videos' own next frames, no max over actions
     n_actions = 1
 
     def training_step(self, batch: Mapping[str, torch.Tensor], batch_idx: int) -> torch.Tensor:
@@ -45,6 +46,7 @@ class MCLearner(ValueLearner):
     """V(I, c) regressed on Monte Carlo returns along each video (`batch["return"]`)."""
 
     learner_name = "mc"
+    train_data = "returns"  # quadruples with each frame's discounted return along its video
     n_actions = 1
     uses_target = False
 

@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from omegaconf import DictConfig, OmegaConf
+from hydra.utils import get_class
 
 from vlv.data.datasets import QuadrupleDataset
 from vlv.data.store import FrameStore
@@ -30,11 +30,7 @@ from vlv.learn.bc import BCSequences
 from vlv.learn.datamodule import StoreStrongDataset, make_loader, with_nstep, with_returns
 from vlv.learn.fit import build_learner, fit_learner
 from vlv.learn.strong import joint_loader
-
-
-def _plain(cfg: Any, key: str, default: Any = None) -> Any:
-    v = OmegaConf.select(cfg, key, default=default) if isinstance(cfg, DictConfig) else cfg.get(key, default)
-    return OmegaConf.to_container(v, resolve=True) if OmegaConf.is_config(v) else v
+from vlv.schema import plain
 
 
 def _quadruples(data_dir: Path, labels_dir: Path | None, views: int) -> Any:
@@ -56,8 +52,8 @@ def _bc_sequences(data_dir: Path, labels_dir: Path | None, model: dict[str, Any]
             actions.append(z["action"].astype(np.int64))
             rewards.append(z["reward"].astype(np.float32))
         frames.append(np.asarray(store.frames(v.name)[:, 0]))
-    seqs = BCSequences(frames, actions, rewards, horizon=int(model.get("bc_horizon", 20)),
-                       with_stop=bool(model.get("with_stop", True)))
+    seqs = BCSequences(frames, actions, rewards, horizon=int(model["bc_horizon"]),
+                       with_stop=bool(model["with_stop"]))
     if len(seqs) == 0:
         raise ValueError(f"behaviour cloning has no demonstration: no reward onset in the labels at "
                          f"{labels_dir} (the detector fired on no frame above reward.fires_at; a barely "
@@ -73,46 +69,43 @@ def train_value_learner(cfg: Any, data_dir: str | Path, labels_dir: str | Path |
     `strong_vlv` takes its Q-learning stream from `vlv_data_dir`/`vlv_labels_dir` (pseudo-labelled V_yt,
     as in the paper) when given, else from `data_dir`/`labels_dir`.
     """
-    model = dict(_plain(cfg, "model"))
-    name = str(model["name"])
+    model = dict(plain(cfg, "model"))
     data_dir, out = Path(data_dir), Path(out)
     labels = Path(labels_dir) if labels_dir is not None else None
     image_size = FrameStore(data_dir).image_size
-    views = int(model.get("views", 1))
-    batch = int(model.get("batch_size", 16))
-    steps = int(model.get("steps", 1000))
-    workers = int(model.get("num_workers", 0))
-    seed = int(_plain(cfg, "seed", 0))
-    gamma = float(model.get("gamma", 0.99))
-    n_step, bound = int(model.get("n_step", 1)), bool(model.get("return_bound", False))
+    views, batch, steps, workers = int(model["views"]), int(model["batch_size"]), int(model["steps"]), \
+        int(model["num_workers"])
+    seed = int(plain(cfg, "seed"))
 
     def q_data(store: Path, labels_at: Path | None) -> Any:
         """Quadruples for a Double-DQN loss, with the n-step parts and the return bound when asked for."""
         ds = _quadruples(store, labels_at, views)
-        if n_step > 1:
-            ds = with_nstep(ds, n_step, gamma)
-        return with_returns(ds, gamma) if bound else ds
+        if int(model["n_step"]) > 1:
+            ds = with_nstep(ds, int(model["n_step"]), float(model["gamma"]))
+        return with_returns(ds, float(model["gamma"])) if model["return_bound"] else ds
 
-    if name == "dqn":
+    data = getattr(get_class(str(model["_target_"])), "train_data", None)  # what the learner learns from
+    if data == "q_learning":
         loader = make_loader(q_data(data_dir, labels), batch, steps, workers, seed)
-    elif name == "mc":
-        ds = with_returns(_quadruples(data_dir, labels, views), gamma)
+    elif data == "returns":
+        ds = with_returns(_quadruples(data_dir, labels, views), float(model["gamma"]))
         loader = make_loader(ds, batch, steps, workers, seed)
-    elif name == "td0":
+    elif data == "quadruples":
         loader = make_loader(_quadruples(data_dir, labels, views), batch, steps, workers, seed)
-    elif name == "strong":
+    elif data == "strong":
         loader = make_loader(StoreStrongDataset(data_dir, views), batch, steps, workers, seed)
-    elif name == "strong_vlv":
+    elif data == "strong+q_learning":
         strong = make_loader(StoreStrongDataset(data_dir, views), batch, steps, workers, seed)
         q_store = Path(vlv_data_dir) if vlv_data_dir is not None else data_dir
         q_labels = Path(vlv_labels_dir) if vlv_labels_dir is not None else labels
         vlv = make_loader(q_data(q_store, q_labels), batch, steps, workers, seed + 1)
         loader = joint_loader(strong, vlv)
-    elif name == "bc":
+    elif data == "demonstrations":
         loader = make_loader(_bc_sequences(data_dir, labels, model), batch, steps, workers, seed)
     else:
-        raise ValueError(f"unknown model.name {name!r} for the learner stage")
+        raise ValueError(f"model._target_={model['_target_']!r} declares no train_data this stage knows "
+                         f"(got {data!r})")
     learner = build_learner(model, image_size=image_size)
-    trainer_cfg = _plain(cfg, "trainer", {}) or {}
+    trainer_cfg = plain(cfg, "trainer") or {}
     return fit_learner(learner, loader, out, steps, trainer_cfg, logger=loggers if loggers else None,
-                       ckpt_every=int(model.get("ckpt_every", 500)), snapshots=model.get("snapshots") or ())
+                       ckpt_every=int(model["ckpt_every"]), snapshots=model["snapshots"])

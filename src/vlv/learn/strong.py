@@ -40,6 +40,7 @@ class StrongLearner(DQNLearner):
     """Q(I, a, c) regressed on `strong_q_targets(batch["steps_next"])` for all 3 actions and 5 classes."""
 
     learner_name = "strong"
+    train_data = "strong"  # frames with gamma^steps from the labelled maps (StoreStrongDataset)
     uses_target = False
 
     # self: any DQNLearner, as StrongVLVLearner borrows this method
@@ -68,6 +69,7 @@ class StrongVLVLearner(DQNLearner):
     """
 
     learner_name = "strong_vlv"
+    train_data = "strong+q_learning"  # both streams, one batch of each per step (joint_loader)
 
     def __init__(self, vlv_weight: float = 1.0, **kwargs: Any) -> None:
         super().__init__(vlv_weight=vlv_weight, **kwargs)

@@ -19,7 +19,14 @@ import torch
 from vlv.checkpoints import load_checkpoint
 from vlv.learn.base import ValueLearner
 from vlv.learn.datamodule import _chw
-from vlv.learn.fit import LEARNERS
+from vlv.learn.dqn import DQNLearner
+from vlv.learn.policy_eval import MCLearner, TD0Learner
+from vlv.learn.strong import StrongLearner, StrongVLVLearner
+
+# The value learners by the `vlv_learner` name their checkpoints record.
+LEARNERS: dict[str, type[ValueLearner]] = {
+    c.learner_name: c for c in (DQNLearner, TD0Learner, MCLearner, StrongLearner, StrongVLVLearner)
+}
 
 
 class ValueFunction:

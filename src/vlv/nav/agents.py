@@ -26,38 +26,11 @@ import torch
 from vlv.nav.high_level import NUM_VIEWS, Direction, DirectionHeap, Node
 from vlv.nav.low_level import LowLevelPolicy, Status, sample_goals
 from vlv.nav.mapping import OccupancyMap
+from vlv.nav.params import NavParams, nav_params
 from vlv.nav.stopping import StopCriterion
 from vlv.nav.timing import Timers
 from vlv.sim.classes import FORWARD, HFOV_DEG, LEFT, STOP, class_of
 from vlv.sim.episodes import episode_seed
-
-NAV_DEFAULTS: dict[str, Any] = {
-    "l1": 1.0,
-    "l2": 1.0,
-    "l3": 1.0,
-    "k": 100,
-    "spread_deg": 7.0,
-    "goal_min": 1.0,
-    "goal_max": 2.0,
-    "goal_fallback_min": 0.5,
-    "node_min_sep": 0.5,
-    "map_size": 40.0,
-    "map_resolution": 0.05,
-    "max_range": 5.0,
-    "goal_tolerance": 0.3,
-    "too_far_ratio": 1.5,
-}
-
-
-def _cfg(nav_cfg: Mapping[str, Any] | None) -> dict[str, Any]:
-    cfg = dict(NAV_DEFAULTS)
-    for k, v in dict(nav_cfg or {}).items():
-        if k in NAV_DEFAULTS:
-            cfg[k] = v
-    for k in ("l1", "l2", "l3", "spread_deg", "goal_min", "goal_max", "goal_fallback_min"):
-        cfg[k] = float(cfg[k])
-    cfg["k"] = int(cfg["k"])
-    return cfg
 
 
 def detect(detector: Any, rgb: np.ndarray, seg: np.ndarray | None) -> Any:
@@ -113,17 +86,17 @@ class HierarchicalAgent:
         self,
         value_fn: Any,
         detector: Any,
-        nav_cfg: Mapping[str, Any] | None = None,
+        nav: NavParams | Mapping[str, Any],
         stop_cfg: StopCriterion | Mapping[str, Any] | None = None,
         seed: int = 0,
         hfov: float = HFOV_DEG,
         keep_images: bool = False,
         timers: Timers | None = None,
     ) -> None:
-        self.cfg = _cfg(nav_cfg)
-        if self.cfg["l1"] != 0 and value_fn is None:
+        self.cfg = nav_params(nav)
+        if self.cfg.l1 != 0 and value_fn is None:
             raise ValueError("HierarchicalAgent: nav.l1 != 0 needs a value function (value_fn is None)")
-        if self.cfg["l2"] != 0 and detector is None:
+        if self.cfg.l2 != 0 and detector is None:
             raise ValueError("HierarchicalAgent: nav.l2 != 0 needs a detector (detector is None)")
         self.value_fn = value_fn
         self.detector = detector
@@ -150,15 +123,15 @@ class HierarchicalAgent:
         cfg = self.cfg
         self.map = OccupancyMap(
             (float(s[0]), float(s[1])),
-            cfg["map_size"],
-            cfg["map_resolution"],
-            max_range=cfg["max_range"],
+            cfg.map_size,
+            cfg.map_resolution,
+            max_range=cfg.max_range,
             hfov_deg=self.hfov,
         )
         self.low = LowLevelPolicy(
-            self.map, tolerance=cfg["goal_tolerance"], too_far_ratio=cfg["too_far_ratio"], timers=self.timers
+            self.map, tolerance=cfg.goal_tolerance, too_far_ratio=cfg.too_far_ratio, timers=self.timers
         )
-        self.heap = DirectionHeap(cfg["l1"], cfg["l2"], cfg["l3"], rng=self.rng)
+        self.heap = DirectionHeap(cfg.l1, cfg.l2, cfg.l3, rng=self.rng)
         self.nodes: list[Node] = []
         self.chosen: list[dict[str, Any]] = []
         self.rejected: list[dict[str, Any]] = []  # popped directions without a feasible goal
@@ -201,7 +174,7 @@ class HierarchicalAgent:
         """Take the 12 views of a reasoning node (12 LEFT turns), checking the stop criterion at each."""
         obs = self._obs
         rgbs, poses, dets_c = [], [], []
-        need_det = self.detector is not None and (self.cfg["l2"] != 0 or self.stopper is not None)
+        need_det = self.detector is not None and (self.cfg.l2 != 0 or self.stopper is not None)
         for _ in range(NUM_VIEWS):
             x, y, yaw = _pose(obs)
             rgbs.append(np.asarray(obs["rgb"]))
@@ -225,7 +198,7 @@ class HierarchicalAgent:
         rgb = np.stack(rgbs)
         pose_arr = np.asarray(poses)
         values = np.zeros(NUM_VIEWS, dtype=np.float32)
-        if self.cfg["l1"] != 0:
+        if self.cfg.l1 != 0:
             with self.timers("values"):
                 values = value_batch(self.value_fn, rgb, self.c, pose_arr)
         return Node(
@@ -249,7 +222,7 @@ class HierarchicalAgent:
         cfg = self.cfg
         while True:
             x, y, _ = _pose(self._obs)
-            if all(math.hypot(x - n.x, y - n.y) >= cfg["node_min_sep"] for n in self.nodes):
+            if all(math.hypot(x - n.x, y - n.y) >= cfg.node_min_sep for n in self.nodes):
                 node = yield from self._scan()
                 self.nodes.append(node)
                 idx = len(self.nodes) - 1
@@ -270,14 +243,14 @@ class HierarchicalAgent:
             while len(self.heap) and not started:
                 self.heap.rescore(self._distances)
                 d = self.heap.pop()
-                ring = (cfg["goal_min"], cfg["goal_max"])
-                goals = sample_goals(self.rng, *d.origin, d.yaw, cfg["k"], cfg["spread_deg"], *ring)
+                ring = (cfg.goal_min, cfg.goal_max)
+                goals = sample_goals(self.rng, *d.origin, d.yaw, cfg.k, cfg.spread_deg, *ring)
                 started = self.low.start(goals, x, y)
-                if not started and cfg["goal_fallback_min"] < cfg["goal_min"]:
+                if not started and cfg.goal_fallback_min < cfg.goal_min:
                     # the direction is blocked within 1-2 m (often by the very object sought):
                     # try the nearer stretch of it before giving the direction up
-                    ring = (cfg["goal_fallback_min"], cfg["goal_min"])
-                    goals = sample_goals(self.rng, *d.origin, d.yaw, cfg["k"], cfg["spread_deg"], *ring)
+                    ring = (cfg.goal_fallback_min, cfg.goal_min)
+                    goals = sample_goals(self.rng, *d.origin, d.yaw, cfg.k, cfg.spread_deg, *ring)
                     started = self.low.start(goals, x, y)
                 if not started:
                     self.rejected.append(
@@ -306,10 +279,10 @@ class HierarchicalAgent:
                     x,
                     y,
                     float(self.rng.uniform(-math.pi, math.pi)),
-                    cfg["k"],
+                    cfg.k,
                     180.0,
-                    cfg["goal_min"],
-                    cfg["goal_max"],
+                    cfg.goal_min,
+                    cfg.goal_max,
                 )
                 if not self.low.start(goals, x, y):
                     self._obs = yield LEFT

@@ -10,6 +10,7 @@ from vlv.learn.bc import load_bc_policy
 from vlv.learn.value_fn import load_value_function
 from vlv.nav.agents import HierarchicalAgent, StepStopAgent
 from vlv.nav.oracle_values import OracleValueFunction, TrueDetector
+from vlv.nav.params import NavParams, nav_params
 from vlv.nav.stopping import StopCriterion
 
 
@@ -40,7 +41,7 @@ class AgentFactory:
     `thresholds`: per-class d_c (None: no stop criterion; the agent then never stops by itself).
     """
 
-    nav: dict[str, Any]
+    nav: NavParams
     value_fn: str | None = None
     detector: str | None = None
     thresholds: dict[str, float] | float | None = None
@@ -49,8 +50,8 @@ class AgentFactory:
     keep_images: bool = False
 
     def __call__(self) -> HierarchicalAgent:
-        nav = dict(self.nav)
-        value_fn = load_value_fn(self.value_fn) if float(nav.get("l1", 1.0)) != 0 else None
+        nav = nav_params(self.nav)
+        value_fn = load_value_fn(self.value_fn) if nav.l1 != 0 else None
         detector = load_detector_spec(self.detector)
         stop = StopCriterion(self.thresholds, self.tau) if self.thresholds is not None and detector else None
         return HierarchicalAgent(value_fn, detector, nav, stop, seed=self.seed, keep_images=self.keep_images)

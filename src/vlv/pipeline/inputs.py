@@ -74,10 +74,12 @@ WEIGHT_FIELDS = ("pretrained_path", "weights_path", "person_weights", "outdoor_w
 
 def content_keyed(obj: Any, cache_dir: str | os.PathLike[str] | None) -> Any:
     """A copy of a config subtree in which every weights file (`pretrained_path`, `weights_path`, at
-    any depth) is named by its content (`weights_key`) instead of its path."""
+    any depth) is named by its content (`weights_key`) instead of its path. `_target_` is left out:
+    the class or function a config builds follows from its `name`, so a module moved or renamed
+    leaves the artifacts valid."""
     if isinstance(obj, dict):
         return {k: _weights_field(k, v, cache_dir) if k in WEIGHT_FIELDS and isinstance(v, (str, os.PathLike))
-                else content_keyed(v, cache_dir) for k, v in obj.items()}
+                else content_keyed(v, cache_dir) for k, v in obj.items() if k != "_target_"}
     if isinstance(obj, list):
         return [content_keyed(v, cache_dir) for v in obj]
     return obj

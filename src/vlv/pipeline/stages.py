@@ -18,6 +18,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, cast
 
+from hydra.utils import get_method
 from omegaconf import DictConfig, OmegaConf
 
 from vlv.data.build import build_dataset, dataset_config, store_key
@@ -39,7 +40,7 @@ from vlv.pipeline.cache import cached_stage, stage_info
 from vlv.pipeline.inputs import content_keyed, folder_listing, trainer_key
 from vlv.rl.ppo import train_ppo_stage
 from vlv.sim.splits import house_options, sim_key
-from vlv.tracking import log_summary, make_loggers
+from vlv.tracking import log_summary, stage_loggers
 
 log = logging.getLogger("vlv.pipeline")
 
@@ -107,7 +108,7 @@ class Pipeline:
         return house_options(_c(self.cfg, "sim"))
 
     def loggers(self, stage: str) -> list[Any]:
-        return make_loggers(self.cfg, self.run_dir, stage)
+        return stage_loggers(self.cfg, self.run_dir, stage)
 
     def trainer_cfg(self) -> dict[str, Any]:
         return dict(_c(self.cfg, "trainer") or {})
@@ -201,11 +202,17 @@ class Pipeline:
         E_test evaluation."""
         dcfg = _c(self.cfg, "detector")
         deps = {**self.world(), "detector": self.by_content("detector")}
-        if dcfg["name"] == "ours":
+        # `_target_`: train_detector (ours) trains a net here; save_detector_spec (coco_maskrcnn) only
+        # records the local weights, which every stage directory does after its detector is in place
+        trains = get_method(dcfg["_target_"]) is train_detector
+        if not trains and get_method(dcfg["_target_"]) is not save_detector_spec:
+            raise ValueError(f"detector._target_={dcfg['_target_']!r}: expected "
+                             "vlv.labels.detector.train_detector or vlv.labels.coco.save_detector_spec")
+        if trains:
             deps = self.trained(deps)
 
         def build(out: Path) -> None:
-            if dcfg["name"] == "ours":
+            if trains:
                 train_detector(
                     int(self.cfg.sim.world_seed),
                     int(dcfg["houses"]),
@@ -339,7 +346,7 @@ class Pipeline:
         learned = _c(self.cfg, "model.name") != "none"
         deps = {
             **self.world(),
-            "nav": _c(self.cfg, "nav"),
+            "nav": self.by_content("nav"),
             "eval": _c(self.cfg, "eval"),
             "learner": self.key("learner") if learned else None,
             "detector": self.key("detector"),

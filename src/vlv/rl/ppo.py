@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.logger import CSVOutputFormat, KVWriter, Logger
 from tqdm import tqdm
@@ -30,6 +30,7 @@ from vlv.fileio import file_sha256, write_atomic
 from vlv.rl.bc_init import init_from_bc
 from vlv.rl.envs import make_vec_env, split_houses
 from vlv.rl.policy import policy_kwargs
+from vlv.schema import plain
 from vlv.sim.splits import house_options, split_seeds
 from vlv.threads import capped_threads
 
@@ -227,20 +228,15 @@ def train_ppo(
     return path
 
 
-def _plain(cfg: DictConfig, key: str, default: Any = None) -> Any:
-    v = OmegaConf.select(cfg, key, default=default)
-    return OmegaConf.to_container(v, resolve=True) if OmegaConf.is_config(v) else v
-
-
 def stage_house_seeds(cfg: DictConfig) -> list[int]:
     """House seeds of the model's training environments: the first `scale.houses.<split>` houses of
     each split in `model.env_splits` (E_train, or E_train + E_video)."""
-    splits = list(_plain(cfg, "model.env_splits", ["train"]))
+    splits = list(plain(cfg, "model.env_splits"))
     seeds: list[int] = []
     for split in splits:
         if split not in ENV_SPLITS:
             raise ValueError(f"model.env_splits holds {split!r}; expected some of {ENV_SPLITS}")
-        n = int(_plain(cfg, f"scale.houses.{split}"))
+        n = int(plain(cfg, f"scale.houses.{split}"))
         seeds += list(split_seeds(int(cfg.sim.world_seed), split))[:n]
     if not seeds:
         raise ValueError("model.env_splits selects no houses")
@@ -249,7 +245,7 @@ def stage_house_seeds(cfg: DictConfig) -> list[int]:
 
 def stage_env_kwargs(cfg: DictConfig) -> list[Mapping[str, Any]]:
     """`ObjectNavEnv` arguments per env process from the run config (houses dealt round-robin)."""
-    m = _plain(cfg, "model")
+    m = plain(cfg, "model")
     n_envs = int(m["n_envs"])
     base = {
         "img_size": int(cfg.scale.image_size),
@@ -258,9 +254,9 @@ def stage_env_kwargs(cfg: DictConfig) -> list[Mapping[str, Any]]:
         "success_reward": float(m["success_reward"]),
         "slack": float(m["slack"]),
         "allow_stop": bool(m["allow_stop"]),
-        "renderer": str(_plain(cfg, "sim.renderer", "tiny")),
-        "grid_resolution": float(_plain(cfg, "sim.grid_resolution", 0.05)),
-        **house_options(_plain(cfg, "sim")),
+        "renderer": str(plain(cfg, "sim.renderer")),
+        "grid_resolution": float(plain(cfg, "sim.grid_resolution")),
+        **house_options(plain(cfg, "sim")),
     }
     return [{**base, "house_seeds": hs} for hs in split_houses(stage_house_seeds(cfg), n_envs)]
 
@@ -270,7 +266,7 @@ def train_ppo_stage(cfg: DictConfig, out: Path, loggers: list, bc_ckpt: Path | N
 
     `model.init: bc` (the BC+RL rows) needs `bc_ckpt`, the BC learner's checkpoint (file or directory).
     """
-    init = _plain(cfg, "model.init")
+    init = plain(cfg, "model.init")
     if init not in (None, "none", "bc"):
         raise ValueError(f"model.init must be null or 'bc', got {init!r}")
     if init == "bc" and bc_ckpt is None:
@@ -278,7 +274,7 @@ def train_ppo_stage(cfg: DictConfig, out: Path, loggers: list, bc_ckpt: Path | N
     if init != "bc" and bc_ckpt is not None:
         log.warning("model.init is %r: ignoring bc_ckpt %s", init, bc_ckpt)
         bc_ckpt = None
-    m = _plain(cfg, "model")
+    m = plain(cfg, "model")
     return train_ppo(
         m,
         stage_env_kwargs(cfg),

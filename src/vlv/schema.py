@@ -1,0 +1,265 @@
+"""Typed schemas of the config groups that build objects: model, nav, detector, logger.
+
+Each `conf/<group>/<name>.yaml` starts from one of these (`defaults: [/schema/<group>/<kind>@_here_]`),
+so Hydra checks it at compose time: a key the schema lacks (a typo in a YAML file or an experiment)
+and a value of the wrong type fail before anything runs. The schemas hold types only; every value
+lives in the YAML file (fields left `???` are reported by `vlv.config.validate`). `_target_` names
+what the config builds; `hydra.utils.instantiate` (or `get_method`) builds it.
+
+`import vlv` registers them in Hydra's ConfigStore, so any compose over `conf/` finds them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from typing import Any
+
+from omegaconf import MISSING, OmegaConf
+
+
+@dataclass
+class TrainingSchema:
+    """What every offline learner's training loop reads (vlv.learn.fit); not constructor arguments."""
+
+    _target_: str = MISSING   # the LightningModule class
+    name: str = MISSING       # the learner's name in tables and cache keys
+    steps: int = MISSING
+    batch_size: int = MISSING
+    ckpt_every: int = MISSING
+    snapshots: list[int] = MISSING
+    num_workers: int = MISSING
+
+
+TRAINING_KEYS = frozenset(f.name for f in fields(TrainingSchema))
+
+
+@dataclass
+class ValueLearnerSchema(TrainingSchema):
+    """td0, mc, strong: vlv.learn.base.ValueLearner's constructor keys."""
+
+    arch: str = MISSING
+    width: int = MISSING
+    views: int = MISSING
+    fusion: str = MISSING
+    lr: float = MISSING
+    gamma: float = MISSING
+    target_sync: int = MISSING
+    tau: float = MISSING
+    loss: str = MISSING
+    channels_last: bool = MISSING
+    compile: bool = MISSING
+    pretrained_path: str | None = MISSING
+
+
+@dataclass
+class DQNSchema(ValueLearnerSchema):
+    """dqn: Double DQN's own keys on top of a value learner's."""
+
+    double: bool = MISSING
+    return_bound: bool = MISSING
+    n_step: int = MISSING
+
+
+@dataclass
+class StrongVLVSchema(DQNSchema):
+    """strong_vlv: the weight of the Q-learning loss beside the strong one."""
+
+    vlv_weight: float = MISSING
+
+
+@dataclass
+class BCSchema(TrainingSchema):
+    """bc: vlv.learn.bc.BCLearner's constructor keys."""
+
+    arch: str = MISSING
+    width: int = MISSING
+    views: int = MISSING
+    lr: float = MISSING
+    bc_horizon: int = MISSING
+    hidden: int = MISSING
+    rnn: str = MISSING
+    with_stop: bool = MISSING
+    pretrained_path: str | None = MISSING
+
+
+@dataclass
+class NoModelSchema:
+    """none: no learned value (the classical baselines)."""
+
+    name: str = MISSING
+    views: int = MISSING
+
+
+@dataclass
+class PPOSchema:
+    """ppo: end-to-end RL (vlv.rl.ppo.build_model builds the RecurrentPPO)."""
+
+    _target_: str = MISSING
+    name: str = MISSING
+    sensors: str = MISSING
+    rgb_encoder: str = MISSING
+    rgb_arch: str = MISSING
+    rgb_width: int = MISSING
+    rgb_layers: int = MISSING
+    cnn_dim: int = MISSING
+    features_dim: int = MISSING
+    lstm_hidden: int = MISSING
+    pretrained_path: str | None = MISSING
+    init: str | None = MISSING
+    bc: Any = None            # the BC learner config that initialises BC + RL (a BCSchema when set)
+    env_splits: list[str] = MISSING
+    reward: str = MISSING
+    success_reward: float = MISSING
+    slack: float = MISSING
+    allow_stop: bool = MISSING
+    max_steps: int = MISSING
+    paper_frames: int = MISSING   # the paper's frame budget for this row (scale.rl decides what runs)
+    frames: int = MISSING
+    n_envs: int = MISSING
+    lr: float = MISSING
+    n_steps: int = MISSING
+    n_minibatches: int = MISSING
+    n_epochs: int = MISSING
+    gamma: float = MISSING
+    gae_lambda: float = MISSING
+    clip_range: float = MISSING
+    ent_coef: float = MISSING
+    vf_coef: float = MISSING
+    max_grad_norm: float = MISSING
+    device: str = MISSING
+    deterministic: bool = MISSING
+
+
+@dataclass
+class NavSchema:
+    """The hierarchical policy's weights and geometry (vlv.nav.params.NavParams)."""
+
+    _target_: str = MISSING
+    name: str = MISSING
+    l1: float = MISSING
+    l2: float = MISSING
+    l3: float = MISSING
+    k: int = MISSING
+    spread_deg: float = MISSING
+    goal_min: float = MISSING
+    goal_max: float = MISSING
+    goal_fallback_min: float = MISSING
+    node_min_sep: float = MISSING
+    goal_tolerance: float = MISSING
+    too_far_ratio: float = MISSING
+    map_size: float = MISSING
+    map_resolution: float = MISSING
+    max_range: float = MISSING
+
+
+@dataclass
+class OursDetectorSchema:
+    """ours: the segmentation detector trained on E_external renders (vlv.labels.detector)."""
+
+    _target_: str = MISSING   # the function that builds the detector's stage directory
+    name: str = MISSING
+    arch: str = MISSING
+    width: int = MISSING
+    depth: int = MISSING
+    stem_stride: int = MISSING
+    channels_last: bool = MISSING
+    lr: float = MISSING
+    weight_decay: float = MISSING
+    class_weight_power: float = MISSING
+    class_weight_cap: float = MISSING
+    images: int = MISSING
+    steps: int = MISSING
+    batch: int = MISSING
+    split: str = MISSING
+    houses: int = MISSING
+    image_size: int = MISSING
+    look_at_prob: float = MISSING
+    score_topk: float = MISSING
+    mask_threshold: float = MISSING
+    min_area: float = MISSING
+    stop_score: float = MISSING
+    eval_images: int = MISSING
+    renderer: str = MISSING
+    seed: int = MISSING
+
+
+@dataclass
+class CocoDetectorSchema:
+    """coco_maskrcnn: torchvision Mask R-CNN with COCO weights from a local file (vlv.labels.coco)."""
+
+    _target_: str = MISSING
+    name: str = MISSING
+    weights_path: str | None = MISSING
+    min_size: int = MISSING
+    max_size: int = MISSING
+    batch_size: int = MISSING
+    score_threshold: float = MISSING
+    detections_per_img: int = MISSING
+    mask_threshold: float = MISSING
+    stop_score: float = MISSING
+    eval_images: int = MISSING
+
+
+@dataclass
+class WandbSchema:
+    project: str = MISSING
+    mode: str = MISSING       # offline | online | disabled
+    group: str = MISSING
+    tags: list[str] = MISSING
+
+
+@dataclass
+class LoggerSchema:
+    """The Lightning loggers of each training stage (vlv.tracking.make_loggers, built partially)."""
+
+    _target_: str = MISSING
+    _partial_: bool = True
+    wandb: WandbSchema | None = MISSING
+    csv: bool = MISSING
+    tensorboard: bool = MISSING
+
+
+SCHEMAS: dict[str, dict[str, type]] = {
+    "model": {"value_learner": ValueLearnerSchema, "dqn": DQNSchema, "strong_vlv": StrongVLVSchema,
+              "bc": BCSchema, "none": NoModelSchema, "ppo": PPOSchema},
+    "nav": {"nav": NavSchema},
+    "detector": {"ours": OursDetectorSchema, "coco_maskrcnn": CocoDetectorSchema},
+    "logger": {"logger": LoggerSchema},
+}
+
+
+def rl_frames(paper_frames: int, frames: int | None, paper_up_to: int | None) -> int:
+    """The frames an RL row trains for at a scale: the paper's own budget when it is at most
+    `paper_up_to` (None: always), else the scale's `frames` (`${vlv_rl_frames:...}`, conf/model/ppo.yaml)."""
+    if paper_up_to is None or int(paper_frames) <= int(paper_up_to):
+        return int(paper_frames)
+    if frames is None:
+        raise ValueError(f"scale.rl.frames is null, but paper_frames={paper_frames} is above "
+                         f"paper_up_to={paper_up_to}")
+    return int(frames)
+
+
+def register() -> None:
+    """Store every schema as `schema/<group>/<kind>` in Hydra's ConfigStore and the `vlv_rl_frames`
+    resolver in OmegaConf (idempotent)."""
+    from hydra.core.config_store import ConfigStore
+
+    cs = ConfigStore.instance()
+    for group, kinds in SCHEMAS.items():
+        for kind, node in kinds.items():
+            cs.store(group=f"schema/{group}", name=kind, node=node)
+    if not OmegaConf.has_resolver("vlv_rl_frames"):
+        OmegaConf.register_new_resolver("vlv_rl_frames", rl_frames)
+
+
+_ABSENT = object()
+
+
+def plain(cfg: Any, key: str) -> Any:
+    """The resolved plain-Python value at dotted `key` of a config (DictConfig or dict); a KeyError
+    naming the key when it is absent (null is a value: None). No fallback default: the value lives in
+    conf/, and a config without it is an error, not a silent guess."""
+    v = OmegaConf.select(cfg if OmegaConf.is_config(cfg) else OmegaConf.create(cfg), key, default=_ABSENT)
+    if v is _ABSENT:
+        raise KeyError(f"config has no key {key!r} (compose it from conf/, e.g. via vlv.train)")
+    return OmegaConf.to_container(v, resolve=True) if OmegaConf.is_config(v) else v
