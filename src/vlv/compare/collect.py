@@ -151,8 +151,8 @@ def _table(config: dict[str, Any], cfg: DictConfig) -> dict[str, Any]:
 
 def _resolved(cfg: DictConfig, key: str, default: Any = None) -> Any:
     """`key` of the saved (unresolved) config with its interpolations resolved, such as an RL row's
-    `model.frames: ${vlv_rl_frames:...}` (older runs: `${model.budget.${scale.name}}`); `default` when absent. An interpolation that cannot be
-    resolved is an error naming the key, never a silent 0."""
+    `model.frames: ${vlv_rl_frames:...}` (older runs: `${model.budget.${scale.name}}`); `default` when
+    absent. An interpolation that cannot be resolved is an error naming the key, never a silent 0."""
     try:
         return OmegaConf.select(cfg, key, default=default, throw_on_resolution_failure=True)
     except _UNREADABLE as e:
