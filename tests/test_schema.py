@@ -35,9 +35,11 @@ def test_a_misspelt_key_in_an_experiment_file_fails_at_compose(tmp_path: Path):
     bad = _experiment(tmp_path, "typo", "defaults:\n  - override /model: dqn\nmodel:\n  n_stepp: 20\n")
     with pytest.raises(ConfigCompositionException):
         compose_cfg(["+experiment=typo", bad])
-    nav = _experiment(tmp_path, "navtypo", "nav:\n  l4: 1.0\n")
-    with pytest.raises(ConfigCompositionException):
-        compose_cfg(["+experiment=navtypo", nav])
+    for name, body in (("navtypo", "nav:\n  l4: 1.0\n"), ("evaltypo", "eval:\n  episodez: 10\n"),
+                       ("simtypo", "sim:\n  world_sed: 3\n"), ("pretraintypo", "pretrain:\n  stepz: 3\n")):
+        path = _experiment(tmp_path, name, body)
+        with pytest.raises(ConfigCompositionException):
+            compose_cfg([f"+experiment={name}", path])
 
 
 def test_a_misspelt_key_or_wrong_type_on_the_command_line_fails_at_compose():

@@ -1,4 +1,7 @@
 # ObjectGoal evaluation (vlv.evaluate): success and SPL with 90% bootstrap intervals.
+defaults:
+  - /schema/eval/eval@_here_   # typed keys (vlv.schema): a misspelt key fails at compose
+  - _self_
 stop: both                 # oracle | policy | both (one run measures both settings)
 tau: 0.75                  # detector score threshold of the stop criterion (supplementary S1)
 d_grid: [0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0]   # candidate d_c (m), chosen per class on E_train

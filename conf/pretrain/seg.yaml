@@ -1,6 +1,9 @@
 # Pretrain the learners' ResNet trunk on segmentation of E_external renders (vlv.labels.pretrain), our
 # stand-in for the paper's ImageNet weights; every learner on that trunk (dqn, td0, mc, strong, bc, the RL
 # rows' RGB ResNet) starts from it. Width and depth follow the model (64 wide for arch=paper).
+defaults:
+  - /schema/pretrain/seg@_here_   # typed keys (vlv.schema): a misspelt key fails at compose
+  - _self_
 name: seg
 split: external           # the houses it learns from (never navigated, filmed or evaluated in)
 houses: ${scale.houses.external}

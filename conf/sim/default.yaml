@@ -1,4 +1,7 @@
 # The procedural pybullet world (vlv.sim).
+defaults:
+  - /schema/sim/sim@_here_   # typed keys (vlv.schema): a misspelt key fails at compose
+  - _self_
 world_seed: 0             # all houses derive from this; another value gives wholly new houses
 renderer: tiny            # tiny (TinyRenderer, CPU) | egl (pybullet EGL plugin, probed first)
 image_size: ${scale.image_size}

@@ -1,4 +1,5 @@
-"""Typed schemas of the config groups that build objects: model, nav, detector, logger.
+"""Typed schemas of the config groups: model, nav, detector, logger (the groups that build objects),
+eval, sim, inverse and pretrain.
 
 Each `conf/<group>/<name>.yaml` starts from one of these (`defaults: [/schema/<group>/<kind>@_here_]`),
 so Hydra checks it at compose time: a key the schema lacks (a typo in a YAML file or an experiment)
@@ -219,12 +220,98 @@ class LoggerSchema:
     tensorboard: bool = MISSING
 
 
+@dataclass
+class EvalSchema:
+    """ObjectGoal evaluation (vlv.evaluate): stop settings, episodes, intervals, what the agent is given."""
+
+    stop: str = MISSING
+    tau: float = MISSING
+    d_grid: list[float] = MISSING
+    calib_episodes: int = MISSING
+    workers: int = MISSING
+    max_steps: int = MISSING
+    episodes: int = MISSING
+    split: str = MISSING
+    classes: list[str] | None = MISSING
+    bootstrap: int = MISSING
+    spl_reference: str = MISSING
+    seed: int = MISSING
+    step_policy: str = MISSING
+    value_fn: str = MISSING
+    detector: str = MISSING
+    pictures: int = MISSING
+
+
+@dataclass
+class SimSchema:
+    """The house generator and renderer (vlv.sim)."""
+
+    world_seed: int = MISSING
+    renderer: str = MISSING
+    image_size: int = MISSING
+    grid_resolution: float = MISSING
+    rooms: list[int] = MISSING
+    one_finish: float = MISSING
+    splits: dict[str, int] = MISSING
+
+
+@dataclass
+class InverseSchema:
+    """The inverse model psi (vlv.labels.inverse)."""
+
+    trunk_layers: int = MISSING
+    width: int = MISSING
+    conv_channels: int = MISSING
+    fc_hidden: int = MISSING
+    pool: int = MISSING
+    lr: float = MISSING
+    weight_decay: float = MISSING
+    pretrained_path: str | None = MISSING
+    steps: int = MISSING
+    batch: int = MISSING
+    val_fraction: float = MISSING
+    val_every_n_epochs: int = MISSING
+    view: int = MISSING
+    num_workers: int = MISSING
+    seed: int = MISSING
+
+
+@dataclass
+class NoPretrainSchema:
+    name: str = MISSING
+
+
+@dataclass
+class SegPretrainSchema:
+    """Trunk pretraining on E_external segmentation (vlv.labels.pretrain), the ImageNet stand-in."""
+
+    name: str = MISSING
+    split: str = MISSING
+    houses: int = MISSING
+    images: int = MISSING
+    steps: int = MISSING
+    batch: int = MISSING
+    eval_images: int = MISSING
+    lr: float = MISSING
+    weight_decay: float = MISSING
+    channels_last: bool = MISSING
+    class_weight_power: float = MISSING
+    class_weight_cap: float = MISSING
+    look_at_prob: float = MISSING
+    renderer: str = MISSING
+    seed: int = MISSING
+
+
 SCHEMAS: dict[str, dict[str, type]] = {
     "model": {"value_learner": ValueLearnerSchema, "dqn": DQNSchema, "strong_vlv": StrongVLVSchema,
               "bc": BCSchema, "none": NoModelSchema, "ppo": PPOSchema},
     "nav": {"nav": NavSchema},
     "detector": {"ours": OursDetectorSchema, "coco_maskrcnn": CocoDetectorSchema},
     "logger": {"logger": LoggerSchema},
+    "eval": {"eval": EvalSchema},
+    "sim": {"sim": SimSchema},
+    "inverse": {"inverse": InverseSchema},
+    "pretrain": {"none": NoPretrainSchema, "seg": SegPretrainSchema},
 }
 
 
