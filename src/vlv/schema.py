@@ -267,6 +267,7 @@ class InverseSchema:
     lr: float = MISSING
     weight_decay: float = MISSING
     pretrained_path: str | None = MISSING
+    channels_last: bool = MISSING
     steps: int = MISSING
     batch: int = MISSING
     val_fraction: float = MISSING
