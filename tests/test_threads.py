@@ -67,3 +67,16 @@ def test_pinned_threads_sets_the_cap_and_restores(monkeypatch: pytest.MonkeyPatc
 def test_pinned_threads_rejects_bad_counts(bad: object) -> None:
     with pytest.raises(ValueError, match="torch_threads"), pinned_threads(bad):  # type: ignore[arg-type]
         pass
+
+
+def test_learners_keep_torchs_count_unless_capped(monkeypatch: pytest.MonkeyPatch, threads: None) -> None:
+    monkeypatch.delenv("VLV_TORCH_THREADS", raising=False)
+    torch.set_num_threads(2)
+    with capped_threads(default=None) as n:   # the offline learners: one thread per core
+        assert n == 2
+    with capped_threads() as n:               # PPO: one
+        assert n == 1
+    monkeypatch.setenv("VLV_TORCH_THREADS", "1")
+    with capped_threads(default=None) as n:
+        assert n == 1
+    assert torch.get_num_threads() == 2

@@ -1,9 +1,11 @@
 """Torch's intra-op thread count while a learner trains.
 
-On a few shared cores, with loader workers or environment processes beside the learner (and often a second
-sweep job), more than one intra-op thread per process thrashes: two PPO jobs with torch's default of one
-thread per core ran about 7x slower than with one each. `VLV_TORCH_THREADS` raises the cap (a GPU box, a job
-alone on many cores).
+With environment processes beside it (PPO), more than one intra-op thread per process thrashes on a few
+cores: two PPO jobs with torch's default of one thread per core ran about 7x slower than with one each, so
+PPO is capped at one thread. The offline learners keep torch's count (one per core): their loader workers
+mostly wait, and a Double DQN alone on 2 cores trained 1.44x faster with 2 threads than with 1
+(`vlv.bench learn --threads 1|2`). `VLV_TORCH_THREADS` sets the cap for both (two jobs side by side on
+2 cores: 1 each; a job alone on many cores: more).
 
 The run config's `torch_threads: N` (applied by `vlv.train` through `pinned_threads`) sets torch's count and
 this cap both to N for the whole run, so one key governs every stage, learners included.
@@ -18,9 +20,9 @@ from contextlib import contextmanager
 import torch
 
 
-def thread_cap() -> int:
-    """The cap from `VLV_TORCH_THREADS` (default 1); an error naming it for a non-positive integer."""
-    raw = os.environ.get("VLV_TORCH_THREADS", "1")
+def thread_cap(default: int = 1) -> int:
+    """The cap from `VLV_TORCH_THREADS` (else `default`); an error naming it for a non-positive integer."""
+    raw = os.environ.get("VLV_TORCH_THREADS", str(default))
     try:
         cap = int(raw)
     except ValueError:
@@ -31,10 +33,11 @@ def thread_cap() -> int:
 
 
 @contextmanager
-def capped_threads() -> Iterator[int]:
-    """Run the block with at most `thread_cap()` intra-op threads; restores the previous count after."""
+def capped_threads(default: int | None = 1) -> Iterator[int]:
+    """Run the block with at most `thread_cap(default)` intra-op threads (`default=None`: torch's own count
+    unless `VLV_TORCH_THREADS` is set); restores the previous count after."""
     before = torch.get_num_threads()
-    torch.set_num_threads(max(1, min(before, thread_cap())))
+    torch.set_num_threads(max(1, min(before, thread_cap(before if default is None else default))))
     try:
         yield torch.get_num_threads()
     finally:
