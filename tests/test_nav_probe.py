@@ -121,3 +121,18 @@ def test_cli_prints_one_json_line_per_value_function(capsys) -> None:
     assert lines[0]["within_30"] == pytest.approx(0.25)
     assert lines[1]["n"] >= 1 and lines[1]["within_60"] >= 0.75
     assert lines[1]["n_visible"] <= lines[1]["n"] and "within_30_hidden" in lines[1]
+
+
+def test_probe_intervals_and_record_names(worlds) -> None:
+    from vlv.nav.probe import name_fields
+
+    poses = probe_poses(worlds, per_world=16, seed=3)
+    views, visible = render_probes(worlds, poses, progress=False)
+    out = direction_probe(OracleValueFunction(gamma=0.99), worlds, poses, views, progress=False,
+                          visible=visible)
+    for key in ("within_30", "within_30_visible", "within_30_hidden"):
+        lo, hi = out[key + "_ci"]
+        assert 0.0 <= lo <= out[key] <= hi <= 1.0
+    assert name_fields("vlv_yt_s2") == {"experiment": "vlv_yt", "seed": 2}
+    assert name_fields("vlv_syn_ablation_base_s0") == {"experiment": "vlv_syn_ablation_base", "seed": 0}
+    assert name_fields("oracle") == {}

@@ -67,9 +67,14 @@ def detect(detector: Any, rgb: np.ndarray, seg: np.ndarray | None) -> Any:
     return detector.detect(rgb)
 
 
-def value_batch(value_fn: Any, rgbs: np.ndarray, c: int, poses: np.ndarray) -> np.ndarray:
+def value_batch(value_fn: Any, rgbs: np.ndarray, c: int, poses: np.ndarray,
+                depth: np.ndarray | None = None, seg: np.ndarray | None = None) -> np.ndarray:
     """f(I, c) for the 12 views of a node, (12,) float. Four-view value functions get, per view k,
-    the views k, k+3, k+6, k+9 (front/left/back/right) stacked on channels."""
+    the views k, k+3, k+6, k+9 (front/left/back/right) stacked on channels.
+
+    Value functions that see more than RGB (`needs_frames`, the probe's ceiling measurements in
+    `vlv.nav.ceiling`) also get the views' depth (12, H, W) and segmentation (12, H, W), so they
+    must be passed here; every other value function ignores them."""
     imgs = torch.from_numpy(np.ascontiguousarray(rgbs)).permute(0, 3, 1, 2)  # (12, 3, H, W) uint8
     views = int(getattr(value_fn, "views", 1))
     if views == 4:
@@ -79,7 +84,11 @@ def value_batch(value_fn: Any, rgbs: np.ndarray, c: int, poses: np.ndarray) -> n
         raise ValueError(f"value function has views={views}; expected 1 or 4")
     classes = torch.full((imgs.shape[0],), c, dtype=torch.long)
     with torch.no_grad():
-        if getattr(value_fn, "needs_poses", False):
+        if getattr(value_fn, "needs_frames", False):
+            if depth is None or seg is None:
+                raise ValueError("value_batch: this value function needs_frames: pass depth and seg")
+            out = value_fn.values(imgs, classes, poses=poses, depth=depth, seg=seg)
+        elif getattr(value_fn, "needs_poses", False):
             out = value_fn.values(imgs, classes, poses=poses)
         else:
             out = value_fn.values(imgs, classes)

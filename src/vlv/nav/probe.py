@@ -20,6 +20,14 @@ The same numbers are split by whether the target is in sight: `within_30_visible
 where at least one of the 12 views shows the target (simulator segmentation, the tours' visibility
 rule), `within_30_hidden` over the rest, and `shows_target`, the fraction of in-sight poses whose
 best-scored view is one that shows it (`shows_target_chance`: the mean fraction of such views).
+
+Each of the three within-30 fractions comes with a 90% Wilson score interval (`within_30_ci`,
+`within_30_visible_ci`, `within_30_hidden_ci`, [lo, hi]). Wilson rather than a bootstrap: it is
+exact to compute, needs no seed, and stays inside [0, 1] with sensible width at the small n of the
+in-sight subset. It treats poses as independent; 24 poses share each house, so an interval that
+resampled houses would be somewhat wider. The default probe (15 houses x 24 poses) has n >= 300
+so that the hidden-target interval is about +-0.05 wide; the CLI warns when n falls below that.
+Names of the form `EXPERIMENT_sSEED` (`vlv_yt_s0`) also get `experiment` and `seed` fields.
 """
 
 from __future__ import annotations
@@ -27,10 +35,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from tqdm.auto import tqdm
@@ -46,6 +55,8 @@ from vlv.sim.world import World
 
 YAWS = tuple(2 * math.pi * k / NUM_VIEWS for k in range(NUM_VIEWS))  # the node scan: view k at 30k degrees
 CHANCE = {"within_30": 3 / NUM_VIEWS, "within_60": 5 / NUM_VIEWS, "mean_error_deg": 90.0}
+Z90 = 1.6448536269514722   # standard normal quantile for a two-sided 90% interval
+MIN_POSES = 300            # the default probe's target size (see the module docstring)
 
 
 @dataclass(frozen=True)
@@ -117,17 +128,52 @@ def rank_correlation(a: Sequence[float], b: Sequence[float]) -> float:
     return float(np.corrcoef(ra, rb)[0, 1])
 
 
+def wilson_interval(successes: int, n: int, z: float = Z90) -> tuple[float, float]:
+    """Wilson score interval [lo, hi] of a binomial fraction (90% by default); (0, 1) when n = 0."""
+    if n <= 0:
+        return 0.0, 1.0
+    if not 0 <= successes <= n:
+        raise ValueError(f"successes must lie in [0, n={n}], got {successes}")
+    phat = successes / n
+    denom = 1.0 + z * z / n
+    centre = (phat + z * z / (2 * n)) / denom
+    half = z * math.sqrt(phat * (1 - phat) / n + z * z / (4 * n * n)) / denom
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+class ProbeFrames(NamedTuple):
+    """Everything the camera records at the probes' 12 views: rgb uint8 (P, 12, H, W, 3), depth
+    float32 (P, 12, H, W) metres, seg int16 (P, 12, H, W), and visible bool (P, 12) (the view
+    shows the probe's target class)."""
+
+    rgb: np.ndarray
+    depth: np.ndarray
+    seg: np.ndarray
+    visible: np.ndarray
+
+
+def render_probe_frames(
+    worlds: Sequence[Any], poses: Sequence[ProbePose], progress: bool = True
+) -> ProbeFrames:
+    """The 12 node views of every probe with depth and segmentation, rendered once, for value
+    functions that see more than RGB (`needs_frames`, `vlv.nav.ceiling`)."""
+    rgbs, depths, segs, visible = [], [], [], []
+    for p in tqdm(poses, desc="probe views", disable=not progress, leave=False):
+        frames = [worlds[p.world].observe(Pose(p.x, p.y, a)) for a in YAWS]
+        rgbs.append(np.stack([f.rgb for f in frames]))
+        depths.append(np.stack([f.depth for f in frames]))
+        segs.append(np.stack([f.seg for f in frames]))
+        visible.append([bool(World.visible(f)[p.c]) for f in frames])
+    return ProbeFrames(np.stack(rgbs), np.stack(depths), np.stack(segs), np.asarray(visible, dtype=bool))
+
+
 def render_probes(
     worlds: Sequence[Any], poses: Sequence[ProbePose], progress: bool = True
 ) -> tuple[np.ndarray, np.ndarray]:
     """The 12 node views of every probe, uint8 (P, 12, H, W, 3), and whether each shows the probe's
     target class, bool (P, 12): rendered once, scored by any number of value functions."""
-    rgbs, visible = [], []
-    for p in tqdm(poses, desc="probe views", disable=not progress, leave=False):
-        frames = [worlds[p.world].observe(Pose(p.x, p.y, a)) for a in YAWS]
-        rgbs.append(np.stack([f.rgb for f in frames]))
-        visible.append([bool(World.visible(f)[p.c]) for f in frames])
-    return np.stack(rgbs), np.asarray(visible, dtype=bool)
+    frames = render_probe_frames(worlds, poses, progress)
+    return frames.rgb, frames.visible
 
 
 def probe_views(worlds: Sequence[Any], poses: Sequence[ProbePose], progress: bool = True) -> np.ndarray:
@@ -139,25 +185,39 @@ def _frac(mask: np.ndarray) -> float | None:
     return float(mask.mean()) if mask.size else None
 
 
+def _ci(mask: np.ndarray) -> list[float] | None:
+    """The 90% Wilson interval of a boolean array's mean, as a JSON-ready [lo, hi]."""
+    return list(wilson_interval(int(mask.sum()), int(mask.size))) if mask.size else None
+
+
 def direction_probe(
     value_fn: Any, worlds: Sequence[Any], poses: Sequence[ProbePose], views: np.ndarray | None = None,
-    progress: bool = True, visible: np.ndarray | None = None,
-) -> dict[str, float | None]:
-    """Score `value_fn` on the probes: within_30 / within_60 (fractions), mean_error_deg, contrast,
-    distance_rank_corr, n. `views` are the probes' `probe_views` (rendered here when None).
+    progress: bool = True, visible: np.ndarray | None = None, frames: ProbeFrames | None = None,
+) -> dict[str, Any]:
+    """Score `value_fn` on the probes: within_30 / within_60 (fractions), within_30_ci (90% Wilson),
+    mean_error_deg, contrast, distance_rank_corr, n. `views` are the probes' `probe_views` (rendered
+    here when None). `frames` (`render_probe_frames`) supplies views, visibility and, for value
+    functions that `needs_frames`, each view's depth and segmentation (rendered here when needed).
 
     With `visible` (bool (P, 12), from `render_probes`) it adds n_visible, within_30_visible,
-    within_30_hidden, shows_target and shows_target_chance (None where a subset is empty)."""
+    within_30_hidden (with their _ci), shows_target and shows_target_chance (None where a subset
+    is empty)."""
     if not poses:
         raise ValueError("direction_probe: no probe poses (no class within range in these worlds?)")
+    if frames is None and getattr(value_fn, "needs_frames", False):
+        frames = render_probe_frames(worlds, poses, progress)
+    if frames is not None:
+        views = frames.rgb if views is None else views
+        visible = frames.visible if visible is None else visible
     if views is None:
         views = probe_views(worlds, poses, progress)
     errors, contrast, best_values, best_views = [], [], [], []
-    for p, rgbs in tqdm(zip(poses, views, strict=True), total=len(poses), desc="direction probe",
-                        disable=not progress, leave=False):
+    for i, (p, rgbs) in enumerate(tqdm(zip(poses, views, strict=True), total=len(poses),
+                                       desc="direction probe", disable=not progress, leave=False)):
         if hasattr(value_fn, "bind"):
             value_fn.bind(worlds[p.world])
-        values = value_batch(value_fn, rgbs, p.c, np.array([[p.x, p.y, a] for a in YAWS]))
+        extra = {} if frames is None else {"depth": frames.depth[i], "seg": frames.seg[i]}
+        values = value_batch(value_fn, rgbs, p.c, np.array([[p.x, p.y, a] for a in YAWS]), **extra)
         k = int(np.argmax(values))
         d = abs(k - p.best) % NUM_VIEWS
         errors.append(min(d, NUM_VIEWS - d))
@@ -166,7 +226,7 @@ def direction_probe(
         best_views.append(k)
     e = np.asarray(errors)
     step = 360.0 / NUM_VIEWS
-    out: dict[str, float | None] = {
+    out: dict[str, Any] = {
         "n": int(len(e)),
         "within_30": float(np.mean(e <= 30.0 / step)),
         "within_60": float(np.mean(e <= 60.0 / step)),
@@ -187,7 +247,17 @@ def direction_probe(
             "shows_target": _frac(shows[in_sight]),
             "shows_target_chance": _frac(visible[in_sight].mean(axis=1)),
         })
+    out["within_30_ci"] = _ci(e <= 30.0 / step)   # the interval keys come last: the old keys keep their order
+    if visible is not None:
+        out["within_30_visible_ci"] = _ci(e[in_sight] <= 30.0 / step)
+        out["within_30_hidden_ci"] = _ci(e[~in_sight] <= 30.0 / step)
     return out
+
+
+def name_fields(name: str) -> dict[str, Any]:
+    """`experiment` and `seed` of a record named EXPERIMENT_sSEED (`vlv_yt_s0`); {} otherwise."""
+    m = re.fullmatch(r"(.+)_s(\d+)", name)
+    return {"experiment": m.group(1), "seed": int(m.group(2))} if m else {}
 
 
 def _load(spec: str) -> Any:
@@ -202,7 +272,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="value functions to probe: a learner folder or value.ckpt, or 'oracle'")
     ap.add_argument("--split", default="train", help="house split (default: train, as Table S6)")
     ap.add_argument("--houses", type=int, default=15, help="first N houses of the split")
-    ap.add_argument("--per-house", type=int, default=12, help="probe poses per house")
+    ap.add_argument("--per-house", type=int, default=24, help="probe poses per house (n >= 300 at 15 houses)")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--world-seed", type=int, default=0)
     ap.add_argument("--one-finish", type=float, default=0.0, help="sim.one_finish of the runs probed")
@@ -220,11 +290,14 @@ def main(argv: list[str] | None = None) -> int:
                                                               one_finish=args.one_finish)]
     try:
         poses = probe_poses(worlds, args.per_house, args.seed)
+        if len(poses) < MIN_POSES:
+            print(f"warning: {len(poses)} probe poses, fewer than {MIN_POSES}: the intervals are wide",
+                  file=sys.stderr)
         views, visible = render_probes(worlds, poses)
         print(json.dumps({"name": "chance", **CHANCE}))
         for name, vf in value_fns:
             scores = direction_probe(vf, worlds, poses, views, visible=visible)
-            print(json.dumps({"name": name, **scores}), flush=True)
+            print(json.dumps({"name": name, **name_fields(name), **scores}), flush=True)
     finally:
         for w in worlds:
             w.close()
