@@ -119,8 +119,9 @@ def test_cli_smoke(tmp_path, capsys) -> None:
     assert main(["--houses", "1", "--per-house", "3", "--train-houses", "2", "--views-per-house", "12",
                  "--in-dist-views", "0", "--epochs", "1", "--inputs", "seg", "--out", str(out)]) == 0
     lines = [json.loads(s) for s in out.read_text().splitlines()]
-    assert [d["name"] for d in lines] == ["chance", "random", "oracle", "room_graph", "seg"]
-    assert lines[4]["train_houses"] == "video[0:2]" and lines[4]["train_views"] == 22
+    names = ["chance", "random", "oracle", "room_graph", "room_graph_walls_only", "seg"]
+    assert [d["name"] for d in lines] == names
+    assert lines[5]["train_houses"] == "video[0:2]" and lines[5]["train_views"] == 22
     assert "within_30_hidden_ci" in lines[2] and all(math.isfinite(d.get("contrast", 0)) for d in lines)
     with pytest.raises(SystemExit):
         main(["--train-split", "train"])

@@ -80,9 +80,10 @@ def _subset(frames: ProbeFrames, idx: np.ndarray) -> ProbeFrames:
 
 
 def probe_room_graph(prior_houses: Sequence[Any], prior_label: str, worlds: Sequence[World],
-                     poses: Sequence[ProbePose], frames: ProbeFrames) -> dict[str, Any]:
+                     poses: Sequence[ProbePose], frames: ProbeFrames, blocked: str = "navigable"
+                     ) -> dict[str, Any]:
     """The room-graph predictor's record, with its scores apart for poses outside a candidate room."""
-    vf = RoomGraphValueFunction(room_prior(prior_houses))
+    vf = RoomGraphValueFunction(room_prior(prior_houses), blocked=blocked)
     scores = direction_probe(vf, worlds, poses, frames=frames, progress=False)
     outside = []
     for p in poses:
@@ -93,7 +94,9 @@ def probe_room_graph(prior_houses: Sequence[Any], prior_label: str, worlds: Sequ
     out_scores = direction_probe(vf, worlds, out_poses, frames=_subset(frames, out_idx),
                                  progress=False) if out_poses else {}
     kinds = {TARGET_CLASSES[c]: [ROOM_TYPES[k] for k in ks] for c, ks in enumerate(vf.kinds)}
-    return _record("room_graph", scores, predictor="nearest room of a candidate kind, layout geodesic",
+    name, what = ("room_graph", "furniture") if blocked == "navigable" else ("room_graph_walls_only", "walls")
+    what = f"nearest room of a candidate kind, layout geodesic; {what} block views"
+    return _record(name, scores, predictor=what,
                    prior_houses=prior_label, candidate_kinds=kinds,
                    outside_candidate_room={k: out_scores[k] for k in KEYS if k in out_scores})
 
@@ -164,8 +167,9 @@ def main(argv: list[str] | None = None) -> int:
         emit(_record("oracle", direction_probe(OracleValueFunction(gamma=0.99), worlds, poses,
                                                frames=frames, progress=False), **common))
         train_houses = make_split(args.world_seed, args.train_split, args.train_houses)
-        emit({**probe_room_graph(train_houses, f"{args.train_split}[0:{args.train_houses}]", worlds,
-                                 poses, frames), **common})
+        for blocked in ("navigable", "layout"):
+            emit({**probe_room_graph(train_houses, f"{args.train_split}[0:{args.train_houses}]", worlds,
+                                     poses, frames, blocked), **common})
         fit_and_probe(args.train_split, train_houses, args.views_per_house, args.view_seed, inputs, "",
                       worlds, poses, frames, args, lambda r: emit({**r, **common}))
         if args.in_dist_views > 0:

@@ -16,6 +16,10 @@ Ties (several points already inside a candidate room, always the case once the a
 one) are broken toward the centre of the candidate room nearest the point: in a candidate room the
 predictor looks across it, toward where that room's furniture stands; it has no better guess
 without seeing the room (the probe's records give its scores apart for poses outside one).
+
+`blocked="layout"` checks the point ahead against walls only, not furniture: how much of the
+score comes from knowing which views a piece of furniture blocks (the probe's truth counts a
+direction whose point ahead is off the navigable grid as infinitely far).
 """
 
 from __future__ import annotations
@@ -92,9 +96,13 @@ class RoomGraphValueFunction:
     needs_poses = True
     views = 1
 
-    def __init__(self, prior: np.ndarray, threshold: float = 0.5, probe_m: float = 1.0) -> None:
+    def __init__(self, prior: np.ndarray, threshold: float = 0.5, probe_m: float = 1.0,
+                 blocked: str = "navigable") -> None:
+        if blocked not in ("navigable", "layout"):
+            raise ValueError(f"blocked must be 'navigable' or 'layout', got {blocked!r}")
         self.kinds = candidate_kinds(np.asarray(prior, dtype=np.float64), threshold)
         self.probe_m = float(probe_m)
+        self.blocked = blocked
         self.world: Any = None
         self._fields: dict[tuple[int, int], np.ndarray] = {}
         self._free: dict[int, np.ndarray] = {}
@@ -106,14 +114,27 @@ class RoomGraphValueFunction:
     def _rooms(self, c: int) -> list[int]:
         return [i for i, r in enumerate(self.world.house.rooms) if ROOM_TYPES.index(r.kind) in self.kinds[c]]
 
+    def free(self) -> np.ndarray:
+        """The bound world's `layout_free` cells (cached)."""
+        if id(self.world) not in self._free:
+            g = self.world.grid
+            self._free[id(self.world)] = layout_free(self.world.house, g.shape, g.origin, g.resolution)
+        return self._free[id(self.world)]
+
+    def _open(self, x: float, y: float) -> bool:
+        """Whether the point ahead is open: navigable, or (blocked="layout") inside the layout."""
+        g = self.world.grid
+        if self.blocked == "navigable":
+            return bool(g.is_navigable(x, y))
+        i, j = g.world_to_cell(x, y)
+        return g.in_bounds(i, j) and bool(self.free()[i, j])
+
     def field(self, c: int) -> np.ndarray:
         """Layout geodesic metres from every cell to the nearest candidate room of class c (cached)."""
         key = (id(self.world), c)
         if key not in self._fields:
             g, house = self.world.grid, self.world.house
-            if id(self.world) not in self._free:
-                self._free[id(self.world)] = layout_free(house, g.shape, g.origin, g.resolution)
-            free = self._free[id(self.world)]
+            free = self.free()
             goal = np.zeros(g.shape, dtype=bool)
             for i in self._rooms(c):
                 goal |= rect_mask(g.shape, g.origin, g.resolution, _centred(house.rooms[i].rect))
@@ -132,7 +153,7 @@ class RoomGraphValueFunction:
         """Minus the layout distance from the point probe_m ahead to a candidate room (tie-broken)."""
         g, house = self.world.grid, self.world.house
         px, py = x + self.probe_m * math.cos(yaw), y + self.probe_m * math.sin(yaw)
-        if not g.is_navigable(px, py):
+        if not self._open(px, py):
             return BLOCKED
         d = g.sample_field(self.field(c), px, py)
         rooms = self._rooms(c)
