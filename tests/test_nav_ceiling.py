@@ -80,6 +80,19 @@ def test_room_graph_points_at_the_door_from_the_bedroom(world) -> None:
     assert int(np.argmax(v)) == 0, v
 
 
+def test_room_graph_falls_back_to_the_rooms_a_house_has(world) -> None:
+    # tables live in dining rooms, sometimes in bathrooms; the fixture has no dining room
+    prior = np.zeros((len(TARGET_CLASSES), len(ROOM_TYPES)))
+    table = TARGET_CLASSES.index("dining_table")
+    prior[table, ROOM_TYPES.index("dining_room")] = 1.0
+    prior[table, ROOM_TYPES.index("bathroom")] = 0.3
+    vf = RoomGraphValueFunction(prior)
+    vf.bind(world)
+    assert vf.in_candidate_room(6.0, 2.0, table) and not vf.in_candidate_room(2.0, 2.0, table)
+    v = vf.values(torch.zeros(12, 3, 8, 8), torch.full((12,), table), np.array([[2.0, 2.0, a] for a in YAWS]))
+    assert int(np.argmax(v)) == 0
+
+
 def test_wilson_interval_contains_the_estimate_and_shrinks() -> None:
     widths = []
     for n in (10, 100, 1000):

@@ -5,7 +5,9 @@ It knows the floor plan (room rectangles, their kinds, the doors) and a class ->
 never where the probed house's instances are. The prior (`room_prior`) is the fraction of rooms of
 each kind that hold at least one instance of the class, counted over *other* houses (the ceiling
 uses E_video, disjoint from the probed E_train); a class's candidate kinds are those whose fraction
-is at least `threshold` (0.5), or the single most likely kind when none reaches it.
+is at least `threshold` (0.5), or the single most likely kind when none reaches it. A house with
+no room of those kinds (no dining room: its dining table stands in the kitchen) falls back to the
+most likely kind among the rooms it has (the floor plan's kinds, still no instance positions).
 
 Scoring the 12 views (`RoomGraphValueFunction`): the point `probe_m` (1 m) ahead of each view, as
 the probe's own truth uses; a point off the navigable grid scores BLOCKED, below any real
@@ -100,7 +102,8 @@ class RoomGraphValueFunction:
                  blocked: str = "navigable") -> None:
         if blocked not in ("navigable", "layout"):
             raise ValueError(f"blocked must be 'navigable' or 'layout', got {blocked!r}")
-        self.kinds = candidate_kinds(np.asarray(prior, dtype=np.float64), threshold)
+        self.prior = np.nan_to_num(np.asarray(prior, dtype=np.float64), nan=0.0)
+        self.kinds = candidate_kinds(self.prior, threshold)
         self.probe_m = float(probe_m)
         self.blocked = blocked
         self.world: Any = None
@@ -112,7 +115,13 @@ class RoomGraphValueFunction:
         self.world = world
 
     def _rooms(self, c: int) -> list[int]:
-        return [i for i, r in enumerate(self.world.house.rooms) if ROOM_TYPES.index(r.kind) in self.kinds[c]]
+        """The bound house's candidate rooms for class c (with the fallback of the module doc)."""
+        kinds = [ROOM_TYPES.index(r.kind) for r in self.world.house.rooms]
+        rooms = [i for i, k in enumerate(kinds) if k in self.kinds[c]]
+        if rooms or not kinds:
+            return rooms
+        best = max(kinds, key=lambda k: self.prior[c, k])
+        return [i for i, k in enumerate(kinds) if k == best] if self.prior[c, best] > 0 else []
 
     def free(self) -> np.ndarray:
         """The bound world's `layout_free` cells (cached)."""
