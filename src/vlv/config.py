@@ -92,6 +92,7 @@ RULES: list[tuple[str, Callable[[Any], bool], str]] = [
     ("model.lr", _positive, "a positive learning rate"),
     ("model.views", _one_of(1, 4), "1 (one view) or 4 (360-degree panorama)"),
     ("model.fusion", _one_of("early", "late"), "'early' or 'late' (where 4 views join)"),
+    ("model.trunk", _one_of("finetune", "frozen"), "'finetune' (end to end) or 'frozen' (the trunk fixed)"),
     ("model.frames", _positive_int, "a positive number of environment frames"),
     ("model.n_envs", _positive_int, "a positive integer"),
     ("model.sensors", _one_of("rgbd", "rgb", "depth"), "'rgbd', 'rgb' or 'depth'"),

@@ -50,6 +50,7 @@ class ValueLearnerSchema(TrainingSchema):
     channels_last: bool = MISSING
     compile: bool = MISSING
     pretrained_path: str | None = MISSING
+    trunk: str = MISSING      # finetune | frozen (vlv.learn.features)
 
 
 @dataclass

@@ -21,6 +21,9 @@ if TYPE_CHECKING:
     from lightning.fabric.utilities.data import AttributeDict
 
 LOSSES = ("mse", "huber")
+# finetune: the whole network learns (the paper); frozen: the (pretrained) trunk is fixed and the learner
+# stage trains the head on its features, computed once per frame (vlv.learn.features)
+TRUNK_MODES = ("finetune", "frozen")
 
 
 def regression_loss(pred: torch.Tensor, target: torch.Tensor, kind: str) -> torch.Tensor:
@@ -60,6 +63,7 @@ class ValueLearner(pl.LightningModule):
         pretrained_path: str | None = None,
         fusion: str = "early",
         compile: bool = False,
+        trunk: str = "finetune",
         **extra: Any,
     ) -> None:
         super().__init__()
@@ -71,9 +75,11 @@ class ValueLearner(pl.LightningModule):
             raise ValueError(f"model.tau={tau} is invalid: expected 0 (hard sync) or a Polyak rate in (0, 1]")
         if int(target_sync) < 1:
             raise ValueError(f"model.target_sync={target_sync} is invalid: expected steps >= 1")
+        if trunk not in TRUNK_MODES:
+            raise ValueError(f"model.trunk={trunk!r} is invalid: expected one of {TRUNK_MODES}")
         self.save_hyperparameters()
         self.net = QNet(arch, width, image_size, views, self.n_actions, NUM_CLASSES, pretrained_path,
-                        fusion=fusion)
+                        fusion=fusion, freeze_trunk=trunk == "frozen")
         self.target_net = copy.deepcopy(self.net) if self.uses_target else None
         if self.target_net is not None:
             self.target_net.requires_grad_(False)
@@ -125,7 +131,8 @@ class ValueLearner(pl.LightningModule):
 
     # ---- training plumbing --------------------------------------------------------------------------
     def configure_optimizers(self) -> torch.optim.Optimizer:
-        return torch.optim.Adam(self.net.parameters(), lr=float(self.hparams.lr),
+        trainable = [p for p in self.net.parameters() if p.requires_grad]  # a frozen trunk's are not
+        return torch.optim.Adam(trainable, lr=float(self.hparams.lr),
                                 betas=tuple(self.hparams.betas))
 
     @torch.no_grad()

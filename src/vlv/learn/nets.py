@@ -83,6 +83,7 @@ class QNet(nn.Module):
         head_channels: int = 64,
         fc: tuple[int, int] = (512, 256),
         fusion: str = "early",
+        freeze_trunk: bool = False,
     ) -> None:
         super().__init__()
         if views not in (1, 4):
@@ -95,11 +96,16 @@ class QNet(nn.Module):
         self.n_actions, self.n_classes = int(n_actions), int(n_classes)
         self.late = fusion == "late" and self.views > 1
         self.trunk = make_trunk(arch, width, pretrained_path)
+        self.frozen = bool(freeze_trunk)
+        if self.frozen:  # the trunk as it starts (pretrained), never trained: its BatchNorm in eval mode
+            self.trunk.requires_grad_(False)
         c = self.trunk.out_channels * (1 if self.late else self.views)
         self.conv = nn.Sequential(nn.Conv2d(c, head_channels, 3, padding=1), nn.ReLU(inplace=True))
         with torch.no_grad():  # the feature map size at this image size (eval: leave BN statistics alone)
             probe = self.trunk.eval()(torch.zeros(1, 3, self.image_size, self.image_size))
-        self.trunk.train()
+        self.trunk.train(not self.frozen)
+        # what trunk_features gives per image: (V, F, h, w)
+        self.feature_shape = (self.views, self.trunk.out_channels, probe.shape[2], probe.shape[3])
         flat = head_channels * probe.shape[2] * probe.shape[3] * (self.views if self.late else 1)
         self.head = nn.Sequential(
             nn.Flatten(),
@@ -115,16 +121,40 @@ class QNet(nn.Module):
             raise ValueError(f"expected images of shape (B, {want[0]}, {want[1]}, {want[2]}) "
                              f"(views={self.views}, image_size={self.image_size}), got {tuple(images.shape)}")
 
-    def forward(self, images: torch.Tensor) -> torch.Tensor:
+    def train(self, mode: bool = True) -> QNet:
+        super().train(mode)
+        if self.frozen:
+            self.trunk.eval()
+        return self
+
+    def trunk_features(self, images: torch.Tensor) -> torch.Tensor:
+        """uint8 images (B, 3V, H, W) -> the trunk's feature maps (B, V, F, h, w), one view at a time
+        through the shared trunk (no gradient when the trunk is frozen)."""
         self.check_images(images)
         conv0 = cast(nn.Conv2d, self.conv[0])
         x = to_float(images, conv0.weight.device)             # (B, 3V, H, W) float
         if conv0.weight.is_contiguous(memory_format=torch.channels_last):
             x = x.contiguous(memory_format=torch.channels_last)
         b = x.shape[0]
-        f = self.trunk(x.reshape(b * self.views, 3, *x.shape[2:]))  # (B*V, F, h, w), shared trunk
-        if not self.late:
-            f = f.reshape(b, -1, *f.shape[2:])                       # (B, V*F, h, w), views on channels
+        with torch.set_grad_enabled(torch.is_grad_enabled() and not self.frozen):
+            f = self.trunk(x.reshape(b * self.views, 3, *x.shape[2:]))  # (B*V, F, h, w), shared trunk
+        return f.reshape(b, self.views, *f.shape[1:])
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        """uint8 images (B, 3V, H, W), or the trunk's float features of them (B, V, F, h, w), as a frozen
+        trunk's learner trains on -> Q values (B, A, C)."""
+        if images.dtype == torch.uint8:
+            f = self.trunk_features(images)
+        elif tuple(images.shape[1:]) == self.feature_shape:
+            f = images.to(cast(nn.Conv2d, self.conv[0]).weight.device)
+        else:
+            side = self.image_size
+            raise ValueError(f"expected uint8 images (B, {3 * self.views}, {side}, {side}) or trunk "
+                             f"features (B, {', '.join(map(str, self.feature_shape))}), "
+                             f"got {images.dtype} {tuple(images.shape)}")
+        b = f.shape[0]
+        # late: (B*V, F, h, w), each view on its own; early: (B, V*F, h, w), the views on channels
+        f = f.reshape(b * self.views, *f.shape[2:]) if self.late else f.reshape(b, -1, *f.shape[3:])
         g = self.conv(f).reshape(b, -1)    # early (B, 64*h*w); late (B*V, 64, h, w) -> (B, V*64*h*w)
         q = self.head(g)                                             # (B, A*C)
         return q.view(b, self.n_actions, self.n_classes)             # (B, A, C)

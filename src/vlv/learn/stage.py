@@ -28,6 +28,7 @@ from vlv.data.datasets import QuadrupleDataset
 from vlv.data.store import FrameStore
 from vlv.learn.bc import BCSequences
 from vlv.learn.datamodule import StoreStrongDataset, make_loader, with_nstep, with_returns
+from vlv.learn.features import FeatureQuadruples, FeatureStrong, store_features
 from vlv.learn.fit import build_learner, fit_learner
 from vlv.learn.strong import joint_loader
 from vlv.schema import plain
@@ -76,10 +77,22 @@ def train_value_learner(cfg: Any, data_dir: str | Path, labels_dir: str | Path |
     views, batch, steps, workers = int(model["views"]), int(model["batch_size"]), int(model["steps"]), \
         int(model["num_workers"])
     seed = int(plain(cfg, "seed"))
+    learner = build_learner(model, image_size=image_size)
+    frozen = model.get("trunk") == "frozen"   # only value learners have the key (BC: always trained)
+    if frozen:
+        workers = 0  # the features are in memory: the main process serves them faster than workers would
+
+    def quadruples(store: Path, labels_at: Path | None) -> Any:
+        ds = _quadruples(store, labels_at, views)
+        return FeatureQuadruples(ds, store_features(learner.net, store, views)) if frozen else ds
+
+    def strong_frames(store: Path) -> Any:
+        ds = StoreStrongDataset(store, views)
+        return FeatureStrong(ds, store_features(learner.net, store, views)) if frozen else ds
 
     def q_data(store: Path, labels_at: Path | None) -> Any:
         """Quadruples for a Double-DQN loss, with the n-step parts and the return bound when asked for."""
-        ds = _quadruples(store, labels_at, views)
+        ds = quadruples(store, labels_at)
         if int(model["n_step"]) > 1:
             ds = with_nstep(ds, int(model["n_step"]), float(model["gamma"]))
         return with_returns(ds, float(model["gamma"])) if model["return_bound"] else ds
@@ -88,14 +101,14 @@ def train_value_learner(cfg: Any, data_dir: str | Path, labels_dir: str | Path |
     if data == "q_learning":
         loader = make_loader(q_data(data_dir, labels), batch, steps, workers, seed)
     elif data == "returns":
-        ds = with_returns(_quadruples(data_dir, labels, views), float(model["gamma"]))
+        ds = with_returns(quadruples(data_dir, labels), float(model["gamma"]))
         loader = make_loader(ds, batch, steps, workers, seed)
     elif data == "quadruples":
-        loader = make_loader(_quadruples(data_dir, labels, views), batch, steps, workers, seed)
+        loader = make_loader(quadruples(data_dir, labels), batch, steps, workers, seed)
     elif data == "strong":
-        loader = make_loader(StoreStrongDataset(data_dir, views), batch, steps, workers, seed)
+        loader = make_loader(strong_frames(data_dir), batch, steps, workers, seed)
     elif data == "strong+q_learning":
-        strong = make_loader(StoreStrongDataset(data_dir, views), batch, steps, workers, seed)
+        strong = make_loader(strong_frames(data_dir), batch, steps, workers, seed)
         q_store = Path(vlv_data_dir) if vlv_data_dir is not None else data_dir
         q_labels = Path(vlv_labels_dir) if vlv_labels_dir is not None else labels
         vlv = make_loader(q_data(q_store, q_labels), batch, steps, workers, seed + 1)
@@ -105,7 +118,6 @@ def train_value_learner(cfg: Any, data_dir: str | Path, labels_dir: str | Path |
     else:
         raise ValueError(f"model._target_={model['_target_']!r} declares no train_data this stage knows "
                          f"(got {data!r})")
-    learner = build_learner(model, image_size=image_size)
     trainer_cfg = plain(cfg, "trainer") or {}
     return fit_learner(learner, loader, out, steps, trainer_cfg, logger=loggers if loggers else None,
                        ckpt_every=int(model["ckpt_every"]), snapshots=model["snapshots"])

@@ -374,9 +374,9 @@ class Pipeline:
 
 def learner_key_model(model: dict[str, Any]) -> dict[str, Any]:
     """The model config as the learner's cache key sees it: `snapshots: []` (none asked for),
-    `return_bound: false`, `n_step: 1`, `fusion: early` and `compile: false` are dropped, so the key is
-    the one it was before those options existed and earlier caches stay valid."""
-    defaults = {"n_step": 1, "fusion": "early", "compile": False}
+    `return_bound: false`, `n_step: 1`, `fusion: early`, `compile: false` and `trunk: finetune` are dropped,
+    so the key is the one it was before those options existed and earlier caches stay valid."""
+    defaults = {"n_step": 1, "fusion": "early", "compile": False, "trunk": "finetune"}
     return {k: v for k, v in model.items()
             if not (k in ("snapshots", "return_bound") and not v)
             and not (k in defaults and v == defaults[k])}
