@@ -188,7 +188,10 @@ class Pipeline:
 
     def _inverse(self) -> Path:
         icfg = _c(self.cfg, "inverse")
-        deps = self.trained({"interaction": self.key("interaction"), "inverse": self.by_content("inverse")})
+        key = self.by_content("inverse")
+        if not key.get("channels_last"):  # NCHW, as before the option: the key it had then
+            key.pop("channels_last", None)
+        deps = self.trained({"interaction": self.key("interaction"), "inverse": key})
         store = self.get("interaction")
 
         def build(out: Path) -> None:
