@@ -11,7 +11,7 @@ fc_hidden: 256            # the first FC layer (the second gives the 3 logits)
 pool: 4                   # feature maps are pooled to pool x pool before the FC layers
 lr: 1.0e-3
 weight_decay: 1.0e-4
-channels_last: true       # NHWC convolutions: 1.2x per training step on the 2-core CPU (same maths)
+channels_last: false      # true: NHWC convolutions, 1.2x per training step on the 2-core CPU but no faster as a stage
 pretrained_path: null     # local torchvision resnet18 state dict for the trunk (needs width=64)
 steps: ${scale.inverse.steps}
 batch: ${scale.inverse.batch}
