@@ -15,10 +15,10 @@ from vlv.nav.ceiling import main
 from vlv.nav.ceiling_fit import RegressorValueFunction, fit_regressor, render_view_set
 from vlv.nav.probe import YAWS, direction_probe, probe_poses, render_probe_frames, wilson_interval
 from vlv.nav.room_graph import RoomGraphValueFunction, candidate_kinds, room_prior
-from vlv.nav.room_maps import NONE, back_project, room_type_map
 from vlv.sim.agent import Pose
 from vlv.sim.classes import ROOM_TYPES, TARGET_CLASSES
 from vlv.sim.fixtures import two_room_house
+from vlv.sim.room_maps import NONE, back_project, room_type_map
 from vlv.sim.world import World
 
 TOILET = TARGET_CLASSES.index("toilet")

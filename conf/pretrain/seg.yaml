@@ -16,6 +16,7 @@ weight_decay: 1.0e-4
 channels_last: true       # NHWC convolutions: 1.4-1.9x per training step on the 2-core CPU
 class_weight_power: 0.5   # as the detector: cross-entropy weights ~ pixel frequency^-power ...
 class_weight_cap: 5.0     # ... at most this many times the background's
+room_types: false         # true: every pixel of no target also labelled with its room's type (a trunk that knows rooms)
 look_at_prob: 0.7         # fraction of views aimed at a target instance
 renderer: ${sim.renderer}
 seed: 0                   # fixed, so every run seed shares one pretrained trunk (like ImageNet weights)

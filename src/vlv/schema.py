@@ -299,6 +299,7 @@ class SegPretrainSchema:
     channels_last: bool = MISSING
     class_weight_power: float = MISSING
     class_weight_cap: float = MISSING
+    room_types: bool = MISSING
     look_at_prob: float = MISSING
     renderer: str = MISSING
     seed: int = MISSING

@@ -105,17 +105,20 @@ class DetectorModule(pl.LightningModule):
         mask_threshold: float = 0.5,
         min_area: float = 0.003,
         channels_last: bool = False,
+        num_classes: int = NUM_SEG_CLASSES,
     ) -> None:
         super().__init__()
         self.save_hyperparameters()
         self.normalize = Normalize()
-        self.net = build_segnet(arch, width, depth, stem_stride)
+        # num_classes > 6: classes past the targets (room types, for trunk pretraining) that the
+        # detector's scores and instances ignore
+        self.net = build_segnet(arch, width, depth, stem_stride, num_classes)
         # NHWC weights and activations: oneDNN's faster convolution layout (1.4-1.9x per training step on
         # a 2-core CPU); only the rounding of the sums differs from NCHW
         self.memory_format = torch.channels_last if channels_last else torch.contiguous_format
-        w = torch.ones(NUM_SEG_CLASSES) if class_weights is None else torch.tensor(class_weights).float()
-        if w.numel() != NUM_SEG_CLASSES:
-            raise ValueError(f"class_weights needs {NUM_SEG_CLASSES} values, got {w.numel()}")
+        w = torch.ones(num_classes) if class_weights is None else torch.tensor(class_weights).float()
+        if w.numel() != num_classes:
+            raise ValueError(f"class_weights needs {num_classes} values, got {w.numel()}")
         self.register_buffer("class_weights", w)
         self.net.to(memory_format=self.memory_format)
 
@@ -159,10 +162,11 @@ class Detector(nn.Module):
         x = as_batch_tensor(rgb)
         outs = [self.module(x[i : i + self.batch_size].to(self.device)).softmax(1)
                 for i in range(0, len(x), self.batch_size)]
-        return torch.cat(outs) if outs else torch.zeros(0, NUM_SEG_CLASSES, *x.shape[-2:])
+        n = int(self.module.hparams.num_classes)
+        return torch.cat(outs) if outs else torch.zeros(0, n, *x.shape[-2:])
 
     def _scores(self, p: torch.Tensor) -> torch.Tensor:
-        flat = p[:, 1:].flatten(2)  # (B, 5, H*W)
+        flat = p[:, 1:NUM_SEG_CLASSES].flatten(2)  # (B, 5, H*W): the targets' channels
         k = max(1, round(self.score_topk * flat.shape[-1]))
         return flat.topk(k, dim=-1).values.mean(-1)
 
@@ -183,21 +187,23 @@ class Detector(nn.Module):
         for i in range(0, len(x), self.batch_size):
             p = self.probs(x[i : i + self.batch_size])
             scores.append(self._scores(p).cpu())
-            masks += [instances_from_probs(pi, self.mask_threshold, min_area) for pi in p.cpu().numpy()]
+            masks += [instances_from_probs(pi[:NUM_SEG_CLASSES], self.mask_threshold, min_area)
+                      for pi in p.cpu().numpy()]
         s = torch.cat(scores).numpy().astype(np.float32) if scores else np.zeros((0, NUM_CLASSES), np.float32)
         return Detections(scores=s, masks=masks)
 
 
-def pixel_class_weights(labels: np.ndarray, power: float = 0.5, cap: float = 5.0) -> list[float]:
+def pixel_class_weights(labels: np.ndarray, power: float = 0.5, cap: float = 5.0,
+                        num_classes: int = NUM_SEG_CLASSES) -> list[float]:
     """Class weights ~ (frequency)^-power, normalised so background is 1, capped (absent classes: cap)."""
-    counts = np.bincount(labels.reshape(-1), minlength=NUM_SEG_CLASSES).astype(np.float64)
+    counts = np.bincount(labels.reshape(-1), minlength=num_classes).astype(np.float64)
     freq = counts / max(counts.sum(), 1.0)
     w = np.where(freq > 0, (freq[0] / np.maximum(freq, 1e-12)) ** power, cap)
     return [float(v) for v in np.clip(w, 1.0, cap)]
 
 
 MODEL_KEYS = ("arch", "width", "depth", "stem_stride", "lr", "weight_decay", "score_topk", "mask_threshold",
-              "min_area", "channels_last")
+              "min_area", "channels_last", "num_classes")
 
 
 def fit_detector(
@@ -215,13 +221,14 @@ def fit_detector(
         raise ValueError(f"images must be uint8 (N,H,W,3), got {images.dtype} {images.shape}")
     if labels.shape != images.shape[:3]:
         raise ValueError(f"labels shape {labels.shape} does not match images {images.shape[:3]}")
-    if labels.max(initial=0) >= NUM_SEG_CLASSES:
-        raise ValueError(f"labels must be in 0..{NUM_SEG_CLASSES - 1}, got max {labels.max()}")
+    n_classes = int(cfg.get("num_classes", NUM_SEG_CLASSES))  # more than 6 only for trunk pretraining
+    if labels.max(initial=0) >= n_classes:
+        raise ValueError(f"labels must be in 0..{n_classes - 1}, got max {labels.max()}")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     pl.seed_everything(int(cfg["seed"]), verbose=False)
     weights = pixel_class_weights(labels, float(cfg["class_weight_power"]),
-                                  float(cfg["class_weight_cap"]))
+                                  float(cfg["class_weight_cap"]), n_classes)
     module = DetectorModule(**{k: cfg[k] for k in MODEL_KEYS if k in cfg}, class_weights=weights)
     ds = TensorDataset(torch.from_numpy(images).permute(0, 3, 1, 2).contiguous(), torch.from_numpy(labels))
     batch = int(cfg["batch"])

@@ -16,14 +16,21 @@ import torch
 from torchmetrics.functional.classification import binary_average_precision
 from tqdm.auto import tqdm
 
+from vlv.labels.segnet import NUM_SEG_CLASSES
 from vlv.sim.agent import Pose
-from vlv.sim.classes import NUM_CLASSES, SEG_TARGET_OFFSET, TARGET_CLASSES
+from vlv.sim.classes import NUM_CLASSES, ROOM_TYPES, SEG_TARGET_OFFSET, TARGET_CLASSES
 from vlv.sim.house import House
+from vlv.sim.room_maps import NONE, room_type_map
 from vlv.sim.splits import make_split
 from vlv.sim.world import MIN_VISIBLE_PIXELS, World
 
 LOOK_RANGE = (0.6, 4.0)  # metres from the looked-at object's centre
 YAW_NOISE = 0.3          # radians (std) around the direction to the object
+
+
+# room-type labels follow the target classes (0 other, 1..5 targets): 6 + the ROOM_TYPES index
+ROOM_LABEL_OFFSET = NUM_SEG_CLASSES
+NUM_ROOM_SEG_CLASSES = NUM_SEG_CLASSES + len(ROOM_TYPES)
 
 
 def seg_to_labels(seg: np.ndarray) -> np.ndarray:
@@ -59,8 +66,13 @@ def render_views(
     look_at_prob: float = 0.7,
     renderer: str = "tiny",
     progress: bool = True,
+    room_types: bool = False,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Render `n_images` views spread evenly over `houses`: rgb uint8 (N,H,W,3), labels uint8 (N,H,W)."""
+    """Render `n_images` views spread evenly over `houses`: rgb uint8 (N,H,W,3), labels uint8 (N,H,W).
+
+    `room_types`: pixels of no target class are labelled with the type of the room their surface is in
+    instead of 0, as `ROOM_LABEL_OFFSET + ROOM_TYPES index` (0 stays for pixels that see no room): the
+    labels of trunk pretraining that also teaches room types."""
     if not houses:
         raise ValueError("render_views needs at least one house")
     if n_images < 1:
@@ -77,8 +89,12 @@ def render_views(
             continue
         with World(house, img_size=image_size, renderer=renderer) as world:
             for _ in range(int(n)):
-                frame = world.observe(sample_view_pose(world, rng, look_at_prob))
+                pose = sample_view_pose(world, rng, look_at_prob)
+                frame = world.observe(pose)
                 rgb[i], lab[i] = frame.rgb[..., :3], seg_to_labels(frame.seg)
+                if room_types:
+                    rooms = room_type_map(house, frame.depth, pose.x, pose.y, pose.yaw)
+                    lab[i] = np.where((lab[i] == 0) & (rooms != NONE), ROOM_LABEL_OFFSET + rooms, lab[i])
                 i += 1
                 bar.update(1)
     bar.close()
@@ -97,11 +113,12 @@ def render_detector_set(
     progress: bool = True,
     one_finish: float = 0.0,
     n_rooms: tuple[int, int] = (5, 12),
+    room_types: bool = False,
 ) -> tuple[np.ndarray, np.ndarray]:
     """`render_views` over the first `n_houses` (all when None) houses of `split` ("external", "train",
     "test") of `world_seed` (`n_rooms` and `one_finish` as in `vlv.sim.generate.generate_house`)."""
     houses = make_split(world_seed, split, n_houses, tuple(n_rooms), one_finish=one_finish)
-    return render_views(houses, n_images, image_size, seed, look_at_prob, renderer, progress)
+    return render_views(houses, n_images, image_size, seed, look_at_prob, renderer, progress, room_types)
 
 
 def present_classes(labels: np.ndarray, min_pixels: float = MIN_VISIBLE_PIXELS) -> np.ndarray:

@@ -21,8 +21,13 @@ import torch
 
 from vlv.fileio import write_atomic
 from vlv.labels.detector import fit_detector, load_detector
-from vlv.labels.detector_data import evaluate_detector, render_detector_set
-from vlv.labels.segnet import TrunkSegNet
+from vlv.labels.detector_data import (
+    NUM_ROOM_SEG_CLASSES,
+    ROOM_LABEL_OFFSET,
+    evaluate_detector,
+    render_detector_set,
+)
+from vlv.labels.segnet import NUM_SEG_CLASSES, TrunkSegNet
 
 TRUNK_NAME = "trunk.pt"
 TRUNK_LAYERS = 3  # the Q-network's trunk: ResNet-18 minus layer4
@@ -53,6 +58,19 @@ def takes_trunk(model: Mapping[str, Any]) -> bool:
     return True
 
 
+def room_type_accuracy(det: Any, world_seed: int, n_images: int, image_size: int, one_finish: float,
+                       n_rooms: tuple[int, int]) -> float:
+    """The fraction of E_test pixels that see a room (and no target) whose most likely room type, among
+    the head's room-type channels, is the true one (chance: about 1/8)."""
+    images, labels = render_detector_set(world_seed, "test", None, n_images, image_size, seed=1,
+                                         one_finish=one_finish, n_rooms=n_rooms, room_types=True,
+                                         progress=False)
+    probs = det.probs(images)                                          # (N, 6 + R, H, W)
+    pred = probs[:, ROOM_LABEL_OFFSET:].argmax(1).numpy() + ROOM_LABEL_OFFSET
+    mask = labels >= ROOM_LABEL_OFFSET
+    return float((pred[mask] == labels[mask]).mean()) if mask.any() else 0.0
+
+
 def pretrain_trunk(
     world_seed: int,
     n_houses: int,
@@ -70,12 +88,14 @@ def pretrain_trunk(
     stages) + head on them, and write `<out_dir>/trunk.pt` (the trunk's state dict, atomically) and
     `pretrain.json`; returns the trunk path."""
     out_dir = Path(out_dir)
+    rooms = bool(cfg.get("room_types", False))   # also label every other pixel with its room's type
     images, labels = render_detector_set(
         world_seed, str(cfg.get("split", "external")), n_houses, int(cfg["images"]), image_size,
         seed=int(cfg.get("seed", 0)), look_at_prob=float(cfg.get("look_at_prob", 0.7)),
-        renderer=str(cfg.get("renderer", "tiny")), one_finish=one_finish, n_rooms=n_rooms,
+        renderer=str(cfg.get("renderer", "tiny")), one_finish=one_finish, n_rooms=n_rooms, room_types=rooms,
     )
-    fit_cfg = {**cfg, "arch": "trunk", "width": int(width), "depth": int(layers)}
+    fit_cfg = {**cfg, "arch": "trunk", "width": int(width), "depth": int(layers),
+               "num_classes": NUM_ROOM_SEG_CLASSES if rooms else NUM_SEG_CLASSES}
     ckpt = fit_detector(images, labels, fit_cfg, out_dir, trainer_cfg, logger)
     det = load_detector(ckpt)
     net = cast(TrunkSegNet, det.module.net)  # arch="trunk"
@@ -89,6 +109,9 @@ def pretrain_trunk(
     if n_eval:  # the head's masks on held-out E_test renders: a check that the trunk learned the classes
         info["eval_e_test"] = evaluate_detector(det, world_seed, n_eval, image_size=image_size,
                                                   one_finish=one_finish, n_rooms=n_rooms)
+        if rooms:
+            info["room_type_accuracy_e_test"] = room_type_accuracy(det, world_seed, n_eval, image_size,
+                                                                   one_finish, n_rooms)
     write_atomic(out_dir / "pretrain.json", json.dumps(info, indent=2))
     ckpt.unlink()  # the trunk is what the learners need; the head is not kept
     return out_dir / TRUNK_NAME

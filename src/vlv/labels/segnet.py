@@ -91,12 +91,13 @@ class TrunkSegNet(nn.Module):
         return F.interpolate(y, size=x.shape[-2:], mode="bilinear", align_corners=False)
 
 
-def build_segnet(arch: str = "unet", width: int = 16, depth: int = 3, stem_stride: int = 2) -> nn.Module:
-    """A segmentation network by name (`unet`, `lraspp` or `trunk`)."""
+def build_segnet(arch: str = "unet", width: int = 16, depth: int = 3, stem_stride: int = 2,
+                 num_classes: int = NUM_SEG_CLASSES) -> nn.Module:
+    """A segmentation network by name (`unet`, `lraspp` or `trunk`) with `num_classes` output channels."""
     if arch == "trunk":
-        return TrunkSegNet(width, depth)
+        return TrunkSegNet(width, depth, num_classes)
     if arch == "unet":
-        return SmallUNet(width, depth, stem_stride=stem_stride)
+        return SmallUNet(width, depth, num_classes, stem_stride=stem_stride)
     if arch == "lraspp":
-        return LRASPP()
+        return LRASPP(num_classes)
     raise ValueError(f"unknown detector arch {arch!r}; choose one of {ARCHS}")

@@ -5,7 +5,7 @@ Every learned value function is at chance on the direction probe's hidden target
 privileged inputs, each scored by the same `direction_probe` on the same poses (15 E_train houses,
 24 poses each, probe seed 1, as `python -m vlv.nav.probe` by default):
 
-- `rooms`: a CNN on the per-pixel room-type map of each view (`vlv.nav.room_maps`), regressed on
+- `rooms`: a CNN on the per-pixel room-type map of each view (`vlv.sim.room_maps`), regressed on
   the oracle's gamma ** steps (gamma 0.99, `vlv.nav.ceiling_fit`);
 - `seg`: the same CNN on the true segmentation (targets, context objects, structure);
 - `rgb`: the same CNN on the RGB image, the control: same architecture, same views, same targets,

@@ -26,11 +26,11 @@ import torch.nn.functional as F
 from torch import nn
 from tqdm.auto import tqdm
 
-from vlv.nav.room_maps import NUM_ROOM_LABELS, room_type_map
 from vlv.sim.agent import Pose
 from vlv.sim.classes import CONTEXT_CLASSES, NUM_CLASSES, SEG_CONTEXT_OFFSET, TARGET_CLASSES
 from vlv.sim.house import House
 from vlv.sim.optimal import actions_to_success
+from vlv.sim.room_maps import NUM_ROOM_LABELS, room_type_map
 from vlv.sim.world import World
 
 GAMMA = 0.99

@@ -34,10 +34,10 @@ import numpy as np
 import skfmm
 import torch
 
-from vlv.nav.room_maps import room_of_points
 from vlv.sim.classes import NUM_CLASSES, ROOM_TYPES, TARGET_CLASSES
 from vlv.sim.grid import DOOR_DEPTH, rect_mask
 from vlv.sim.house import House
+from vlv.sim.room_maps import room_of_points
 
 TIE_WEIGHT = 1e-3   # metres of room-centre distance per metre of geodesic: breaks ties only
 BLOCKED = -100.0    # the score of a blocked view (finite, so that the probe's contrast stays finite)

@@ -247,7 +247,8 @@ class Pipeline:
         pcfg = _c(self.cfg, "pretrain")
         model = _c(self.cfg, "model") or {}
         width, layers = trunk_width(model), trunk_layers(model)
-        deps = self.trained({**self.world(), "pretrain": pcfg, "width": width, "layers": layers})
+        key = {k: v for k, v in pcfg.items() if not (k == "room_types" and not v)}  # off: the key as before
+        deps = self.trained({**self.world(), "pretrain": key, "width": width, "layers": layers})
 
         def build(out: Path) -> None:
             pretrain_trunk(int(self.cfg.sim.world_seed), int(pcfg["houses"]), int(self.cfg.scale.image_size),
