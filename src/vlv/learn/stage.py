@@ -19,7 +19,7 @@ and writes `<out>/value.ckpt` (or `<out>/bc.ckpt`), resuming from `<out>/checkpo
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from hydra.utils import get_class
@@ -30,6 +30,7 @@ from vlv.learn.bc import BCSequences
 from vlv.learn.datamodule import StoreStrongDataset, make_loader, with_nstep, with_returns
 from vlv.learn.features import FeatureQuadruples, FeatureStrong, store_features
 from vlv.learn.fit import build_learner, fit_learner
+from vlv.learn.nets import QNet
 from vlv.learn.strong import joint_loader
 from vlv.schema import plain
 
@@ -84,11 +85,11 @@ def train_value_learner(cfg: Any, data_dir: str | Path, labels_dir: str | Path |
 
     def quadruples(store: Path, labels_at: Path | None) -> Any:
         ds = _quadruples(store, labels_at, views)
-        return FeatureQuadruples(ds, store_features(learner.net, store, views)) if frozen else ds
+        return FeatureQuadruples(ds, store_features(cast(QNet, learner.net), store, views)) if frozen else ds
 
     def strong_frames(store: Path) -> Any:
         ds = StoreStrongDataset(store, views)
-        return FeatureStrong(ds, store_features(learner.net, store, views)) if frozen else ds
+        return FeatureStrong(ds, store_features(cast(QNet, learner.net), store, views)) if frozen else ds
 
     def q_data(store: Path, labels_at: Path | None) -> Any:
         """Quadruples for a Double-DQN loss, with the n-step parts and the return bound when asked for."""
