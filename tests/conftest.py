@@ -9,12 +9,14 @@ import os
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
 from hydra.utils import instantiate
 from omegaconf import DictConfig
 
 from vlv.compare.rows import register_resolvers
+from vlv.data.store import FrameStore
 from vlv.nav.params import NavParams
 
 CONF_DIR = str(Path(__file__).resolve().parents[1] / "conf")
@@ -158,3 +160,26 @@ def cold_vlv_yt(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def cold_detection_seeker(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """`cold_run` of detection_seeker."""
     return cold_run(tmp_path_factory, "detection_seeker")
+
+
+@pytest.fixture(scope="module")
+def store_and_labels(tmp_path_factory):
+    """A 4-view frame store of 3 random 12-frame videos with steps_next ground truth, and label files
+    whose rewards mark frames 6-7 for class 1: what the learner-stage tests train every learner on."""
+    root = tmp_path_factory.mktemp("store_and_labels")
+    rng = np.random.default_rng(0)
+    store = FrameStore.create(root / "store", source="syn", image_size=16, views=4)
+    labels = root / "labels"
+    labels.mkdir()
+    for v in range(3):
+        t = 12
+        dist = rng.uniform(0.5, 4.0, (t, 5)).astype(np.float32)
+        meta = {"dist": dist, "dist_next": np.repeat(dist[:, None], 3, 1),
+                "steps_next": np.repeat(np.ceil((dist[:, None] - 1.0).clip(0) / 0.25), 3, 1),
+                "action": rng.integers(0, 3, t - 1).astype(np.int8)}
+        store.write_video(f"v{v}", rng.integers(0, 256, (t, 4, 16, 16, 3), dtype=np.uint8), meta)
+        reward = np.zeros((t, 5), np.float32)
+        reward[6:8, 1] = 1
+        np.savez(labels / f"v{v}.npz", action=rng.integers(0, 3, t - 1),
+                 action_conf=np.ones(t - 1, np.float32), reward=reward)
+    return root / "store", labels

@@ -5,14 +5,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 import pytest
 import torch
 from omegaconf import OmegaConf
 
 from tests.conftest import compose_cfg
 from vlv.data.datasets import QuadrupleDataset
-from vlv.data.store import FrameStore
 from vlv.learn import load_value_function
 from vlv.learn.features import FeatureQuadruples, store_features
 from vlv.learn.nets import QNet
@@ -48,27 +46,6 @@ def test_a_frozen_trunk_does_not_learn_and_its_batchnorm_stays_put():
     assert any(not torch.equal(head0[k], v) for k, v in net.head.state_dict().items())
     with pytest.raises(ValueError, match="frozen trunk"):
         store_features(QNet("small", width=4, image_size=16), "/nonexistent", 1)
-
-
-@pytest.fixture(scope="module")
-def store_and_labels(tmp_path_factory):
-    root = tmp_path_factory.mktemp("features")
-    rng = np.random.default_rng(0)
-    store = FrameStore.create(root / "store", source="syn", image_size=16, views=4)
-    labels = root / "labels"
-    labels.mkdir()
-    for v in range(3):
-        t = 12
-        dist = rng.uniform(0.5, 4.0, (t, 5)).astype(np.float32)
-        meta = {"dist": dist, "dist_next": np.repeat(dist[:, None], 3, 1),
-                "steps_next": np.repeat(np.ceil((dist[:, None] - 1.0).clip(0) / 0.25), 3, 1),
-                "action": rng.integers(0, 3, t - 1).astype(np.int8)}
-        store.write_video(f"v{v}", rng.integers(0, 256, (t, 4, 16, 16, 3), dtype=np.uint8), meta)
-        reward = np.zeros((t, 5), np.float32)
-        reward[6:8, 1] = 1
-        np.savez(labels / f"v{v}.npz", action=rng.integers(0, 3, t - 1),
-                 action_conf=np.ones(t - 1, np.float32), reward=reward)
-    return root / "store", labels
 
 
 def test_feature_quadruples_match_the_images_items(store_and_labels):

@@ -9,7 +9,6 @@ from omegaconf import OmegaConf
 
 from tests.conftest import compose_cfg
 from vlv.data.datasets import QuadrupleDataset
-from vlv.data.store import FrameStore
 from vlv.labels.rewards import mc_returns
 from vlv.learn import load_value_function
 from vlv.learn.bc import load_bc_policy
@@ -21,27 +20,6 @@ from vlv.schema import plain
 def _model(name: str) -> dict:
     """conf/model/<name>.yaml as the learner stage gets it (every key; sizes changed by each test)."""
     return plain(compose_cfg([f"model={name}", "scale=tiny"]), "model")
-
-
-@pytest.fixture(scope="module")
-def store_and_labels(tmp_path_factory):
-    root = tmp_path_factory.mktemp("learn_stage")
-    rng = np.random.default_rng(0)
-    store = FrameStore.create(root / "store", source="syn", image_size=16, views=4)
-    labels = root / "labels"
-    labels.mkdir()
-    for v in range(3):
-        t = 12
-        dist = rng.uniform(0.5, 4.0, (t, 5)).astype(np.float32)
-        meta = {"dist": dist, "dist_next": np.repeat(dist[:, None], 3, 1),
-                "steps_next": np.repeat(np.ceil((dist[:, None] - 1.0).clip(0) / 0.25), 3, 1),
-                "action": rng.integers(0, 3, t - 1).astype(np.int8)}
-        store.write_video(f"v{v}", rng.integers(0, 256, (t, 4, 16, 16, 3), dtype=np.uint8), meta)
-        reward = np.zeros((t, 5), np.float32)
-        reward[6:8, 1] = 1
-        np.savez(labels / f"v{v}.npz", action=rng.integers(0, 3, t - 1),
-                 action_conf=np.ones(t - 1, np.float32), reward=reward)
-    return root / "store", labels
 
 
 def test_mc_returns_follow_the_store_videos(store_and_labels):
