@@ -19,7 +19,7 @@ defaults:
   - _self_
 
 seed: 0
-torch_threads: null       # N: every stage, learners included, uses N torch threads; null: one per core (PPO: 1; VLV_TORCH_THREADS caps learners)
+torch_threads: null       # N: every stage, learners included, uses N torch threads; null: one per core, learners VLV_TORCH_THREADS (default 1)
 experiment_name: default  # set by each conf/experiment file; groups runs in W&B and vlv.compare
 # The row this run is: each conf/experiment file sets its label (row), table (table1 | s6 | branching) and
 # place (order), and the paper's active-frame figure, reward and supervision columns (vlv.compare.rows)

@@ -69,12 +69,12 @@ def test_pinned_threads_rejects_bad_counts(bad: object) -> None:
         pass
 
 
-def test_learners_keep_torchs_count_unless_capped(monkeypatch: pytest.MonkeyPatch, threads: None) -> None:
+def test_default_none_keeps_torchs_count_unless_capped(monkeypatch: pytest.MonkeyPatch, threads: None) -> None:
     monkeypatch.delenv("VLV_TORCH_THREADS", raising=False)
     torch.set_num_threads(2)
-    with capped_threads(default=None) as n:   # the offline learners: one thread per core
+    with capped_threads(default=None) as n:   # torch's own count
         assert n == 2
-    with capped_threads() as n:               # PPO: one
+    with capped_threads() as n:               # the learners' and PPO's default: one
         assert n == 1
     monkeypatch.setenv("VLV_TORCH_THREADS", "1")
     with capped_threads(default=None) as n:

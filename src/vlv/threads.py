@@ -1,11 +1,12 @@
 """Torch's intra-op thread count while a learner trains.
 
 With environment processes beside it (PPO), more than one intra-op thread per process thrashes on a few
-cores: two PPO jobs with torch's default of one thread per core ran about 7x slower than with one each, so
-PPO is capped at one thread. The offline learners keep torch's count (one per core): their loader workers
-mostly wait, and a Double DQN alone on 2 cores trained 1.44x faster with 2 threads than with 1
-(`vlv.bench learn --threads 1|2`). `VLV_TORCH_THREADS` sets the cap for both (two jobs side by side on
-2 cores: 1 each; a job alone on many cores: more).
+cores: two PPO jobs with torch's default of one thread per core ran about 7x slower than with one each.
+Learners are capped at one thread by default, so a learner gives the same weights whether it runs alone or
+beside a second job, and `make run` rebuilds the committed learners bit for bit. Alone on 2 cores a Double
+DQN trains faster on 2 threads (1.44x through the loader in `vlv.bench learn --threads 1|2`; the cold
+`vlv_yt` learner stage 364 -> 332 s); `VLV_TORCH_THREADS=2` asks for that, at the price of other weights.
+`capped_threads(default=None)` keeps torch's own count unless the variable is set.
 
 The run config's `torch_threads: N` (applied by `vlv.train` through `pinned_threads`) sets torch's count and
 this cap both to N for the whole run, so one key governs every stage, learners included.

@@ -82,7 +82,7 @@ def fit_learner(
             loader.reseed(step)
     interrupt.install()
     try:
-        with capped_threads(default=None):  # torch's count unless VLV_TORCH_THREADS caps it (vlv.threads)
+        with capped_threads():  # one thread unless VLV_TORCH_THREADS says otherwise (vlv.threads)
             trainer.fit(learner, train_dataloaders=train_dataloaders, ckpt_path=resume_from,
                         weights_only=True)
     finally:
