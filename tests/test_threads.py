@@ -69,7 +69,7 @@ def test_pinned_threads_rejects_bad_counts(bad: object) -> None:
         pass
 
 
-def test_default_none_keeps_torchs_count_unless_capped(monkeypatch: pytest.MonkeyPatch, threads: None) -> None:
+def test_default_none_keeps_torchs_count(monkeypatch: pytest.MonkeyPatch, threads: None) -> None:
     monkeypatch.delenv("VLV_TORCH_THREADS", raising=False)
     torch.set_num_threads(2)
     with capped_threads(default=None) as n:   # torch's own count
