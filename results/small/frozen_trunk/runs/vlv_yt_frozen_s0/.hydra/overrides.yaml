@@ -1,0 +1,5 @@
+- +experiment=vlv_yt
+- model.trunk=frozen
+- inverse.channels_last=false
+- logger=csv
+- seed=0
