@@ -22,7 +22,6 @@ from pathlib import Path
 from typing import Any, cast
 
 import numpy as np
-from hydra.utils import get_class
 
 from vlv.data.datasets import QuadrupleDataset
 from vlv.data.store import FrameStore
@@ -83,13 +82,16 @@ def train_value_learner(cfg: Any, data_dir: str | Path, labels_dir: str | Path |
     if frozen:
         workers = 0  # the features are in memory: the main process serves them faster than workers would
 
+    def features(store: Path) -> list[Any]:
+        return store_features(cast(QNet, learner.net), store, views)
+
     def quadruples(store: Path, labels_at: Path | None) -> Any:
         ds = _quadruples(store, labels_at, views)
-        return FeatureQuadruples(ds, store_features(cast(QNet, learner.net), store, views)) if frozen else ds
+        return FeatureQuadruples(ds, features(store)) if frozen else ds
 
     def strong_frames(store: Path) -> Any:
         ds = StoreStrongDataset(store, views)
-        return FeatureStrong(ds, store_features(cast(QNet, learner.net), store, views)) if frozen else ds
+        return FeatureStrong(ds, features(store)) if frozen else ds
 
     def q_data(store: Path, labels_at: Path | None) -> Any:
         """Quadruples for a Double-DQN loss, with the n-step parts and the return bound when asked for."""
@@ -98,7 +100,7 @@ def train_value_learner(cfg: Any, data_dir: str | Path, labels_dir: str | Path |
             ds = with_nstep(ds, int(model["n_step"]), float(model["gamma"]))
         return with_returns(ds, float(model["gamma"])) if model["return_bound"] else ds
 
-    data = getattr(get_class(str(model["_target_"])), "train_data", None)  # what the learner learns from
+    data = getattr(learner, "train_data", None)  # what the learner class learns from
     if data == "q_learning":
         loader = make_loader(q_data(data_dir, labels), batch, steps, workers, seed)
     elif data == "returns":

@@ -188,9 +188,7 @@ class Pipeline:
 
     def _inverse(self) -> Path:
         icfg = _c(self.cfg, "inverse")
-        key = self.by_content("inverse")
-        if not key.get("channels_last"):  # NCHW, as before the option: the key it had then
-            key.pop("channels_last", None)
+        key = without_defaults(self.by_content("inverse"), {"channels_last": False})
         deps = self.trained({"interaction": self.key("interaction"), "inverse": key})
         store = self.get("interaction")
 
@@ -247,7 +245,7 @@ class Pipeline:
         pcfg = _c(self.cfg, "pretrain")
         model = _c(self.cfg, "model") or {}
         width, layers = trunk_width(model), trunk_layers(model)
-        key = {k: v for k, v in pcfg.items() if not (k == "room_types" and not v)}  # off: the key as before
+        key = without_defaults(pcfg, {"room_types": False})
         deps = self.trained({**self.world(), "pretrain": key, "width": width, "layers": layers})
 
         def build(out: Path) -> None:
@@ -376,14 +374,20 @@ class Pipeline:
         return self.run_dir
 
 
+def without_defaults(cfg: dict[str, Any], defaults: dict[str, Any]) -> dict[str, Any]:
+    """`cfg` as a cache key sees it: the options listed in `defaults` are left out while they hold the
+    value that behaves as before they existed, so the keys of earlier caches stay valid."""
+    return {k: v for k, v in cfg.items() if not (k in defaults and v == defaults[k])}
+
+
+# learner options whose default is the behaviour from before they existed
+LEARNER_OPTION_DEFAULTS = {"snapshots": [], "return_bound": False, "n_step": 1, "fusion": "early",
+                           "compile": False, "trunk": "finetune"}
+
+
 def learner_key_model(model: dict[str, Any]) -> dict[str, Any]:
-    """The model config as the learner's cache key sees it: `snapshots: []` (none asked for),
-    `return_bound: false`, `n_step: 1`, `fusion: early`, `compile: false` and `trunk: finetune` are dropped,
-    so the key is the one it was before those options existed and earlier caches stay valid."""
-    defaults = {"n_step": 1, "fusion": "early", "compile": False, "trunk": "finetune"}
-    return {k: v for k, v in model.items()
-            if not (k in ("snapshots", "return_bound") and not v)
-            and not (k in defaults and v == defaults[k])}
+    """The model config as the learner's cache key sees it (`without_defaults`)."""
+    return without_defaults(model, LEARNER_OPTION_DEFAULTS)
 
 
 def _ckpt(d: Path) -> Path:
