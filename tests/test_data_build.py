@@ -7,7 +7,7 @@ import pytest
 from omegaconf import OmegaConf
 
 from tests.conftest import compose_cfg
-from vlv.data.build import KEYS, build_dataset, dataset_config
+from vlv.data.build import KEYS, build_dataset, check_fresh_samples, dataset_config
 from vlv.data.store import FrameStore
 from vlv.data.videofile import write_pattern_video
 from vlv.data.videographer import room_order
@@ -30,7 +30,7 @@ def test_dataset_config_of_an_auxiliary_source():
     scale = compose_cfg(["scale=tiny"]).scale
     wt = dataset_config("walkthrough", scale)
     assert wt["videos"] == scale.walkthrough.videos and wt["seconds"] == scale.walkthrough.seconds
-    assert set(wt) <= KEYS["walkthrough"] and wt["render_every"] == 9
+    assert set(wt) <= KEYS["walkthrough"] and wt["render_every"] == 45
     with pytest.raises(FileNotFoundError, match="nosuch"):
         dataset_config("nosuch", scale)
 
@@ -102,6 +102,17 @@ def test_build_yt_from_folder_and_errors(tmp_path):
         build_dataset({"name": "youtube"}, cfg.scale, cfg.sim, tmp_path / "x")
     frames = st.frames(st.videos[0].name)
     assert frames.dtype == np.uint8 and frames.shape[1:] == (1, cfg.scale.image_size, cfg.scale.image_size, 3)
+
+
+def test_yt_refuses_a_sampling_interval_that_would_read_repeated_walkthrough_frames(tmp_path):
+    # the walkthrough renders every 45th frame (1.5 s at 30 fps): sampling every 1.0 s (30 frames) would read
+    # repeats of the frame before; the error names both keys before anything is built
+    cfg = compose_cfg(["dataset=yt", "scale=tiny", "dataset.sample_every_s=1.0"])
+    with pytest.raises(ValueError, match=r"sample_every_s=1.0.*render_every=45"):
+        build_dataset(cfg.dataset, cfg.scale, cfg.sim, tmp_path / "yt")
+    assert not any(tmp_path.iterdir())
+    ok = compose_cfg(["dataset=yt", "scale=tiny", "+scale.walkthrough.render_every=10"])
+    check_fresh_samples(dataset_config("walkthrough", ok.scale), 1.0)   # 30 frames, a multiple of 10: fine
 
 
 def test_room_order_starts_at_the_entrance_and_covers_connected_rooms():

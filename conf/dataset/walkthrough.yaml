@@ -7,10 +7,11 @@ n_houses: ${scale.houses.video}
 videos: ${scale.walkthrough.videos}        # video k films house k mod n_houses
 seconds: ${scale.walkthrough.seconds}      # length of each video
 fps: 30                                    # container frame rate
-# a new image every `render_every` frames, repeated in between (rendering is the cost; 9 divides the
-# 45 frames of the 1.5 s ingestion interval, so every sampled frame is a fresh render), and the frame
-# size; a scale file may set them as scale.walkthrough.{render_every,width,height}
-render_every: ${oc.select:scale.walkthrough.render_every,9}
+# a new image every `render_every` frames, repeated in between: rendering is the cost, and 45 renders
+# just the frames ingestion samples (one per 1.5 s at 30 fps; a divisor of 45 works too, other values
+# are refused; the runs in results/ up to 4bc49d2 rendered every 9). With the frame size, a scale file
+# may set them as scale.walkthrough.{render_every,width,height}
+render_every: ${oc.select:scale.walkthrough.render_every,45}
 width: ${oc.select:scale.walkthrough.width,160}
 height: ${oc.select:scale.walkthrough.height,120}
 seed: 0

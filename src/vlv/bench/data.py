@@ -52,7 +52,7 @@ SMALL = {
     "tours": 12,
     "wt_videos": 85,
     "wt_seconds": 60,
-    "render_every": 9,
+    "render_every": 45,
     "wt_width": 160,
     "wt_height": 120,
     "fps": 30,

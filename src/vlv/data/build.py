@@ -199,7 +199,7 @@ def build_dataset(
             float(_need(ds, "seconds", name)),
             int(ds.get("seed", 0)),
             fps=float(ds.get("fps", 30)),
-            render_every=int(ds.get("render_every", 9)),
+            render_every=int(ds.get("render_every", 45)),
             width=int(ds.get("width", 160)),
             height=int(ds.get("height", 120)),
             split=ds.get("split", "video"),
@@ -212,6 +212,7 @@ def build_dataset(
     src = video_dir if video_dir is not None else ds.get("video_dir")
     if src is None:
         wt = dataset_config("walkthrough", scale)
+        check_fresh_samples(wt, float(ds.get("sample_every_s", 1.5)))
         key = config_hash({"walkthrough": wt, "sim": sim_key(sim)})[:12]
         # a walkthrough builds a folder of videos (a Path), not a FrameStore
         src = cast(Path, build_dataset(wt, scale, sim, Path(out_dir).resolve().parent / f"walkthrough_{key}"))
@@ -228,6 +229,18 @@ def build_dataset(
         codec=str(codec or "npy"),
         quality=int(quality or 90),
     )
+
+
+def check_fresh_samples(wt: Mapping[str, Any], sample_every_s: float) -> None:
+    """Raise a ValueError naming both keys unless every frame ingestion samples from the walkthrough
+    (one every `sample_every_s` s at its `fps`) is a fresh render (one every `render_every` frames):
+    otherwise some samples repeat the frame before them and the filters drop them as duplicates."""
+    step, every = sample_every_s * float(wt.get("fps", 30)), int(wt.get("render_every", 45))
+    if abs(step - round(step)) > 1e-6 or round(step) % every:
+        raise ValueError(
+            f"dataset.sample_every_s={sample_every_s} samples the walkthrough every {step:g} frames, "
+            f"not a multiple of its render_every={every} (scale.walkthrough.render_every): some sampled "
+            f"frames would repeat the one before; set render_every to a divisor of {step:g}")
 
 
 def store_key(store_dir: str | os.PathLike[str]) -> dict[str, Any]:

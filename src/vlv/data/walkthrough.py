@@ -7,8 +7,12 @@ The videographer walks continuously at 0.5-1.2 m/s along geodesic paths, turning
 public rooms before private ones), and in each room pauses and pans slowly to show it. The
 camera is held at 1.4-1.7 m with a slight downward pitch, pitch/roll jitter and walking bob, and
 a horizontal FOV of 70-100 degrees (drawn per video; the robot has 90). A new image is rendered
-every `render_every` frames and repeated in between (rendering is the cost; the default 9 divides
-45, so the frames that ingestion samples every 1.5 s at 30 fps are all fresh renders).
+every `render_every` frames and repeated in between. Rendering is the cost, and ingestion reads one
+frame every 1.5 s (45 frames at 30 fps), so the default renders exactly those: 45 frames apart, every
+sampled frame is a fresh render and nothing is rendered that the pipeline never reads (the sampled
+frames decode as close to their renders as with a render every 9 frames, 35.3 dB PSNR both; the yt
+stage refuses a sampling interval that is not a multiple of it, `build.check_fresh_samples`). Lower
+it for videos to watch (scale=paper renders every 3 frames).
 
 The true camera trajectory goes to a sidecar `<name>.traj.json` (per-frame x, y, yaw, height,
 pitch, roll; the image of frame i is rendered at frame i - i % render_every) for analysis only:
@@ -122,7 +126,7 @@ def generate_walkthrough(
     seed: int = 0,
     *,
     fps: float = 30.0,
-    render_every: int = 9,
+    render_every: int = 45,
     width: int = 160,
     height: int = 120,
     workers: int = 2,
