@@ -10,8 +10,9 @@ import pytest
 import torch
 
 from tests.conftest import compose_cfg
-from vlv.pipeline.cache import stage_info
+from vlv.pipeline.cache import stage_info, stage_key
 from vlv.pipeline.inputs import cached_sha256, folder_listing, trainer_key, weights_key
+from vlv.pipeline.stages import PIPELINE_VERSION, Pipeline
 
 
 def test_weights_key_follows_the_bytes_not_the_path(tmp_path: Path):
@@ -141,3 +142,19 @@ def test_a_ppo_policy_loads_after_its_start_weights_moved(tmp_path: Path):
     start.rename(tmp_path / "moved.pt")
     again = load_ppo(path).policy.state_dict()
     assert all(torch.equal(again[k], weights[k]) for k in weights)
+
+
+def _walkthrough_key(overrides: list[str], monkeypatch) -> str:
+    """The walkthrough stage's key for a composed vlv_yt run, computed without building anything."""
+    def key_only(self, stage, deps, build):
+        return Path(stage_key({"version": PIPELINE_VERSION, **deps}))
+
+    monkeypatch.setattr(Pipeline, "cached", key_only)
+    return str(Pipeline(compose_cfg(["+experiment=vlv_yt", *overrides]), "/nonexistent")._walkthrough())
+
+
+def test_walkthrough_key_follows_the_resolved_render_interval_wherever_it_is_set(monkeypatch):
+    default = _walkthrough_key([], monkeypatch)
+    assert _walkthrough_key(["+scale.walkthrough.render_every=45"], monkeypatch) == default  # spelt out
+    # every 9th frame, the default until 7e6c830: the key of the corpus the committed scale=small runs used
+    assert _walkthrough_key(["+scale.walkthrough.render_every=9"], monkeypatch) == "14e0080c02b1a4d9"
