@@ -41,7 +41,7 @@ from vlv.data.parallel import loader_context
 from vlv.data.store import FrameStore
 from vlv.data.tours import generate_syn
 from vlv.data.videofile import write_pattern_video
-from vlv.data.walkthrough import generate_walkthrough
+from vlv.data.walkthrough import RENDER_EVERY, generate_walkthrough
 from vlv.sim.splits import make_split
 
 SMALL = {
@@ -52,7 +52,7 @@ SMALL = {
     "tours": 12,
     "wt_videos": 85,
     "wt_seconds": 60,
-    "render_every": 45,
+    "render_every": RENDER_EVERY,
     "wt_width": 160,
     "wt_height": 120,
     "fps": 30,

@@ -29,7 +29,7 @@ from vlv.data.interaction import generate_interaction
 from vlv.data.store import FrameStore, config_hash
 from vlv.data.tours import generate_syn
 from vlv.data.videographer import Videographer
-from vlv.data.walkthrough import generate_walkthrough
+from vlv.data.walkthrough import RENDER_EVERY, generate_walkthrough
 from vlv.paths import CONF_DIR
 from vlv.sim.splits import house_options, sim_key
 
@@ -199,7 +199,7 @@ def build_dataset(
             float(_need(ds, "seconds", name)),
             int(ds.get("seed", 0)),
             fps=float(ds.get("fps", 30)),
-            render_every=int(ds.get("render_every", 45)),
+            render_every=int(ds.get("render_every", RENDER_EVERY)),
             width=int(ds.get("width", 160)),
             height=int(ds.get("height", 120)),
             split=ds.get("split", "video"),
@@ -235,7 +235,7 @@ def check_fresh_samples(wt: Mapping[str, Any], sample_every_s: float) -> None:
     """Raise a ValueError naming both keys unless every frame ingestion samples from the walkthrough
     (one every `sample_every_s` s at its `fps`) is a fresh render (one every `render_every` frames):
     otherwise some samples repeat the frame before them and the filters drop them as duplicates."""
-    step, every = sample_every_s * float(wt.get("fps", 30)), int(wt.get("render_every", 45))
+    step, every = sample_every_s * float(wt.get("fps", 30)), int(wt.get("render_every", RENDER_EVERY))
     if abs(step - round(step)) > 1e-6 or round(step) % every:
         raise ValueError(
             f"dataset.sample_every_s={sample_every_s} samples the walkthrough every {step:g} frames, "

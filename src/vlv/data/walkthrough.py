@@ -41,6 +41,7 @@ from vlv.sim.world import World
 
 # What the videos look like; part of the walkthrough stage key, so a change in rendering rebuilds the corpus.
 VERSION = 2
+RENDER_EVERY = 45   # frames between renders: the 1.5 s at 30 fps between the frames ingestion samples
 
 
 @dataclass(frozen=True)
@@ -126,7 +127,7 @@ def generate_walkthrough(
     seed: int = 0,
     *,
     fps: float = 30.0,
-    render_every: int = 45,
+    render_every: int = RENDER_EVERY,
     width: int = 160,
     height: int = 120,
     workers: int = 2,

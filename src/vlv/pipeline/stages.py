@@ -150,9 +150,8 @@ class Pipeline:
             **self.world(),
             "dataset": ds,
             "houses": _c(self.cfg, "scale.houses.video"),
-            # the keys the dataset file reads from the scale (`oc.select`) are in `dataset`, resolved; left
-            # out here, a value means the same corpus wherever it is set (render_every=9: the corpora
-            # built when 9 was the default)
+            # the keys `dataset` reads from the scale (`oc.select`) count once, there, resolved: a value names
+            # the same corpus wherever it is set (render_every=9: the corpora of the old default)
             "walkthrough": {k: v for k, v in _c(self.cfg, "scale.walkthrough").items()
                             if k not in ("render_every", "width", "height")},
             "render_version": WALKTHROUGH_VERSION,
