@@ -39,3 +39,20 @@ def test_bench_prints_json_last(capsys) -> None:
     for key in ("inverse_train_samples_per_s", "pseudo_label_pairs_per_s", "detector_train_images_per_s",
                 "detector_detect_images_per_s"):
         assert out[key] > 0
+
+
+def test_all_detections_rewards_every_frame_the_detector_fires_on() -> None:
+    """`reward=all_detections` is the paper's rule with quantile 1 (the same config, so the same cache keys as
+    `reward.quantile=1.0`), and it rewards exactly the frames scoring >= fires_at."""
+    import numpy as np
+
+    from vlv.labels.rewards import detector_rewards
+
+    cfg = compose_cfg(["+experiment=vlv_yt", "reward=all_detections", "paths.output_dir=/tmp/x"])
+    same = compose_cfg(["+experiment=vlv_yt", "reward.quantile=1.0", "paths.output_dir=/tmp/x"])
+    assert OmegaConf.to_container(cfg.reward) == OmegaConf.to_container(same.reward)
+    settings = reward_settings(OmegaConf.to_container(cfg.reward, resolve=True))
+    assert settings["rule"] == "top_detections" and settings["quantile"] == 1.0
+    scores = {"v": np.array([[0.2, 0.6, 0.5, 0.0, 0.99], [0.7, 0.49, 0.1, 0.0, 0.51]], np.float32)}
+    r = detector_rewards(scores, settings)["v"]
+    np.testing.assert_array_equal(r, [[0, 1, 1, 0, 1], [1, 0, 0, 0, 1]])
