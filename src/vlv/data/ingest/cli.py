@@ -47,7 +47,7 @@ def cli_config(overrides: list[str]) -> dict[str, Any]:
     cfg = OmegaConf.merge(merged, OmegaConf.from_dotlist(overrides))
     out = OmegaConf.to_container(cfg)
     assert isinstance(out, dict)
-    unknown = sorted(set(out) - set(base) - set(CLI_DEFAULTS))
+    unknown = sorted(str(k) for k in set(out) - set(base) - set(CLI_DEFAULTS))
     if unknown:
         known = sorted(set(base) | set(CLI_DEFAULTS))
         raise SystemExit(f"unknown option(s) {unknown}; expected some of {known}")
