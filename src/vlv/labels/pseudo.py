@@ -22,6 +22,7 @@ from tqdm.auto import tqdm
 from vlv.labels.inverse import load_inverse, predict_actions
 from vlv.labels.rewards import (
     RULES,
+    agreement,
     compute_rewards,
     detector_rewards,
     detector_scores,
@@ -64,16 +65,7 @@ def _agreement(pred: dict[str, np.ndarray], truth: dict[str, np.ndarray]) -> dic
     """Per class agreement, precision, recall and reward rate of `pred` rewards against `truth` rewards."""
     p = np.concatenate([pred[n] for n in truth]) > 0.5
     t = np.concatenate([truth[n] for n in truth]) > 0.5
-    out = {}
-    for c, cls in enumerate(TARGET_CLASSES):
-        tp = float((p[:, c] & t[:, c]).sum())
-        out[cls] = {
-            "agreement": float((p[:, c] == t[:, c]).mean()),
-            "precision": tp / max(float(p[:, c].sum()), 1.0),
-            "recall": tp / max(float(t[:, c].sum()), 1.0),
-            "rate": float(p[:, c].mean()),
-        }
-    return out
+    return {cls: agreement(p[:, c], t[:, c]) for c, cls in enumerate(TARGET_CLASSES)}
 
 
 def pseudo_label(

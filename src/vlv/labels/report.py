@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from vlv.labels.rewards import agreement
 from vlv.sim.classes import TARGET_CLASSES
 
 THRESHOLDS = (0.3, 0.5, 0.7, 0.8, 0.9, 0.95, 0.99)
@@ -73,20 +74,20 @@ def threshold_sweep(scores: np.ndarray, visible: np.ndarray, dist: np.ndarray | 
     if scores.shape != visible.shape or scores.ndim != 2 or scores.shape[1] != len(TARGET_CLASSES):
         raise ValueError(f"scores {scores.shape} and visible {visible.shape} must both be (N, "
                          f"{len(TARGET_CLASSES)})")
+    dists = None if dist is None else np.asarray(dist, np.float64)
     rows = []
     for c, cls in enumerate(TARGET_CLASSES):
         t = visible[:, c]
         for thr in thresholds:
             p = scores[:, c] >= thr
-            tp = float((p & t).sum())
-            prec, rec = tp / max(float(p.sum()), 1.0), tp / max(float(t.sum()), 1.0)
-            row: dict[str, Any] = {"class": cls, "threshold": float(thr), "rate": float(p.mean()),
+            q = agreement(p, t)
+            prec, rec = q["precision"], q["recall"]
+            row: dict[str, Any] = {"class": cls, "threshold": float(thr), "rate": q["rate"],
                                    "precision": prec, "recall": rec,
                                    "f1": 2 * prec * rec / (prec + rec) if prec + rec > 0 else 0.0}
-            if dist is not None:
-                d = np.asarray(dist, np.float64)[:, c]
-                row["median_dist"] = float(np.median(d[p])) if p.any() else None
-                row["visible_median_dist"] = float(np.median(d[t])) if t.any() else None
+            if dists is not None:
+                row["median_dist"] = float(np.median(dists[p, c])) if p.any() else None
+                row["visible_median_dist"] = float(np.median(dists[t, c])) if t.any() else None
             rows.append(row)
     return rows
 
@@ -104,7 +105,7 @@ def load_scores(labels_dir: str | Path, store_root: str | Path) -> tuple[np.ndar
             raise FileNotFoundError(f"{path} is missing: {labels_dir} does not label the store {store_root}")
         with np.load(path) as z:
             s.append(np.asarray(z["det_score"]))
-        meta = store.meta(info.name)
+        meta = store.meta(info.name, ("visible", "dist"))
         if "visible" not in meta or "dist" not in meta:
             raise ValueError(f"video {info.name!r} of {store_root} has no true 'visible'/'dist' meta "
                              "(real videos carry no ground truth)")

@@ -51,6 +51,14 @@ def mc_returns(rewards: np.ndarray, gamma: float) -> np.ndarray:
     return out.astype(np.float32)
 
 
+def agreement(pred: np.ndarray, truth: np.ndarray) -> dict[str, float]:
+    """How bool rewards `pred` (N,) agree with the true labels `truth` (N,): precision, recall, reward
+    rate and the fraction of frames where they agree (0 precision or recall where nothing is there)."""
+    tp = float((pred & truth).sum())
+    return {"agreement": float((pred == truth).mean()), "precision": tp / max(float(pred.sum()), 1.0),
+            "recall": tp / max(float(truth.sum()), 1.0), "rate": float(pred.mean())}
+
+
 def _names(store: Any) -> list[str]:
     return [v.name for v in store.videos]
 
