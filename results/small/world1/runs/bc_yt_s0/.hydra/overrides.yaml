@@ -1,0 +1,3 @@
+- +experiment=bc_yt
+- seed=0
+- sim.world_seed=1

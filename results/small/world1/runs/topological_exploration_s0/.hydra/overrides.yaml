@@ -1,0 +1,3 @@
+- +experiment=topological_exploration
+- seed=0
+- sim.world_seed=1

@@ -1,0 +1,3 @@
+- +experiment=topological_exploration
+- seed=1
+- sim.world_seed=1

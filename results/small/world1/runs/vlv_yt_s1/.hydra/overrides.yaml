@@ -1,0 +1,3 @@
+- +experiment=vlv_yt
+- seed=1
+- sim.world_seed=1
