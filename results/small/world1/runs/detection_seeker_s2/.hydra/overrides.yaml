@@ -1,0 +1,3 @@
+- +experiment=detection_seeker
+- seed=2
+- sim.world_seed=1

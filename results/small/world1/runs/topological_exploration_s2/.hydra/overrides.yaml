@@ -1,0 +1,3 @@
+- +experiment=topological_exploration
+- seed=2
+- sim.world_seed=1

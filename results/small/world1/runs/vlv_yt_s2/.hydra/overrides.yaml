@@ -1,0 +1,3 @@
+- +experiment=vlv_yt
+- seed=2
+- sim.world_seed=1
