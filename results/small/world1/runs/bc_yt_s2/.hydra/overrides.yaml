@@ -1,0 +1,3 @@
+- +experiment=bc_yt
+- seed=2
+- sim.world_seed=1
