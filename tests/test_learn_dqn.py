@@ -109,8 +109,7 @@ def test_snapshots_keep_the_weights_of_the_steps_asked_for(tmp_path):
 
 
 def test_no_snapshots_leave_the_learner_cache_key_as_it_was():
-    from vlv.pipeline.cache import stage_key
-    from vlv.pipeline.stages import learner_key_model
+    from vlv.pipeline.cache import learner_key_model, stage_key
 
     model = {"name": "dqn", "lr": 1e-4, "steps": 4000}
     assert stage_key(learner_key_model({**model, "snapshots": []})) == stage_key(model)

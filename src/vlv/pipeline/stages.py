@@ -36,7 +36,7 @@ from vlv.labels.pretrain import TRUNK_NAME, pretrain_trunk, takes_trunk, trunk_l
 from vlv.labels.pseudo import pseudo_label
 from vlv.learn.branching import run_branching
 from vlv.learn.stage import train_value_learner
-from vlv.pipeline.cache import cached_stage, stage_info
+from vlv.pipeline.cache import cached_stage, learner_key_model, stage_info, without_defaults
 from vlv.pipeline.inputs import content_keyed, folder_listing, trainer_key
 from vlv.rl.ppo import train_ppo_stage
 from vlv.sim.splits import house_options, sim_key
@@ -375,22 +375,6 @@ class Pipeline:
         metrics = evaluate_run(self.cfg, learner, detector, calib, self.run_dir)
         log_summary(self.cfg, self.run_dir, metrics)
         return self.run_dir
-
-
-def without_defaults(cfg: dict[str, Any], defaults: dict[str, Any]) -> dict[str, Any]:
-    """`cfg` as a cache key sees it: the options listed in `defaults` are left out while they hold the
-    value that behaves as before they existed, so the keys of earlier caches stay valid."""
-    return {k: v for k, v in cfg.items() if not (k in defaults and v == defaults[k])}
-
-
-# learner options whose default is the behaviour from before they existed
-LEARNER_OPTION_DEFAULTS = {"snapshots": [], "return_bound": False, "n_step": 1, "fusion": "early",
-                           "compile": False, "trunk": "finetune"}
-
-
-def learner_key_model(model: dict[str, Any]) -> dict[str, Any]:
-    """The model config as the learner's cache key sees it (`without_defaults`)."""
-    return without_defaults(model, LEARNER_OPTION_DEFAULTS)
 
 
 def _ckpt(d: Path) -> Path:
