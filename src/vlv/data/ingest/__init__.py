@@ -47,7 +47,6 @@ from __future__ import annotations
 
 import contextlib
 import json
-import logging
 import os
 import warnings
 from collections.abc import Iterable
@@ -93,8 +92,6 @@ __all__ = ["INGEST_LAYOUT", "MIN_SEGMENT", "VIDEO_EXTENSIONS", "IngestParams", "
            "filter_weights", "find_videos", "index_lock", "ingest_file", "ingest_videos", "iter_samples",
            "remove_unlisted_segments", "sample_video", "segment_name", "square_resize", "stored_files",
            "video_name"]
-
-log = logging.getLogger(__name__)
 
 
 def ingest_videos(
