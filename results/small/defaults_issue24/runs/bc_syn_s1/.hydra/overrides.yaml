@@ -1,0 +1,2 @@
+- +experiment=bc_syn
+- seed=1

@@ -1,0 +1,2 @@
+- +experiment=strong_sup
+- seed=0

@@ -1,0 +1,2 @@
+- +experiment=strong_sup_vlv
+- seed=0

@@ -1,0 +1,2 @@
+- +experiment=vlv_syn
+- seed=1
