@@ -1,0 +1,3 @@
+- +experiment=vlv_syn_ablation
+- seed=1
+- ablation=no_video_noise

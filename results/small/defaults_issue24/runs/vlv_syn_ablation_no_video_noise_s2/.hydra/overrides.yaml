@@ -1,0 +1,3 @@
+- +experiment=vlv_syn_ablation
+- seed=2
+- ablation=no_video_noise
