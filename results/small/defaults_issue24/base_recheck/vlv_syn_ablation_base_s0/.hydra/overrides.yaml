@@ -1,0 +1,3 @@
+- +experiment=vlv_syn_ablation
+- seed=0
+- ablation=base

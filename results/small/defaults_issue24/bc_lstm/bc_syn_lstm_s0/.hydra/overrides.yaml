@@ -1,0 +1,3 @@
+- +experiment=bc_syn
+- seed=0
+- model.rnn=lstm

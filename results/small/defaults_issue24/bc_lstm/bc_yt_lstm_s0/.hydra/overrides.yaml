@@ -1,0 +1,3 @@
+- +experiment=bc_yt
+- seed=0
+- model.rnn=lstm

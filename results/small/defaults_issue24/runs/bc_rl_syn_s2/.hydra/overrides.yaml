@@ -1,0 +1,2 @@
+- +experiment=bc_rl_syn
+- seed=2

@@ -1,0 +1,2 @@
+- +experiment=bc_rl_yt
+- seed=0
