@@ -1,0 +1,2 @@
+- +experiment=rl_rgb_resnet_dense
+- seed=1

@@ -1,0 +1,2 @@
+- +experiment=rl_rgbd_3cnn_dense
+- seed=2

@@ -1,0 +1,2 @@
+- +experiment=rl_rgbd_resnet_dense
+- seed=2

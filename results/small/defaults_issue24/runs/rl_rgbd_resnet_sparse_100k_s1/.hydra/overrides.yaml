@@ -1,0 +1,2 @@
+- +experiment=rl_rgbd_resnet_sparse_100k
+- seed=1
