@@ -1,0 +1,2 @@
+- +experiment=rl_depth_3cnn_dense
+- seed=2
