@@ -1,9 +1,10 @@
 # @package hydra
-# Single runs under outputs/, sweeps under multirun/ (both git-ignored).
+# Single runs under outputs/, sweeps under multirun/ (both git-ignored). `vlv_new_dir` creates the folder,
+# or the same name with -2, -3, ... when another run took it in the same second (vlv.paths.new_dir).
 run:
-  dir: ${paths.root}/outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  dir: ${vlv_new_dir:${paths.root}/outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}}
 sweep:
-  dir: ${paths.root}/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  dir: ${vlv_new_dir:${paths.root}/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}}
   subdir: ${hydra.job.num}
 job:
   chdir: false

@@ -10,6 +10,7 @@ import hashlib
 import json
 import os
 import tempfile
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -50,10 +51,25 @@ def fsync_dir(path: Path) -> None:
         os.close(fd)
 
 
+_UMASK_LOCK = threading.Lock()
+
+
+def current_umask() -> int:
+    """The process's umask (read by setting it and putting it back, under a lock)."""
+    with _UMASK_LOCK:
+        mask = os.umask(0o022)
+        os.umask(mask)
+    return mask
+
+
 def atomic_write(path: Path, write) -> None:
-    """Write via `write(fileobj)` to a temporary file beside `path`, fsync, then rename over `path`."""
+    """Write via `write(fileobj)` to a temporary file beside `path`, fsync, then rename over `path`.
+
+    The file gets the mode a plain `open` would give it (0666 less the umask), not mkstemp's 0600, so a
+    results folder can be shared as the user's umask allows."""
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        os.fchmod(fd, 0o666 & ~current_umask())
         with os.fdopen(fd, "wb") as f:
             write(f)
             f.flush()

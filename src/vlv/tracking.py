@@ -33,7 +33,7 @@ def make_loggers(cfg: DictConfig, run_dir: Path, stage: str, *, csv: bool, tenso
     if tensorboard:
         loggers.append(TensorBoardLogger(save_dir=str(run_dir / "tb"), name=stage, version=""))
     if wandb and wandb["mode"] != "disabled":
-        os.environ.setdefault("WANDB_SILENT", "true")
+        quiet_wandb()
         ablation = OmegaConf.select(cfg, "ablation.name", default="none")
         loggers.append(
             WandbLogger(
@@ -51,6 +51,16 @@ def make_loggers(cfg: DictConfig, run_dir: Path, stage: str, *, csv: bool, tenso
             )
         )
     return loggers
+
+
+def quiet_wandb() -> None:
+    """W&B's console output off unless `WANDB_SILENT=false` (its own setting, set before its first run so
+    that the warnings it prints while checking settings are silenced too)."""
+    os.environ.setdefault("WANDB_SILENT", "true")
+    if os.environ["WANDB_SILENT"].lower() in ("true", "1"):
+        import wandb
+
+        wandb.setup(wandb.Settings(silent=True))
 
 
 def finish_wandb() -> None:
@@ -71,7 +81,7 @@ def log_summary(cfg: DictConfig, run_dir: Path, metrics: dict[str, Any]) -> None
         return
     import wandb
 
-    os.environ.setdefault("WANDB_SILENT", "true")
+    quiet_wandb()
     ablation = OmegaConf.select(cfg, "ablation.name", default="none")
     run = wandb.init(
         project=wcfg.project,

@@ -17,8 +17,10 @@ from omegaconf import DictConfig, OmegaConf
 
 from vlv.compare.rows import register_resolvers
 from vlv.config import validate
+from vlv.console import quiet_console
 from vlv.evaluate.results import retire_metrics
 from vlv.fileio import write_atomic
+from vlv.paths import register_run_dir_resolver, route_caches
 from vlv.sweep_report import FAILED
 from vlv.threads import pinned_threads
 
@@ -41,9 +43,12 @@ def train(cfg: DictConfig, run_dir: Path | None = None) -> dict[str, Any]:
     from lightning.pytorch import seed_everything
 
     from vlv.pipeline.prefetch import Prefetch, prefetch_stages
+    from vlv.pipeline.projection import paper_cpu_warning
     from vlv.pipeline.stages import Pipeline
 
     validate(cfg)
+    if warning := paper_cpu_warning(cfg):
+        log.warning(warning)
     ahead = prefetch_stages(cfg)  # a bad `prefetch` fails here, before anything is written
     run_dir = Path(run_dir) if run_dir is not None else run_dir_of(cfg)
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -81,21 +86,28 @@ def _in_sweep() -> bool:
 register_resolvers()  # ${vlv_table:...} and ${vlv_ablations:} in the sweep configs
 
 
+register_run_dir_resolver()  # ${vlv_new_dir:...}: conf/hydra/default.yaml's run and sweep folders
+
+
 @hydra.main(version_base="1.3", config_path="../../conf", config_name="train")
 def main(cfg: DictConfig) -> float | None:
+    route_caches(cfg.paths.root)  # W&B, matplotlib, torch hub and textures under VLV_ROOT, not $HOME
+    quiet_console()               # third-party chatter to <run>/train.log only
+    run_dir = run_dir_of(cfg)
     try:
         metrics = train(cfg)
     except Exception:
         if not _in_sweep():
+            log.error("run failed; its folder: %s", run_dir)
             raise
         # In a sweep one failing job must not stop the others: record it and let the sweeper go on.
-        run_dir = run_dir_of(cfg)
         write_atomic(run_dir / FAILED, traceback.format_exc())
         log.exception("job failed (recorded in %s); the sweep goes on", run_dir / FAILED)
         return None
     spl = metrics.get("summary", {}).get("oracle_stop", {}).get("spl")
     if spl is not None:
         log.info("oracle-stop SPL %.3f", spl)
+    log.info("run folder: %s", run_dir)
     return spl
 
 

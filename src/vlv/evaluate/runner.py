@@ -9,6 +9,7 @@ from typing import Any
 
 from vlv.evaluate.loop import STOP_MODES, run_episodes
 from vlv.evaluate.results import summarize, write_metrics
+from vlv.provenance import provenance
 from vlv.sim.generate import generate_house
 from vlv.sim.house import House
 from vlv.sim.world import World
@@ -71,6 +72,7 @@ def evaluate(
     info = {"stop": stop, "max_steps": int(max_steps), "bootstrap": int(bootstrap),
             "spl_reference": spl_reference, **dict(meta or {})}
     metrics = summarize([r.record() for r in results], bootstrap, seed, meta=info)
+    metrics["provenance"] = provenance()  # machine, versions, threads, commit (vlv.provenance)
     if out_dir is not None:
         write_metrics(metrics, out_dir)
     return metrics

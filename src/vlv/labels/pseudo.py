@@ -10,8 +10,6 @@ detector's rewards and the `true_detections` rewards. `vlv.data.datasets.Quadrup
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -19,6 +17,7 @@ from typing import Any
 import numpy as np
 from tqdm.auto import tqdm
 
+from vlv.fileio import atomic_write, write_atomic
 from vlv.labels.inverse import load_inverse, predict_actions
 from vlv.labels.rewards import (
     RULES,
@@ -35,20 +34,11 @@ MOVES = ACTIONS[:NUM_MOVE_ACTIONS]
 
 
 def _atomic_savez(path: Path, **arrays: np.ndarray) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, **arrays)  # type: ignore[arg-type]  # numpy stub: **arrays vs allow_pickle: bool
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    atomic_write(path, lambda f: np.savez(f, **arrays))  # type: ignore[arg-type]  # numpy stub
 
 
 def _atomic_json(path: Path, obj: Any) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(obj, indent=2))
-    os.replace(tmp, path)
+    write_atomic(path, json.dumps(obj, indent=2))
 
 
 def _true_actions(store: Any, name: str, length: int) -> np.ndarray | None:

@@ -12,7 +12,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 import zlib
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
@@ -21,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from vlv.fileio import atomic_write
 from vlv.sim.agent import Pose
 from vlv.sim.classes import NUM_CLASSES, SUCCESS_DISTANCE, TARGET_CLASSES, class_of
 from vlv.sim.grid import NavGrid
@@ -217,14 +217,7 @@ def save_episodes(path: str | os.PathLike, eps: Sequence[Episode]) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     doc = {"version": FORMAT_VERSION, "episodes": [_to_json(e) for e in eps]}
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(doc, f)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    atomic_write(path, lambda f: f.write(json.dumps(doc).encode()))
     return path
 
 
