@@ -73,7 +73,8 @@ def test_tables_match_metrics(tmp_path: Path):
     # the interval resamples the two seeds and the four episodes (columns in episode order)
     _, lo, hi = two_level_ci({0: dict(enumerate(pooled[:4])), 1: dict(enumerate(pooled[4:]))})
     assert rows["Ours (VLV), V_yt"]["OS-SPL"] == f"{pooled.mean():.3f} [{lo:.3f}, {hi:.3f}]"
-    assert rows["Ours (VLV), V_yt"]["Seeds"] == "0,1" and rows["Ours (VLV), V_yt"]["Episodes"] == "4"
+    assert rows["Ours (VLV), V_yt"]["n_seeds"] == "2" and rows["Ours (VLV), V_yt"]["seeds"] == "0 1"
+    assert rows["Ours (VLV), V_yt"]["Episodes"] == "4"
     assert rows["Ours (VLV), V_yt"]["OS-SPL per seed"] == "0.525 / 0.300"
     assert rows["Ours (VLV), V_yt"]["PS-SPL"].startswith(f"{pooled.mean() / 2:.3f}")
     assert rows["Topological Exploration"]["OS-SPL"].startswith("0.150")
@@ -182,9 +183,9 @@ def test_runs_with_other_options_are_their_own_rows(tmp_path: Path):
     with paths["table_1__objectgoal_in_e_test"].open() as f:
         rows = {r["Method"]: r for r in csv.DictReader(f)}
     assert rows["Ours (VLV), V_yt"]["OS-SPL"].startswith("0.400")
-    assert rows["Ours (VLV), V_yt"]["Seeds"] == "0,1"
+    assert rows["Ours (VLV), V_yt"]["seeds"] == "0 1"
     assert rows["VLV_YT [model.return_bound=true]"]["OS-SPL"].startswith("0.800")
-    assert rows["VLV_YT [model.return_bound=true]"]["Seeds"] == "0,1"
+    assert rows["VLV_YT [model.return_bound=true]"]["seeds"] == "0 1"
     assert len(rows) == len(experiment_rows("table1")) + 1
     with paths["table_s6__ablations__e_train__oracle_stop"].open() as f:
         abl = {r["Ablation"]: r for r in csv.DictReader(f)}
@@ -234,8 +235,8 @@ def test_paired_tool_matches_episodes_across_folders(tmp_path: Path):
     main(["--runs", str(tmp_path / "mine"), "--base", str(tmp_path / "base")])
     other = tmp_path / "other"
     other.mkdir()
-    (other / "metrics.json").write_text(json.dumps({"per_episode": [
-        {"episode": 0, "house": 7, "class": "bed", "oracle_stop": {"spl": 0.5}}]}))
+    (other / "metrics.json").write_text(json.dumps({"summary": {}, "per_episode": [
+        {"episode": 0, "house": 7, "class": "bed", "oracle_stop": {"spl": 0.5}, "policy_stop": None}]}))
     with pytest.raises(ValueError, match="share no episode"):
         paired_rows([other], [tmp_path / "base"])
     with pytest.raises(ValueError, match="as many folders"):
@@ -256,3 +257,154 @@ def test_an_option_that_cannot_be_read_never_pools_two_runs(tmp_path: Path):
         rows = {r["Method"]: r for r in csv.DictReader(f)}
     assert rows["Ours (VLV), V_yt"]["OS-SPL"].startswith("0.500")
     assert rows["VLV_YT [model.gamma=${oc.env:VLV_UNSET_GAMMA_B}]"]["OS-SPL"].startswith("0.900")
+
+
+def _table1(paths: dict[str, Path]) -> dict[str, dict[str, str]]:
+    with paths["table_1__objectgoal_in_e_test"].open() as f:
+        return {r["Method"]: r for r in csv.DictReader(f)}
+
+
+def test_two_runs_of_one_row_and_seed_keep_the_newest_and_name_both(tmp_path: Path, capsys):
+    """A single run and the same row and seed in a sweep are one training draw twice: the newest
+    metrics.json (modification time) is the row's seed 0, the other is left out, and both folders are
+    named on stderr and in report.md. Swapping the times swaps the choice, so it is the rule, not order;
+    on equal times the later path is kept."""
+    import os
+
+    single, sweep = tmp_path / "outputs", tmp_path / "multirun"
+    _write_run(single, "a", "vlv_yt", 0, [0.2, 0.2])
+    _write_run(sweep, "0", "vlv_yt", 0, [0.8, 0.8])
+    _write_run(sweep, "1", "vlv_yt", 1, [0.4, 0.4])
+    old, new = single / "a", sweep / "0"
+    # equal times: the later path in sorted order, outputs/a after multirun/0
+    for (t_old, t_new), seed0, why in (((100, 200), 0.8, "newer metrics.json"),
+                                       ((200, 100), 0.2, "newer metrics.json"),
+                                       ((100, 100), 0.2, "metrics.json as new; the later path")):
+        os.utime(old / "metrics.json", (t_old, t_old))
+        os.utime(new / "metrics.json", (t_new, t_new))
+        kept, dropped = (new, old) if seed0 == 0.8 else (old, new)
+        out = tmp_path / f"out{t_old}{t_new}"
+        paths = compare([single, sweep], out)
+        row = _table1(paths)["Ours (VLV), V_yt"]
+        assert row["OS-SPL"].startswith(f"{(2 * seed0 + 2 * 0.4) / 4:.3f}")   # seed 0 once, not twice
+        assert row["OS-SPL per seed"] == f"{seed0:.3f} / 0.400" and row["n_seeds"] == "2"
+        note = (f"duplicate: vlv_yt, seed 0, has runs in {kept} and {dropped}; kept {kept} "
+                f"({why}), left out {dropped}")
+        assert note in capsys.readouterr().err
+        report = (out / "report.md").read_text()
+        assert f"- {note}" in report and "3 metrics.json found: 2 compared, 0 skipped" in report
+
+
+def test_unreadable_and_foreign_metrics_are_skipped_with_path_and_reason(tmp_path: Path, capsys):
+    """Beside a valid run: a truncated metrics.json of the same row and seed (newer, as a damaged rerun
+    is), one of another schema, one with no episodes, a folder named metrics.json, and a run whose Hydra
+    config is not YAML. Each is listed with its path and reason on stderr and in report.md, the valid run
+    is the row, and the command exits 0."""
+    import os
+
+    from vlv.compare.__main__ import main
+
+    sweep = tmp_path / "sweep"
+    _write_run(sweep, "good", "vlv_yt", 0, [0.6, 0.4])
+    for name in ("corrupt", "foreign", "empty", "badyaml"):
+        _write_run(sweep, name, "vlv_yt", 0, [0.0, 0.0])
+    (sweep / "corrupt" / "metrics.json").write_text('{"summary": {"oracle_stop": ')
+    (sweep / "foreign" / "metrics.json").write_text(json.dumps({"accuracy": 0.9, "loss": 0.1}))
+    (sweep / "empty" / "metrics.json").write_text(json.dumps({"summary": {}, "per_episode": []}))
+    (sweep / "badyaml" / ".hydra" / "config.yaml").write_text("seed: [0\n")
+    (sweep / "dir" / "metrics.json").mkdir(parents=True)
+    os.utime(sweep / "good" / "metrics.json", (0, 0))  # the damaged runs are newer
+    main([str(sweep), "--out", str(tmp_path / "out")])      # returns: exit status 0
+    err = capsys.readouterr().err
+    report = (tmp_path / "out" / "report.md").read_text()
+    reasons = {
+        "corrupt": "invalid JSON (Expecting value: line 1 column 29 (char 28))",
+        "foreign": "not vlv's metrics.json schema: no summary and no per_episode (its keys: accuracy, loss)",
+        "empty": "not vlv's metrics.json schema: per_episode is empty",
+        "dir": "cannot be read (IsADirectoryError",
+        "badyaml": f"{sweep / 'badyaml' / '.hydra' / 'config.yaml'}: cannot be read as YAML (ParserError",
+    }
+    for name, reason in reasons.items():
+        line = f"skipped {sweep / name / 'metrics.json'}: {reason}"
+        assert line in err and f"- {line}" in report, name
+    assert "6 metrics.json found: 1 compared, 5 skipped" in report and "duplicate" not in report
+    row = _table1({"table_1__objectgoal_in_e_test": tmp_path / "out" / "table_1__objectgoal_in_e_test.csv"})
+    assert row["Ours (VLV), V_yt"]["OS-SPL"].startswith("0.500") and row["Ours (VLV), V_yt"]["seeds"] == "0"
+
+
+def test_nothing_readable_exits_non_zero_naming_every_file(tmp_path: Path):
+    from vlv.compare.__main__ import NothingToCompare, main
+
+    _write_run(tmp_path, "a", "vlv_yt", 0, [0.5])
+    _write_run(tmp_path, "b", "vlv_yt", 1, [0.5])
+    (tmp_path / "a" / "metrics.json").write_text("not json")
+    (tmp_path / "b" / "metrics.json").write_text("[1, 2]")
+    with pytest.raises(SystemExit) as exc:
+        main([str(tmp_path), "--out", str(tmp_path / "out")])
+    msg = str(exc.value.code)  # a message, not 0: Python exits with status 1 and prints it on stderr
+    assert msg.startswith(f"python -m vlv.compare: no run under {tmp_path} can be compared:")
+    assert f"skipped {tmp_path / 'a' / 'metrics.json'}: invalid JSON" in msg
+    assert f"skipped {tmp_path / 'b' / 'metrics.json'}: not vlv's metrics.json schema: a JSON list" in msg
+    with pytest.raises(NothingToCompare):
+        compare([tmp_path], tmp_path / "out")
+    assert not (tmp_path / "out").exists()  # no report that looks like a result
+
+
+def test_schema_check_knows_both_of_vlvs_schemas():
+    from vlv.compare.collect import metrics_problem
+
+    ep = {"episode": 0, "oracle_stop": {"spl": 0.5}, "policy_stop": None}
+    assert metrics_problem({"summary": {}, "per_episode": [ep], "meta": {}}) is None
+    assert metrics_problem({"reach_near": 0.9, "reach_far": 0.1, "learner": "dqn"}) is None
+    assert metrics_problem({"reach_near": 0.9}) == "not vlv's branching schema: reach_far not a number"
+    assert metrics_problem({"summary": [], "per_episode": [ep]}) == (
+        "not vlv's metrics.json schema: summary is not an object")
+    assert metrics_problem({"summary": {}, "per_episode": [{"episode": 0, "spl": 0.5}]}) == (
+        "not vlv's metrics.json schema: per_episode[0] lacks episode, oracle_stop or policy_stop")
+    none = {"episode": 0, "oracle_stop": None, "policy_stop": None}
+    assert metrics_problem({"summary": {}, "per_episode": [none]}) == (
+        "no episode has an SPL under either stop mode")
+
+
+def test_seeds_say_how_many_and_which(tmp_path: Path):
+    """Markdown and HTML: "2 (0,2)"; CSV: `n_seeds` 2 and `seeds` "0 2"; a missing row: 0 and ""."""
+    sweep = tmp_path / "sweep"
+    _write_run(sweep, "0", "vlv_yt", 2, [0.5, 0.5])
+    _write_run(sweep, "1", "vlv_yt", 0, [0.3, 0.3])
+    _write_run(sweep, "2", "vlv_syn_ablation", 1, [0.2, 0.2], ablation="base")
+    paths = compare([sweep], tmp_path / "out")
+    md = paths["markdown"].read_text()
+    assert "| Ours (VLV), V_yt | - | 40K (E_train) | - | 2 (0,2) | 2 |" in md
+    assert "<td>2 (0,2)</td>" in paths["html"].read_text()
+    rows = _table1(paths)
+    assert (rows["Ours (VLV), V_yt"]["n_seeds"], rows["Ours (VLV), V_yt"]["seeds"]) == ("2", "0 2")
+    assert (rows["Detection Seeker"]["n_seeds"], rows["Detection Seeker"]["seeds"]) == ("0", "")
+    assert "Seeds" not in rows["Detection Seeker"]
+    with paths["table_s6__ablations__e_train__oracle_stop"].open() as f:
+        base = next(r for r in csv.DictReader(f) if r["Ablation"].startswith("Base"))
+    assert (base["n_seeds"], base["seeds"]) == ("1", "1")
+
+
+def test_paired_names_a_bad_file_a_folder_given_twice_and_a_repeated_seed(tmp_path: Path, capsys):
+    from vlv.compare.collect import UnreadableRun
+    from vlv.compare.paired import main, paired_rows
+
+    _write_run(tmp_path, "b0", "vlv_syn_ablation", 0, [0.1, 0.2], ablation="base")
+    _write_run(tmp_path, "b1", "vlv_syn_ablation", 1, [0.1, 0.2], ablation="base")
+    _write_run(tmp_path, "m0", "vlv_syn_ablation", 0, [0.2, 0.4], ablation="pano360")
+    _write_run(tmp_path, "m0copy", "vlv_syn_ablation", 0, [0.2, 0.4], ablation="pano360")
+    _write_run(tmp_path, "bad", "vlv_syn_ablation", 1, [0.2, 0.4], ablation="pano360")
+    (tmp_path / "bad" / "metrics.json").write_text("{")
+    with pytest.raises(UnreadableRun, match=f"^{tmp_path / 'bad' / 'metrics.json'}: invalid JSON"):
+        paired_rows([tmp_path / "m0", tmp_path / "bad"], [tmp_path / "b0", tmp_path / "b1"])
+    with pytest.raises(SystemExit, match="bad/metrics.json: invalid JSON"):
+        main(["--runs", str(tmp_path / "m0"), str(tmp_path / "bad"),
+              "--base", str(tmp_path / "b0"), str(tmp_path / "b1")])
+    with pytest.raises(ValueError, match="given twice in --base"):
+        paired_rows([tmp_path / "m0", tmp_path / "m0copy"], [tmp_path / "b0", tmp_path / "b0"])
+    main(["--runs", str(tmp_path / "m0"), str(tmp_path / "m0copy"),
+          "--base", str(tmp_path / "b0"), str(tmp_path / "b1")])
+    out, err = capsys.readouterr()
+    warning = (f"{tmp_path / 'm0'} and {tmp_path / 'm0copy'} in --runs record the same row "
+               "(vlv_syn_ablation, pano360) and seed 0: one training draw may count twice")
+    assert warning in err and f"Warning: {warning}." in out and "| overall |" in out

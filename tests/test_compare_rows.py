@@ -69,6 +69,6 @@ def test_a_new_experiment_file_alone_is_a_row_of_table_1(tmp_path: Path, cold_vl
     with paths["table_1__objectgoal_in_e_test"].open() as f:
         rows = {r["Method"]: r for r in csv.DictReader(f)}
     mine = rows["Exploration, my variant [scale=tiny]"]  # a tiny run is a row apart from small ones
-    assert mine["Seeds"] == "0" and mine["OS-SPL"] != "missing"
+    assert mine["n_seeds"] == "1" and mine["seeds"] == "0" and mine["OS-SPL"] != "missing"
     assert rows["Ours (VLV), V_yt"]["OS-SPL"] == "missing"  # the declared rows stay, marked missing
     assert list(rows)[: len(PAPER_TABLE1)] == [r.label for r in experiment_rows("table1")]

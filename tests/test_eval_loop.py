@@ -132,6 +132,7 @@ def test_parallel_equals_serial_and_metrics_file(world, tmp_path) -> None:
     assert set(on_disk["summary"]["oracle_stop"]) == {"spl", "spl_ci90", "success", "success_ci90"}
     assert [r["episode"] for r in on_disk["per_episode"]] == [0, 1, 2, 3]
     assert on_disk["per_episode"][0]["class"] == "toilet"
+    assert on_disk["provenance"]["cpu"] and on_disk["provenance"]["torch"]  # where it was made
 
 
 def test_calibrate_stop_returns_a_grid_value_per_class(world, tmp_path) -> None:

@@ -89,8 +89,8 @@ def test_branching_table_keeps_action_sources_apart():
     runs += [_run("td0", 0, 0.0, "true"), _run("mc", 0, 0.1, "true")]
     head, rows = branching_table(runs)
     by = {(r[0], r[1]): r for r in rows}
-    assert by[("dqn", "true")][2:5] == ["0,1", "1.00", "0.00"]
-    assert by[("dqn", "pseudo")][2:5] == ["0", "0.50", "0.50"]
+    assert by[("dqn", "true")][2:5] == ["2 (0,1)", "1.00", "0.00"]
+    assert by[("dqn", "pseudo")][2:5] == ["1 (0)", "0.50", "0.50"]
     assert by[("mc", "true")][5] == "s0:0.10/0.90"
 
 

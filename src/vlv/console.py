@@ -28,7 +28,7 @@ class ConsoleFilter(logging.Filter):
             return True
         name = record.name
         if name == "py.warnings":  # "<file>:<line>: <Category>: <message>"
-            where = str(record.args[0] if record.args else record.msg).split(":", 1)[0]
+            where = record.getMessage().split(":", 1)[0]
             return f"{os.sep}vlv{os.sep}" in where
         return any(name == n or name.startswith(n + ".") for n in CONSOLE_LOGGERS)
 

@@ -3,7 +3,8 @@
 With environment processes beside it (PPO), more than one intra-op thread per process thrashes on a few
 cores: two PPO jobs with torch's default of one thread per core ran about 7x slower than with one each.
 Learners are capped at one thread by default, so a learner gives the same weights whether it runs alone or
-beside a second job, and `make run` rebuilds the committed learners bit for bit. Alone on 2 cores a Double
+beside a second job, and `make run` on the CPU model and library versions a learner was made with (its
+marker's `provenance`) rebuilds it bit for bit. Alone on 2 cores a Double
 DQN trains faster on 2 threads (1.44x through the loader in `vlv.bench learn --threads 1|2`; the cold
 `vlv_yt` learner stage 364 -> 332 s); `VLV_TORCH_THREADS=2` asks for that, at the price of other weights.
 `capped_threads(default=None)` keeps torch's own count unless the variable is set.

@@ -1,9 +1,16 @@
 """Find evaluated runs under sweep folders and read what vlv.compare needs: `metrics.json` and the
-run's `.hydra/config.yaml` / `.hydra/overrides.yaml` (nothing else)."""
+run's `.hydra/config.yaml` / `.hydra/overrides.yaml` (nothing else).
+
+No run is left out in silence: a run that cannot be read (`UnreadableRun`: invalid JSON, an unreadable
+file, a metrics.json not of vlv's schema, Hydra files that cannot be parsed or resolved) is `Skipped` with
+its path and reason, and of two runs of one row at one seed only the newest is kept and the other is a
+`Duplicate` naming both folders (`collect`). The caller prints and reports both lists (`Collection.notes`).
+"""
 
 from __future__ import annotations
 
 import json
+import os
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -13,7 +20,56 @@ import yaml
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import InterpolationResolutionError, MissingMandatoryValue
 
+from vlv.evaluate.results import MODES
 from vlv.labels.pretrain import takes_trunk
+
+
+class UnreadableRun(ValueError):
+    """A run vlv.compare cannot read; the message names the file and says why."""
+
+
+def metrics_problem(metrics: Any) -> str | None:
+    """Why a parsed metrics.json is not one of vlv's two schemas (`vlv.evaluate.results`: `summary` and a
+    non-empty `per_episode` whose episodes have an `episode` and both stop modes, one SPL at least; or a
+    branching run's numeric `reach_near` and `reach_far`), or None when it is one."""
+    if not isinstance(metrics, dict):
+        return f"not vlv's metrics.json schema: a JSON {type(metrics).__name__}, not an object"
+    if "reach_near" in metrics or "reach_far" in metrics:  # the branching experiment
+        bad = [k for k in ("reach_near", "reach_far") if isinstance(metrics.get(k), bool)
+               or not isinstance(metrics.get(k), int | float)]
+        return f"not vlv's branching schema: {' and '.join(bad)} not a number" if bad else None
+    missing = [k for k in ("summary", "per_episode") if k not in metrics]
+    if missing:
+        keys = ", ".join(sorted(map(str, metrics))[:6]) or "none"
+        return f"not vlv's metrics.json schema: no {' and no '.join(missing)} (its keys: {keys})"
+    if not isinstance(metrics["summary"], dict):
+        return "not vlv's metrics.json schema: summary is not an object"
+    eps = metrics["per_episode"]
+    if not isinstance(eps, list) or not eps:
+        return "not vlv's metrics.json schema: per_episode is " + ("empty" if eps == [] else "not a list")
+    for i, e in enumerate(eps):
+        if not isinstance(e, dict) or "episode" not in e or any(m not in e for m in MODES):
+            return (f"not vlv's metrics.json schema: per_episode[{i}] lacks episode, "
+                    f"{' or '.join(MODES)}")
+    if not any(isinstance(e[m], dict) and e[m].get("spl") is not None for e in eps for m in MODES):
+        return "no episode has an SPL under either stop mode"
+    return None
+
+
+def read_metrics(path: Path) -> dict[str, Any]:
+    """A metrics.json of vlv's schema (`metrics_problem`), or `UnreadableRun` naming `path` and the reason:
+    a file that cannot be read, is not UTF-8 JSON, or is of another schema."""
+    try:
+        metrics = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as e:
+        raise UnreadableRun(f"{path}: cannot be read ({type(e).__name__}: {e})") from e
+    except json.JSONDecodeError as e:
+        raise UnreadableRun(f"{path}: invalid JSON ({e})") from e
+    problem = metrics_problem(metrics)
+    if problem:
+        raise UnreadableRun(f"{path}: {problem}")
+    return cast(dict[str, Any], metrics)
+
 
 # What reading a value of a saved config can expectedly raise: an interpolation into something the saved
 # config lacks, or a value left `???`. Anything else is a bug and propagates.
@@ -51,6 +107,20 @@ class Run:
         """'branching' runs report reach fractions; every other run reports navigation metrics."""
         return "branching" if "reach_near" in self.metrics else "nav"
 
+    @property
+    def row(self) -> str:
+        """The row this run is a seed of, in words: "vlv_yt", "vlv_syn_ablation (pano360) [pretrain=none]",
+        "branching (dqn, true actions)"."""
+        text = self.experiment + (f" ({self.ablation})" if self.ablation != "none" else "")
+        if self.kind == "branching":
+            text += f" ({self.learner}, {self.metrics.get('actions', 'true')} actions)"
+        return text + (f" [{self.variant}]" if self.variant else "")
+
+    @property
+    def draw(self) -> tuple[str, int]:
+        """The row and seed, what makes two runs one training draw: a table row holds each seed once."""
+        return self.row, self.seed
+
 
 # conf/train.yaml: learners start from the pretrained trunk, as the paper's from ImageNet
 DEFAULT_TRUNK = "seg"
@@ -63,7 +133,13 @@ def _has_trunk(model: dict[str, Any]) -> bool:
 
 
 def _read_yaml(path: Path) -> Any:
-    return yaml.safe_load(path.read_text()) if path.is_file() else None
+    """The parsed YAML file, None when absent; `UnreadableRun` when it cannot be read or parsed."""
+    if not path.is_file():
+        return None
+    try:
+        return yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as e:
+        raise UnreadableRun(f"{path}: cannot be read as YAML ({type(e).__name__}: {e})") from e
 
 
 def _override_value(overrides: list[str], key: str) -> str | None:
@@ -152,19 +228,23 @@ def _table(config: dict[str, Any], cfg: DictConfig) -> dict[str, Any]:
 def _resolved(cfg: DictConfig, key: str, default: Any = None) -> Any:
     """`key` of the saved (unresolved) config with its interpolations resolved, such as an RL row's
     `model.frames: ${vlv_rl_frames:...}` (older runs: `${model.budget.${scale.name}}`); `default` when
-    absent. An interpolation that cannot be resolved is an error naming the key, never a silent 0."""
+    absent. An interpolation that cannot be resolved is `UnreadableRun` naming the key, never a silent 0."""
     try:
         return OmegaConf.select(cfg, key, default=default, throw_on_resolution_failure=True)
     except _UNREADABLE as e:
-        raise ValueError(f"cannot resolve {key} in the saved config: {e}") from e
+        raise UnreadableRun(f"cannot resolve {key} in the saved config (.hydra/config.yaml): {e}") from e
 
 
 def load_run(metrics_path: Path) -> Run:
-    """Read one run from its metrics.json and the Hydra files beside it."""
+    """Read one run from its metrics.json and the Hydra files beside it; `UnreadableRun` (naming the file
+    and the reason) when any of them cannot be read or is not what vlv writes."""
     run_dir = metrics_path.parent
-    metrics = json.loads(metrics_path.read_text())
+    metrics = read_metrics(metrics_path)
     overrides = _read_yaml(run_dir / ".hydra" / "overrides.yaml") or []
     config = _read_yaml(run_dir / ".hydra" / "config.yaml") or {}
+    if not isinstance(overrides, list) or not isinstance(config, dict):
+        raise UnreadableRun(f"{run_dir / '.hydra'}: overrides.yaml is not a list or config.yaml is not "
+                            "a mapping")
     experiment = config.get("experiment_name") or _override_value(overrides, "experiment") or run_dir.name
     pretrain = (config.get("pretrain") or {}).get("name") or "none"  # runs older than the option: random
     if pretrain == "none" and (config.get("model") or {}).get("pretrained_path"):
@@ -195,20 +275,89 @@ def load_run(metrics_path: Path) -> Run:
     )
 
 
-def collect(dirs: list[Path]) -> list[Run]:
-    """Every run with a metrics.json under the given folders, in a stable order. A run repeated with the
-    same experiment, ablation, variant (`Run.variant`), learner and seed (a rerun) counts once: the newest
-    metrics.json wins, so a rerun never narrows an interval by counting the same episodes twice."""
-    runs: list[tuple[float, Run]] = []
+@dataclass(frozen=True)
+class Skipped:
+    """A metrics.json that was found and not compared, and why."""
+
+    path: Path
+    reason: str
+
+
+@dataclass(frozen=True)
+class Duplicate:
+    """A run left out because another run of the same row and seed (`Run.draw`) was kept."""
+
+    row: str
+    seed: int
+    kept: Path
+    dropped: Path
+    why: str  # how the rule chose: "newer metrics.json", or the tie-break on equal times
+
+
+@dataclass
+class Collection:
+    """What `collect` found: the runs to compare, and every metrics.json it did not use."""
+
+    runs: list[Run]
+    skipped: list[Skipped] = field(default_factory=list)
+    duplicates: list[Duplicate] = field(default_factory=list)
+
+    @property
+    def found(self) -> int:
+        """How many metrics.json files were found."""
+        return len(self.runs) + len(self.skipped) + len(self.duplicates)
+
+    def notes(self) -> list[str]:
+        """One line for the count, then one per skipped file (path: reason) and per duplicate (both folders
+        and which was kept), as printed on stderr and written into report.md."""
+        lines = [f"{self.found} metrics.json found: {len(self.runs)} compared, {len(self.skipped)} skipped "
+                 f"(unreadable or not vlv's schema), {len(self.duplicates)} left out as a second run of "
+                 f"the same row and seed (of such runs the newest metrics.json, by modification time, is "
+                 f"kept: a seed counts once in a row)."]
+        lines += [f"skipped {s.path}: {s.reason}" for s in self.skipped]
+        lines += [f"duplicate: {d.row}, seed {d.seed}, has runs in {d.kept} and {d.dropped}; kept {d.kept} "
+                  f"({d.why}), left out {d.dropped}" for d in self.duplicates]
+        return lines
+
+
+def _newest(group: list[tuple[float, Run]]) -> tuple[Run, list[Duplicate]]:
+    """The run with the newest metrics.json (modification time; on equal times the last path in sorted
+    order) and a Duplicate for each other run of the group."""
+    mtime, kept = max(group, key=lambda t: (t[0], str(t[1].path)))
+    dups = [Duplicate(kept.row, kept.seed, kept.path, r.path,
+                      "newer metrics.json" if mtime > t else "metrics.json as new; the later path")
+            for t, r in sorted(group, key=lambda t: str(t[1].path)) if r is not kept]
+    return kept, dups
+
+
+def collect(dirs: list[Path]) -> Collection:
+    """Every run with a metrics.json under the given folders, in path order, less two kinds of file that
+    are listed instead: those that cannot be read (`Skipped`, with the reason), and second runs of the same
+    row and seed (`Run.draw`: a rerun, or a single run beside the same seed in a sweep), of which the
+    newest metrics.json by modification time is kept (`Duplicate`, naming both folders), so that no seed
+    counts twice in a row's interval. A file reached twice through overlapping folders is read once."""
+    found: dict[Path, Path] = {}
     for d in dirs:
         d = Path(d)
         if not d.exists():
             raise FileNotFoundError(f"no such sweep folder: {d}")
-        runs += [(p.stat().st_mtime, load_run(p)) for p in sorted(d.rglob("metrics.json"))]
-    _set_options([r for _, r in runs])
-    newest: dict[tuple[str, str, str, str | None, int], tuple[float, Run]] = {}
-    for mtime, run in runs:
-        key = (run.experiment, run.ablation, run.variant, run.learner, run.seed)
-        if key not in newest or mtime >= newest[key][0]:
-            newest[key] = (mtime, run)
-    return sorted((r for _, r in newest.values()), key=lambda r: str(r.path))
+        for p in sorted(d.rglob("metrics.json")):
+            found.setdefault(Path(os.path.realpath(p)), p)
+    read: list[tuple[float, Run]] = []
+    skipped = []
+    for p in found.values():
+        try:
+            read.append((p.stat().st_mtime, load_run(p)))
+        except UnreadableRun as e:
+            skipped.append(Skipped(p, str(e).removeprefix(f"{p}: ")))
+    _set_options([r for _, r in read])
+    by_draw: dict[tuple[str, int], list[tuple[float, Run]]] = defaultdict(list)
+    for t, run in read:
+        by_draw[run.draw].append((t, run))
+    runs, duplicates = [], []
+    for group in by_draw.values():
+        kept, dups = _newest(group)
+        runs.append(kept)
+        duplicates += dups
+    return Collection(sorted(runs, key=lambda r: str(r.path)), skipped,
+                      sorted(duplicates, key=lambda d: (d.row, d.seed, str(d.dropped))))

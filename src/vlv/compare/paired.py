@@ -8,17 +8,22 @@ no `.hydra/` and so no row in `vlv.compare`'s tables). The i-th `--runs` folder 
 order: each pair of folders is one training draw. Prints, overall and by difficulty, both mean SPLs and
 the relative change with its two-level paired 90% interval (`two_level_paired_change_ci`: seeds and
 episodes resampled, the same draw on both sides), and how many seeds, distinct episodes and pairs it rests on.
+A metrics.json that cannot be read or is not vlv's schema is an error naming it and why, and so is a folder
+given twice on one side; two folders of one side whose `.hydra/` records the same row and seed (one
+training draw counted twice) are named in a warning on stderr and under the table.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
+import os
+import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from vlv.compare.collect import UnreadableRun, _option_overrides, load_run, read_metrics
 from vlv.compare.tables import DIFFICULTIES, MODES, episode_key, episode_value, fmt_change
 from vlv.evaluate.bootstrap import two_level_paired_change_ci
 
@@ -27,10 +32,45 @@ def _episodes(folder: Path) -> list[dict[str, Any]]:
     path = folder / "metrics.json"
     if not path.is_file():
         raise FileNotFoundError(f"no metrics.json in {folder}")
-    eps = json.loads(path.read_text()).get("per_episode") or []
+    eps = read_metrics(path).get("per_episode") or []  # UnreadableRun names the file and why
     if not eps:
         raise ValueError(f"{path} has no per_episode results")
     return eps
+
+
+def _once(folders: list[Path], side: str) -> None:
+    """ValueError when one folder is given twice on a side: its draw would count twice."""
+    seen: dict[str, Path] = {}
+    for f in folders:
+        real = os.path.realpath(f)
+        if real in seen:
+            raise ValueError(f"{seen[real]} and {f} are the same folder, given twice in {side}: "
+                             "one training draw would count twice")
+        seen[real] = f
+
+
+def repeated_draws(folders: list[Path], side: str) -> list[str]:
+    """A warning for each two folders of a side whose `.hydra/` records the same row (experiment, ablation,
+    trunk start, result-changing overrides) and seed: one training draw twice, unless the runs differ in
+    what their files do not record. Folders without a readable `.hydra/config.yaml` record nothing and are
+    not compared."""
+    seen: dict[tuple, Path] = {}
+    out = []
+    for f in folders:
+        if not (f / ".hydra" / "config.yaml").is_file():
+            continue
+        try:
+            r = load_run(f / "metrics.json")
+        except UnreadableRun:  # its metrics were read (`pairs`); only its Hydra files are unreadable
+            continue
+        key = (r.experiment, r.ablation, r.pretrain, tuple(sorted(_option_overrides(r.overrides).values())),
+               r.seed)
+        if key in seen:
+            out.append(f"{seen[key]} and {f} in {side} record the same row ({r.experiment}, {r.ablation}) "
+                       f"and seed {r.seed}: one training draw may count twice")
+        else:
+            seen[key] = f
+    return out
 
 
 def pairs(runs: list[Path], base: list[Path], mode: str = "oracle_stop",
@@ -39,6 +79,8 @@ def pairs(runs: list[Path], base: list[Path], mode: str = "oracle_stop",
     evaluated under `mode`."""
     if len(runs) != len(base) or not runs:
         raise ValueError(f"--runs and --base need as many folders each, got {len(runs)} and {len(base)}")
+    _once(runs, "--runs")
+    _once(base, "--base")
     out = []
     for i, (a, b) in enumerate(zip(runs, base, strict=True)):
         theirs = {episode_key(e): e for e in _episodes(b)}
@@ -85,13 +127,22 @@ def main(argv: list[str] | None = None) -> None:
                     help="folders of the reference, in the same order")
     ap.add_argument("--mode", choices=MODES, default="oracle_stop")
     args = ap.parse_args(argv)
+    try:
+        rows = paired_rows(args.runs, args.base, args.mode)
+        warnings = repeated_draws(args.runs, "--runs") + repeated_draws(args.base, "--base")
+    except (FileNotFoundError, ValueError) as e:  # UnreadableRun is a ValueError
+        raise SystemExit(f"python -m vlv.compare.paired: {e}") from e
+    for w in warnings:
+        print(f"vlv.compare.paired: warning: {w}", file=sys.stderr)
     print("| episodes | SPL, runs | SPL, base | change [90% CI, seeds x episodes, paired] "
           "| seeds | distinct episodes | pairs |")
     print("| --- | --- | --- | --- | --- | --- | --- |")
-    for r in paired_rows(args.runs, args.base, args.mode):
+    for r in rows:
         change = fmt_change(r["change"], *r["ci90"])
         print(f"| {r['group']} | {r['runs']:.3f} | {r['base']:.3f} | {change} | {r['seeds']} "
               f"| {r['episodes']} | {r['pairs']} |")
+    for w in warnings:
+        print(f"\nWarning: {w}.")
 
 
 if __name__ == "__main__":

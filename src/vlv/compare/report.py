@@ -6,6 +6,7 @@ import base64
 import csv
 import html
 import io
+from collections.abc import Sequence
 from pathlib import Path
 
 import matplotlib
@@ -13,7 +14,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from vlv.compare.tables import Agg  # noqa: E402
+from vlv.compare.tables import Agg, Seeds  # noqa: E402
 from vlv.fileio import write_atomic  # noqa: E402
 
 Table = tuple[list[str], list[list[str]]]
@@ -30,12 +31,23 @@ def markdown(title: str, table: Table) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _csv_cells(head: str, cell: str) -> list[str]:
+    """A "Seeds" column as two machine-readable ones, `n_seeds` and `seeds` ("3", "0 1 2"; "0", "" for a
+    missing row); any other cell as it is."""
+    if head != "Seeds":
+        return [cell]
+    if isinstance(cell, Seeds):
+        return [str(len(cell.ids)), " ".join(map(str, cell.ids))]
+    return ["0", ""]
+
+
 def write_csv(path: Path, table: Table) -> None:
+    """The table as CSV, its "Seeds" column split into `n_seeds` and `seeds` (`_csv_cells`)."""
     head, rows = table
     buf = io.StringIO(newline="")
     w = csv.writer(buf)
-    w.writerow(head)
-    w.writerows(rows)
+    w.writerow([c for h in head for c in (["n_seeds", "seeds"] if h == "Seeds" else [h])])
+    w.writerows([c for h, cell in zip(head, r, strict=True) for c in _csv_cells(h, cell)] for r in rows)
     write_atomic(path, buf.getvalue())
 
 
@@ -88,12 +100,21 @@ def spl_vs_frames(aggs: list[Agg]) -> plt.Figure:
     return fig
 
 
-def write_report(out: Path, tables: dict[str, Table], aggs: list[Agg]) -> dict[str, Path]:
-    """Write report.md, one CSV per table and report.html (plots embedded); return the paths."""
+NOTES = "Runs read, skipped and left out"
+
+
+def write_report(out: Path, tables: dict[str, Table], aggs: list[Agg],
+                 notes: Sequence[str] = ()) -> dict[str, Path]:
+    """Write report.md, one CSV per table and report.html (plots embedded); return the paths. `notes`
+    (`Collection.notes`: how many runs were read, each skipped file and each duplicate) open both pages."""
     out.mkdir(parents=True, exist_ok=True)
     paths: dict[str, Path] = {}
     md = ["# vlv comparison", ""]
     parts = []
+    if notes:
+        md += [f"## {NOTES}", "", *[f"- {n}" for n in notes], ""]
+        items = "".join(f"<li>{html.escape(n)}</li>" for n in notes)
+        parts.append(f"<h2>{NOTES}</h2><ul>{items}</ul>")
     for title, table in tables.items():
         md.append(markdown(title, table))
         parts.append(_html_table(title, table))

@@ -16,6 +16,20 @@ MODES = ("oracle_stop", "policy_stop")
 METRICS = ("spl", "success")
 DIFFICULTIES = ("easy", "medium", "hard")
 
+
+class Seeds(str):
+    """A "Seeds" cell: how many and which, "3 (0,1,2)"; `ids` keeps the seeds, so that a CSV writes them
+    as two columns, `n_seeds` and `seeds` (`vlv.compare.report.write_csv`)."""
+
+    ids: tuple[int, ...]
+
+    def __new__(cls, seeds: list[int] | tuple[int, ...]) -> Seeds:
+        ids = tuple(sorted(seeds))
+        cell = super().__new__(cls, f"{len(ids)} ({','.join(map(str, ids))})")
+        cell.ids = ids
+        return cell
+
+
 def episode_value(ep: dict[str, Any], mode: str, metric: str) -> float | None:
     """One episode's value of a metric under a stop mode (nested `ep[mode][metric]`), or None."""
     v = ep.get(mode, {})
@@ -149,7 +163,7 @@ def _row(label: str, agg: Agg | None) -> list[str]:
         # the paper's figure, from the experiment config (runs made before the rename call it active_frames)
         str(agg.table.get("paper_frames", agg.table.get("active_frames", "-"))),
         str(agg.table.get("other", "-")),
-        ",".join(map(str, agg.seeds)),
+        Seeds(agg.seeds),
         str(agg.episodes),
         s["oracle_stop"]["spl"].fmt(),
         s["oracle_stop"]["success"].fmt(),
@@ -224,7 +238,7 @@ def ablation_table(aggs: list[Agg]) -> tuple[list[str], list[list[str]]]:
                 continue
             cells = [a.by_difficulty.get(d, {}).get("oracle_stop", {}) for d in DIFFICULTIES]
             s = a.summary["oracle_stop"]
-            rows.append([label + suffix, ",".join(map(str, a.seeds)), str(a.episodes)]
+            rows.append([label + suffix, Seeds(a.seeds), str(a.episodes)]
                         + [c.get("spl", Cell()).fmt() for c in cells] + [s["spl"].fmt()]
                         + [c.get("success", Cell()).fmt() for c in cells] + [s["success"].fmt()]
                         + [per_seed(a), vs_base(a, base)])
@@ -271,5 +285,5 @@ def branching_table(runs: list[Run]) -> tuple[list[str], list[list[str]]]:
         far = float(np.mean([r.metrics["reach_far"] for r in rs]))
         per = " ".join(f"s{r.seed}:{r.metrics['reach_near']:.2f}/{r.metrics['reach_far']:.2f}" for r in rs)
         label = f"{learner} ({variant})" if variant else learner
-        rows.append([label, actions, ",".join(str(r.seed) for r in rs), f"{near:.2f}", f"{far:.2f}", per])
+        rows.append([label, actions, Seeds([r.seed for r in rs]), f"{near:.2f}", f"{far:.2f}", per])
     return head, rows

@@ -8,7 +8,7 @@ learner stage alone would take, before anything is built.
 from __future__ import annotations
 
 import time
-from typing import Any
+from typing import Any, cast
 
 import torch
 from omegaconf import DictConfig, OmegaConf
@@ -48,8 +48,7 @@ def paper_cpu_warning(cfg: DictConfig) -> str | None:
     with its learner stage's projected hours at the seconds per update measured now."""
     if OmegaConf.select(cfg, "scale.name") != "paper" or torch.cuda.is_available():
         return None
-    model = OmegaConf.to_container(cfg.model, resolve=True) if "model" in cfg else {}
-    assert isinstance(model, dict)
+    model = cast(dict[str, Any], OmegaConf.to_container(cfg.model, resolve=True) if "model" in cfg else {})
     target = str(model.get("_target_", ""))
     if "learner" not in list(cfg.stages) or not target.startswith(QNET_LEARNERS):
         return GENERIC
