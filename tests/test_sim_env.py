@@ -1,4 +1,5 @@
-"""The gymnasium ObjectNav environment: API conformance, vectorisation, rewards and termination."""
+"""The gymnasium ObjectNav environment: API conformance (gymnasium's conventions), vectorisation,
+rewards, termination, and argument checks with known answers."""
 
 from __future__ import annotations
 
@@ -8,13 +9,16 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
+from gymnasium.utils.passive_env_checker import env_render_passive_checker
 
 import vlv.sim
+from vlv.rl.envs import MoveOnly
 from vlv.sim.agent import Pose
-from vlv.sim.classes import FORWARD, LEFT, STOP, class_index
-from vlv.sim.env import ObjectNavEnv
+from vlv.sim.classes import FORWARD, LEFT, RIGHT, STOP, class_index
+from vlv.sim.env import InvalidActionError, ObjectNavEnv, ResetNeededError
 from vlv.sim.episodes import make_episode
 from vlv.sim.fixtures import two_room_house
+from vlv.sim.splits import split_seeds
 
 TOILET = class_index("toilet")
 # 1.2 m west of the toilet's footprint, facing it: one FORWARD step reaches it (0.95 m)
@@ -100,17 +104,160 @@ def test_async_vector_env_two_processes() -> None:
         envs.close()
 
 
-def test_bad_arguments() -> None:
-    with pytest.raises(ValueError, match="split"):
-        ObjectNavEnv(split="validation")
-    with pytest.raises(ValueError, match="img_size"):
-        make_env(img_size=-8)
-    with pytest.raises(ValueError, match="reward"):
-        make_env(reward="shaped")
-    with pytest.raises(ValueError, match="renderer"):
-        make_env(renderer="opengl")
-    with pytest.raises(ValueError, match="houses"):
-        ObjectNavEnv()
+TWO_ROOMS = two_room_house()
+H = {"houses": [TWO_ROOMS]}
+OTHER_HOUSE = make_episode(99, 0, "test", Pose(6.3, 0.4, 0.0), TOILET, 1.2)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({}, "needs houses, house_seeds, or split"),
+    ({"houses": 0}, r"houses must be a non-empty sequence of House objects .*got 0 \(int\)"),
+    ({"houses": []}, "houses must be a non-empty sequence.*empty list"),
+    ({"houses": TWO_ROOMS}, r"houses must be a non-empty sequence.*\(House\)"),
+    ({"houses": [TWO_ROOMS, 3]}, r"houses\[1\] must be a House, got 3 \(int\)"),
+    ({"houses": [TWO_ROOMS, TWO_ROOMS]}, "share seed 0"),
+    ({"houses": [TWO_ROOMS], "house_seeds": [1]}, "houses or house_seeds, not both"),
+    ({"houses": [TWO_ROOMS], "n_houses": 1}, "n_houses"),
+    ({"house_seeds": 5}, r"house_seeds must be a non-empty sequence.*got 5 \(int\)"),
+    ({"house_seeds": "12"}, r"house_seeds must be a non-empty sequence.*\(str\)"),
+    ({"house_seeds": [1, 2.5]}, r"house_seeds\[1\] must be a non-negative integer seed, got 2.5"),
+    ({"house_seeds": [1, -1]}, r"house_seeds\[1\] must be a non-negative integer"),
+    ({"house_seeds": [True]}, r"house_seeds\[0\] must be a non-negative integer"),
+    ({"house_seeds": [3, 3]}, "house_seeds must be unique"),
+    ({"house_seeds": [1], "n_houses": 1}, "n_houses .* cannot go with house_seeds"),
+    ({"split": "validation"}, "unknown split 'validation'"),
+    ({"split": "train", "n_houses": 0}, r"n_houses must be an integer in \[1, 15\]"),
+    ({"split": "test", "n_houses": 6}, r"n_houses must be an integer in \[1, 5\]"),
+    ({"split": "test", "n_houses": 2.0}, "n_houses must be an integer"),
+    ({"split": "test", "world_seed": -1}, "world_seed must be an integer >= 0"),
+    ({"split": "test", "world_seed": 1.5}, "world_seed must be an integer >= 0"),
+    ({**H, "world_seed": "0"}, "world_seed"),
+    ({**H, "img_size": -8}, "img_size must be an integer >= 1, got -8"),
+    ({**H, "img_size": 32.0}, "img_size"),
+    ({**H, "img_size": True}, r"img_size .*True \(bool\)"),
+    ({**H, "max_steps": 0}, "max_steps must be an integer >= 1"),
+    ({**H, "max_steps": 2.5}, "max_steps"),
+    ({**H, "reward": "shaped"}, "unknown reward 'shaped'"),
+    ({**H, "success_reward": "big"}, "success_reward must be a finite real number"),
+    ({**H, "success_reward": math.nan}, "success_reward"),
+    ({**H, "slack": math.inf}, "slack must be a finite real number"),
+    ({**H, "slack": False}, "slack"),
+    ({**H, "allow_stop": "no"}, r"allow_stop must be a bool, got 'no' \(str\)"),
+    ({**H, "allow_stop": 1}, "allow_stop must be a bool"),
+    ({**H, "episodes": []}, "episodes must be a non-empty sequence"),
+    ({**H, "episodes": [1]}, r"episodes\[0\] must be an Episode"),
+    ({**H, "episodes": [OTHER_HOUSE]}, r"episodes\[0\] is in house 99, which is not among .* \[0\]"),
+    ({**H, "renderer": "opengl"}, "unknown renderer 'opengl'"),
+    ({**H, "grid_resolution": 0}, "grid_resolution must be > 0"),
+    ({**H, "grid_resolution": "fine"}, "grid_resolution must be a finite real number"),
+    ({**H, "n_rooms": (2, 3)}, r"n_rooms must be \(min, max\) integers with 4 <= min <= max <= 14"),
+    ({**H, "n_rooms": 5}, "n_rooms"),
+    ({**H, "n_rooms": (5, 12, 14)}, "n_rooms"),
+    ({**H, "n_rooms": (12, 5)}, "n_rooms"),
+    ({**H, "n_rooms": (5.0, 12)}, "n_rooms"),
+    ({**H, "render_mode": "human"}, "unknown render_mode 'human'"),
+    ({**H, "one_finish": 2}, r"one_finish must be a probability in \[0, 1\]"),
+    ({**H, "one_finish": -0.1}, "one_finish"),
+])
+def test_bad_arguments_name_the_argument(kwargs, match) -> None:
+    with pytest.raises(ValueError, match=match):
+        ObjectNavEnv(**kwargs)
+
+
+def test_arguments_of_numpy_and_sequence_types_are_accepted() -> None:
+    env = ObjectNavEnv(house_seeds=np.array([5, 6]), img_size=np.int64(24), max_steps=np.int32(7),
+                       success_reward=3, slack=np.float32(-0.5), allow_stop=np.True_, n_rooms=[5, 12],
+                       grid_resolution=0.1, one_finish=1)
+    assert env.house_seeds == [5, 6] and all(type(s) is int for s in env.house_seeds)
+    assert (env.img_size, env.max_steps, env.n_rooms) == (24, 7, (5, 12)) and type(env.img_size) is int
+    assert (env.success_reward, env.slack, env.allow_stop, env.one_finish) == (3.0, -0.5, True, 1.0)
+    assert ObjectNavEnv(split="test", n_houses=np.int64(2)).house_seeds == split_seeds(0, "test")[:2]
+    env.close()
+
+
+def test_step_needs_reset_before_the_first_and_after_the_last_step() -> None:
+    env = make_env(episodes=[NEAR_TOILET], max_steps=2)
+    with pytest.raises(ResetNeededError, match=r"call reset\(\) before step\(\)"):
+        env.step(FORWARD)
+    env.reset()
+    *_, term, trunc, info = env.step(STOP)
+    assert term and not trunc and not info["success"]
+    for a in (FORWARD, STOP):                             # neither moves the robot nor restarts the episode
+        with pytest.raises(ResetNeededError, match=r"the episode terminated; call reset\(\) before step\(\)"):
+            env.step(a)
+    assert env.pose == NEAR_TOILET.start and env.steps == 1
+    with pytest.raises(gym.error.ResetNeeded):           # gymnasium's own error type, and a RuntimeError
+        env.step(FORWARD)
+    env.reset()
+    flags = [env.step(LEFT)[2:4] for _ in range(2)]       # truncated at max_steps=2
+    assert flags == [(False, False), (False, True)]
+    with pytest.raises(RuntimeError, match="truncated at max_steps=2"):
+        env.step(LEFT)
+    env.reset()
+    assert env.step(FORWARD)[4]["distance_to_goal"] == pytest.approx(0.95, abs=0.03)   # a new episode
+    env.close()
+    with pytest.raises(ResetNeededError, match="closed"):
+        env.step(FORWARD)
+    assert env.reset()[1]["episode"] == NEAR_TOILET       # a closed env comes back on reset()
+    env.close()
+
+
+@pytest.mark.parametrize("action", [True, False, np.True_, 1.0, np.float32(1.0), 4, -1, "1", None,
+                                    np.array([1]), np.array(1.0)])
+def test_invalid_actions_name_the_action_space(action) -> None:
+    env = make_env(episodes=[NEAR_TOILET])
+    env.reset()
+    with pytest.raises(InvalidActionError, match=r"invalid action .*the action space is Discrete\(4\).*"
+                                                 r"0 forward, 1 left, 2 right, 3 stop"):
+        env.step(action)
+    assert isinstance(InvalidActionError("x"), (ValueError, gym.error.InvalidAction))
+    assert env.pose == NEAR_TOILET.start and env.steps == 0   # a refused action changes nothing
+    env.close()
+
+
+def test_numpy_integer_actions_and_action_meanings() -> None:
+    env = make_env(episodes=[NEAR_TOILET])
+    assert env.get_action_meanings() == ["forward", "left", "right", "stop"]
+    meanings = env.get_action_meanings()
+    assert (meanings[FORWARD], meanings[LEFT], meanings[RIGHT], meanings[STOP]) == ("forward", "left",
+                                                                                  "right", "stop")
+    assert len(meanings) == env.action_space.n
+    env.reset()
+    for a in (np.int64(LEFT), np.int32(LEFT), np.uint8(LEFT), np.array(LEFT)):
+        env.step(a)                                       # each turns left by 30 degrees
+    assert env.pose is not None and env.pose.yaw == pytest.approx(4 * math.pi / 6)
+    *_, term, _, _ = env.step(np.int64(STOP))
+    assert term
+    env.close()
+    move = MoveOnly(make_env(episodes=[NEAR_TOILET], allow_stop=False))
+    assert move.get_action_meanings() == ["forward", "left", "right"]
+    move.reset()
+    for bad in (True, 3, 1.0):
+        with pytest.raises(InvalidActionError, match=r"Discrete\(3\).*\(0 forward, 1 left, 2 right\);"):
+            move.step(bad)
+    assert move.step(np.int64(FORWARD))[2]                # oracle stop: one step reaches the toilet
+    move.close()
+
+
+def test_render_warns_without_a_render_mode_and_copies_the_frame() -> None:
+    env = make_env(episodes=[NEAR_TOILET])
+    env.reset()
+    hint = r'without specifying any render mode.*gym.make\("vlv/ObjectNav-v0", render_mode="rgb_array"\)'
+    with pytest.warns(UserWarning, match=hint):
+        assert env.render() is None
+    env.close()
+    env = make_env(episodes=[NEAR_TOILET], render_mode="rgb_array")
+    with pytest.raises(ResetNeededError, match=r"reset\(\) before render\(\)"):
+        env.render()
+    obs, _ = env.reset()
+    frame = env_render_passive_checker(env)               # gymnasium's own check of an rgb_array frame
+    assert np.array_equal(frame, obs["rgb"]) and frame is not obs["rgb"]
+    obs, *_ = env.step(LEFT)
+    assert np.array_equal(env.render(), obs["rgb"]) and not np.array_equal(frame, obs["rgb"])
+    env.close()
+
+
+def test_step_before_reset_and_an_out_of_range_action() -> None:
     env = make_env()
     with pytest.raises(RuntimeError, match="reset"):
         env.step(FORWARD)
@@ -123,8 +270,6 @@ def test_bad_arguments() -> None:
 
 def test_env_from_a_split() -> None:
     env = ObjectNavEnv(split="test", world_seed=0, n_houses=2, img_size=24, max_steps=5)
-    from vlv.sim.splits import split_seeds
-
     assert env.house_seeds == split_seeds(0, "test")[:2]
     _, info = env.reset(seed=0)
     assert info["episode"].house_seed in env.house_seeds and info["episode"].split == "test"

@@ -19,9 +19,11 @@ from typing import Any
 import gymnasium as gym
 from gymnasium import spaces
 
-from vlv.sim.classes import NUM_MOVE_ACTIONS
-from vlv.sim.env import ObjectNavEnv
+from vlv.sim.classes import ACTIONS, NUM_MOVE_ACTIONS
+from vlv.sim.env import ObjectNavEnv, check_action
 from vlv.sim.metrics import reference_length, spl
+
+_MOVES = spaces.Discrete(NUM_MOVE_ACTIONS)      # checks actions only (each MoveOnly has its own space)
 
 
 class MoveOnly(gym.ActionWrapper):
@@ -32,10 +34,12 @@ class MoveOnly(gym.ActionWrapper):
         self.action_space = spaces.Discrete(NUM_MOVE_ACTIONS)
 
     def action(self, action: Any) -> int:
-        a = int(action)
-        if not 0 <= a < NUM_MOVE_ACTIONS:
-            raise ValueError(f"invalid action {action!r}; expected an integer in [0, {NUM_MOVE_ACTIONS})")
-        return a
+        """The same action for the wrapped env; InvalidActionError (`vlv.sim.env.check_action`) otherwise."""
+        return check_action(action, _MOVES)
+
+    def get_action_meanings(self) -> list[str]:
+        """["forward", "left", "right"]."""
+        return list(ACTIONS[:NUM_MOVE_ACTIONS])
 
 
 def _move_episode(info: dict[str, Any]) -> dict[str, Any]:
