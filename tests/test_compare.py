@@ -408,3 +408,22 @@ def test_paired_names_a_bad_file_a_folder_given_twice_and_a_repeated_seed(tmp_pa
     warning = (f"{tmp_path / 'm0'} and {tmp_path / 'm0copy'} in --runs record the same row "
                "(vlv_syn_ablation, pano360) and seed 0: one training draw may count twice")
     assert warning in err and f"Warning: {warning}." in out and "| overall |" in out
+
+
+def test_the_recorded_finish_time_beats_the_file_time(tmp_path: Path):
+    """A metrics.json that records when it was written (`provenance.finished_unix`) is dated by that, not
+    by its file time (a checkout or copy resets file times)."""
+    import os
+
+    from vlv.compare.collect import collect
+
+    _write_run(tmp_path / "outputs", "a", "vlv_yt", 0, [0.2, 0.2])
+    _write_run(tmp_path / "multirun", "0", "vlv_yt", 0, [0.8, 0.8])
+    a, b = tmp_path / "outputs" / "a" / "metrics.json", tmp_path / "multirun" / "0" / "metrics.json"
+    doc = json.loads(a.read_text())
+    a.write_text(json.dumps({**doc, "provenance": {"finished_unix": 300.0}}))
+    os.utime(a, (100, 100))
+    os.utime(b, (200, 200))  # newer on disk, but a says it finished later
+    got = collect([tmp_path])
+    assert [r.path for r in got.runs] == [a.parent]
+    assert [d.dropped for d in got.duplicates] == [b.parent]

@@ -126,6 +126,7 @@ def test_parallel_equals_serial_and_metrics_file(world, tmp_path) -> None:
     parallel = evaluate(
         factory, eps, worlds, workers=2, out_dir=tmp_path / "par", max_steps=80, bootstrap=200
     )
+    serial.pop("provenance"), parallel.pop("provenance")  # where and when: differs by the time written
     assert serial == parallel
     on_disk = json.loads((tmp_path / "par" / "metrics.json").read_text())
     assert on_disk["summary"] == parallel["summary"]

@@ -312,17 +312,24 @@ class Collection:
         and which was kept), as printed on stderr and written into report.md."""
         lines = [f"{self.found} metrics.json found: {len(self.runs)} compared, {len(self.skipped)} skipped "
                  f"(unreadable or not vlv's schema), {len(self.duplicates)} left out as a second run of "
-                 f"the same row and seed (of such runs the newest metrics.json, by modification time, is "
-                 f"kept: a seed counts once in a row)."]
+                 f"the same row and seed (of such runs the newest metrics.json, by the time it records or "
+                 f"else its modification time, is kept: a seed counts once in a row)."]
         lines += [f"skipped {s.path}: {s.reason}" for s in self.skipped]
         lines += [f"duplicate: {d.row}, seed {d.seed}, has runs in {d.kept} and {d.dropped}; kept {d.kept} "
                   f"({d.why}), left out {d.dropped}" for d in self.duplicates]
         return lines
 
 
+def finished_at(run: Run, metrics_path: Path) -> float:
+    """When a run's metrics.json was written: the `provenance.finished_unix` it records, else (files
+    written before that was recorded) the file's modification time."""
+    t = (run.metrics.get("provenance") or {}).get("finished_unix")
+    return float(t) if isinstance(t, int | float) else metrics_path.stat().st_mtime
+
+
 def _newest(group: list[tuple[float, Run]]) -> tuple[Run, list[Duplicate]]:
-    """The run with the newest metrics.json (modification time; on equal times the last path in sorted
-    order) and a Duplicate for each other run of the group."""
+    """The run with the newest metrics.json (`finished_at`; on equal times the last path in sorted order)
+    and a Duplicate for each other run of the group."""
     mtime, kept = max(group, key=lambda t: (t[0], str(t[1].path)))
     dups = [Duplicate(kept.row, kept.seed, kept.path, r.path,
                       "newer metrics.json" if mtime > t else "metrics.json as new; the later path")
@@ -334,7 +341,7 @@ def collect(dirs: list[Path]) -> Collection:
     """Every run with a metrics.json under the given folders, in path order, less two kinds of file that
     are listed instead: those that cannot be read (`Skipped`, with the reason), and second runs of the same
     row and seed (`Run.draw`: a rerun, or a single run beside the same seed in a sweep), of which the
-    newest metrics.json by modification time is kept (`Duplicate`, naming both folders), so that no seed
+    newest metrics.json (`finished_at`) is kept (`Duplicate`, naming both folders), so that no seed
     counts twice in a row's interval. A file reached twice through overlapping folders is read once."""
     found: dict[Path, Path] = {}
     for d in dirs:
@@ -347,7 +354,8 @@ def collect(dirs: list[Path]) -> Collection:
     skipped = []
     for p in found.values():
         try:
-            read.append((p.stat().st_mtime, load_run(p)))
+            run = load_run(p)
+            read.append((finished_at(run, p), run))
         except UnreadableRun as e:
             skipped.append(Skipped(p, str(e).removeprefix(f"{p}: ")))
     _set_options([r for _, r in read])

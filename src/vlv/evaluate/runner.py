@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -72,7 +73,8 @@ def evaluate(
     info = {"stop": stop, "max_steps": int(max_steps), "bootstrap": int(bootstrap),
             "spl_reference": spl_reference, **dict(meta or {})}
     metrics = summarize([r.record() for r in results], bootstrap, seed, meta=info)
-    metrics["provenance"] = provenance()  # machine, versions, threads, commit (vlv.provenance)
+    # machine, versions, threads, commit (vlv.provenance), and when: vlv.compare keeps the newest of two
+    metrics["provenance"] = {**provenance(), "finished_unix": round(time.time(), 3)}
     if out_dir is not None:
         write_metrics(metrics, out_dir)
     return metrics
