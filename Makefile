@@ -38,8 +38,8 @@ format: install ## ruff format + fix
 run: install ## the main job: vlv_yt end to end at scale=small
 	WANDB_MODE=offline $(BIN)/python -m vlv.train +experiment=vlv_yt
 
-bench: install ## all benchmarks (sim, data, labels, learn, nav)
-	$(BIN)/python -m vlv.bench all
+bench: install ## all benchmarks (sim, data, labels, learn, nav, rl); `make bench ARGS=--quick` at their smallest sizes
+	$(BIN)/python -m vlv.bench all $(ARGS)
 
 gpu-check: install ## on a CUDA machine: learner benchmark on the GPU + a short scale=paper learner run
 	PY=$(BIN)/python bash scripts/gpu_check.sh

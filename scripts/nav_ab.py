@@ -28,12 +28,11 @@ from vlv.nav.oracle_values import TrueDetector
 from vlv.sim.episodes import sample_episodes
 from vlv.sim.splits import make_split
 
-n, max_steps = int(sys.argv[1]), int(sys.argv[2])
+n, max_steps, nav = int(sys.argv[1]), int(sys.argv[2]), json.loads(sys.argv[3])
 house = make_split(0, "test", 1)[0]
 episodes = sample_episodes([house], n, seed=0, split="test")
 worlds = HouseWorlds(64, houses={house.seed: house})
-factory = partial(HierarchicalAgent, QNetValues(64), TrueDetector(), {"l1": 1.0, "l2": 1.0, "l3": 1.0},
-                  {"thresholds": 1.0})
+factory = partial(HierarchicalAgent, QNetValues(64), TrueDetector(), nav, {"thresholds": 1.0})
 res = run_episodes(factory, episodes, worlds, workers=1, stop="both", max_steps=max_steps, desc="ab")
 tot = {}
 for r in res:
@@ -45,9 +44,9 @@ print("AB_JSON " + json.dumps(out))
 """
 
 
-def run(src: str, episodes: int, max_steps: int) -> dict:
+def run(src: str, episodes: int, max_steps: int, nav: dict) -> dict:
     env = {**os.environ, "PYTHONPATH": src, "TQDM_DISABLE": "1"}
-    p = subprocess.run([sys.executable, "-c", CHILD, str(episodes), str(max_steps)], env=env,
+    p = subprocess.run([sys.executable, "-c", CHILD, str(episodes), str(max_steps), json.dumps(nav)], env=env,
                        capture_output=True, text=True, check=True)
     line = next(ln for ln in p.stdout.splitlines() if ln.startswith("AB_JSON "))
     return json.loads(line[len("AB_JSON "):])
@@ -61,10 +60,15 @@ def main() -> None:
     ap.add_argument("--max-steps", type=int, default=500)
     ap.add_argument("--rounds", type=int, default=2)
     args = ap.parse_args()
+    # conf/nav/vlv.yaml in full, composed by this tree (`_target_` included): trees since typed configs
+    # build NavParams from it, older ones read the keys they know and ignore the rest
+    from vlv.bench.nav import nav_config
+
+    nav = nav_config("vlv")
     best: dict[str, dict] = {}
     for _ in range(args.rounds):
         for name, src in (("old", args.old), ("new", args.new)):
-            r = run(src, args.episodes, args.max_steps)
+            r = run(src, args.episodes, args.max_steps, nav)
             step = r["seconds"].get("rendering", 0.0) + r["seconds"].get("agent", 0.0)
             r["map_plan_s"] = r["seconds"].get("mapping", 0.0) + r["seconds"].get("planning", 0.0)
             r["step_s"] = step

@@ -17,7 +17,9 @@
 - Parallel ingestion (`--parts ingest_workers`): video-seconds ingested per second with 1 and 2
   worker processes over a folder of 4 one-minute 320x240 videos; and the projected size of the
   paper-scale stores (V_syn 85 x 300 tours x ~40 steps x 4 views; 550K V_yt frames) raw and jpeg.
-`--parts` picks which (comma-separated; default all). The last printed line is one JSON object.
+`--parts` picks which (comma-separated; default all). `--quick` runs every part at its smallest sizes
+(1 house, 1 tour, a 3-second video, a few batches, fractions of a second of loading): a check that it
+runs, whose figures mean little. The last printed line is one JSON object.
 """
 
 from __future__ import annotations
@@ -203,8 +205,10 @@ def _quadruple_rate(store: Path, labels: Path, seconds: float = 6.0, workers: in
     return rate
 
 
-def bench_store(houses: list[Any], cache: Path, tours: int = 2) -> dict[str, Any]:
-    """Bytes per 224-px frame in the jpeg store, and quadruples/s through a 2-worker DataLoader."""
+def bench_store(houses: list[Any], cache: Path, tours: int = 2, n_videos: int = 24, length: int = 64,
+                seconds: float = 6.0, video_s: float = 60.0) -> dict[str, Any]:
+    """Bytes per 224-px frame in the jpeg store, and quadruples/s through a 2-worker DataLoader (timed for
+    `seconds`; `n_videos` of `length` steps drawn from the rendered tours; a `video_s`-second video)."""
     out: dict[str, Any] = {}
     frames, steps = _syn_frames_224(houses, tours)
     rng = np.random.default_rng(0)
@@ -215,7 +219,7 @@ def bench_store(houses: list[Any], cache: Path, tours: int = 2) -> dict[str, Any
             st = FrameStore.create(root / codec, source="bench", image_size=224, views=4, codec=codec)
             labels = root / "labels"
             labels.mkdir(exist_ok=True)
-            n_videos, length = 24, 64  # 1,536 steps drawn from the rendered tours: more than one batch holds
+            # by default 24 x 64 = 1,536 steps drawn from the rendered tours: more than one batch holds
             for k in range(n_videos):
                 pick = rng.integers(0, len(frames), length)
                 st.write_video(f"v{k:03d}", frames[pick], commit=False)
@@ -226,13 +230,15 @@ def bench_store(houses: list[Any], cache: Path, tours: int = 2) -> dict[str, Any
             size = sum(_store_bytes(root / codec / sub) for sub in ("videos", "shards")
                        if (root / codec / sub).is_dir())
             out[f"store_{codec}_syn_bytes_per_frame_224"] = round(size / (st.total_frames * 4), 1)
-            rates[codec] = _quadruple_rate(root / codec, labels)
+            rates[codec] = _quadruple_rate(root / codec, labels, seconds=seconds)
             if codec == "jpeg":  # one process, no workers: what each loader core adds
-                rates["jpeg_0w"] = _quadruple_rate(root / codec, labels, seconds=4.0, workers=0)
+                rates["jpeg_0w"] = _quadruple_rate(root / codec, labels, seconds=seconds * 2 / 3, workers=0)
         # a textured real-video-like source: the panning pattern, ingested at 224 px
-        video = cache / "store224" / "pattern_v2_1min_854x480.mp4"
+        # alone in its folder (the whole folder is ingested)
+        video = (cache / "store224" / "pattern_v2_1min_854x480.mp4" if video_s == 60 else
+                 cache / f"store224_{video_s:g}s" / f"pattern_v2_{video_s:g}s_854x480.mp4")
         if not video.is_file():
-            write_pattern_video(video, 60, 30.0, (854, 480))
+            write_pattern_video(video, video_s, 30.0, (854, 480))
         yt = ingest_videos(video.parent, root / "yt", image_size=224, codec="jpeg", progress=False)
         wanted = yt.videos
         yt_bytes = sum((root / "yt" / p).stat().st_size for v in wanted
@@ -271,7 +277,8 @@ def bench_ingest_workers(cache: Path, videos: int = 4, seconds: float = 60.0) ->
     return out
 
 
-def _bench_sources(houses: list[Any], args: argparse.Namespace) -> dict[str, Any]:
+def _bench_sources(houses: list[Any], args: argparse.Namespace, interaction_frames: int = 200,
+                   walkthrough_s: float = 10.0) -> dict[str, Any]:
     out: dict[str, Any] = {}
     syn1, steps = bench_syn(houses, args.tours, 1)
     syn2, _ = bench_syn(houses, args.tours, 2)
@@ -284,8 +291,8 @@ def _bench_sources(houses: list[Any], args: argparse.Namespace) -> dict[str, Any
         }
     )
     print(f"V_syn: {syn1:.1f} frames/s (1 worker), {syn2:.1f} frames/s (2 workers), {steps:.1f} steps/tour")
-    inter = bench_interaction(make_split(0, "train", 1, progress=False), 200)
-    wt = bench_walkthrough(houses[0], 10.0)
+    inter = bench_interaction(make_split(0, "train", 1, progress=False), interaction_frames)
+    wt = bench_walkthrough(houses[0], walkthrough_s)
     out.update({"interaction_frames_s_1w": round(inter, 1), "walkthrough_video_s_per_s_1w": round(wt, 3)})
     print(f"interaction: {inter:.1f} frames/s; walkthrough: {wt:.2f} video-seconds per second (1 worker)")
     return out
@@ -317,7 +324,7 @@ PAPER_STEPS_PER_TOUR = 40  # the paper's V_syn tours (the issue's ~40 steps; our
 PARTS = ("sources", "ingest", "loader", "store", "ingest_workers")
 
 
-def main(argv: list[str] | None = None) -> None:
+def main(argv: list[str] | None = None) -> dict[str, Any]:
     ap = argparse.ArgumentParser(prog="python -m vlv.bench data", description=__doc__.splitlines()[0])
     ap.add_argument("--houses", type=int, default=2, help="E_video houses for the V_syn timing")
     ap.add_argument("--tours", type=int, default=2, help="tours per house for the V_syn timing")
@@ -326,7 +333,11 @@ def main(argv: list[str] | None = None) -> None:
         "--cache", default=os.environ.get("VLV_BENCH_CACHE", str(Path.home() / ".cache/vlv/bench"))
     )
     ap.add_argument("--parts", default=",".join(PARTS), help=f"comma-separated subset of {PARTS}")
+    ap.add_argument("--quick", action="store_true",
+                    help="every part at its smallest sizes (sets --houses 1 --tours 1 --minutes 0.05)")
     args = ap.parse_args(argv)
+    if args.quick:
+        args.houses, args.tours, args.minutes = 1, 1, 0.05
     parts = {p.strip() for p in args.parts.split(",") if p.strip()}
     if parts - set(PARTS):
         raise SystemExit(f"unknown --parts {sorted(parts - set(PARTS))}; choose from {PARTS}")
@@ -335,25 +346,26 @@ def main(argv: list[str] | None = None) -> None:
     cache = Path(args.cache)
     cache.mkdir(parents=True, exist_ok=True)
     houses = make_split(0, "video", args.houses, progress=False)
-    out: dict[str, Any] = {}
+    out: dict[str, Any] = {"bench": "data", "quick": bool(args.quick)}
     if "sources" in parts:
-        out.update(_bench_sources(houses, args))
+        out.update(_bench_sources(houses, args, *((20, 2.0) if args.quick else ())))
     if "ingest" in parts:
         out.update(bench_ingest(cache, args.minutes))
         print(f"ingestion: {out['ingest_sampled_fps']} sampled frames/s, "
               f"{out['ingest_decoded_fps']} decoded frames/s")
     if "loader" in parts:
-        out.update(bench_loader())
+        out.update(bench_loader(4, 20, 3) if args.quick else bench_loader())
         print(f"loader: {out['loader_disk_2w_samples_s']} samples/s (disk, 2 workers) vs "
               f"{out['loader_memory_samples_s']} (memory): {out['loader_over_memory']}x")
     if {"sources", "ingest"} <= parts:
         out.update(_projection(out))
     if "ingest_workers" in parts:
-        out.update(bench_ingest_workers(cache))
+        out.update(bench_ingest_workers(cache, 2, 3.0) if args.quick else bench_ingest_workers(cache))
         print(f"ingestion: {out['ingest_video_s_per_s_1w']} video-s/s (1 worker), "
               f"{out['ingest_video_s_per_s_2w']} (2 workers)")
     if "store" in parts:
-        out.update(bench_store(houses[:1], cache))
+        quick: dict[str, Any] = dict(tours=1, n_videos=4, length=8, seconds=0.3, video_s=3.0)
+        out.update(bench_store(houses[:1], cache, **(quick if args.quick else {})))
         print(f"jpeg store at 224 px: {out['store_bytes_per_frame_224']} bytes/frame (V_syn "
               f"{out['store_jpeg_syn_bytes_per_frame_224']}, video "
               f"{out['store_jpeg_video_bytes_per_frame_224']}); loader {out['loader_samples_s_224']} "
@@ -361,6 +373,7 @@ def main(argv: list[str] | None = None) -> None:
               f"paper-scale V_syn {out['paper_vsyn_jpeg_gb']} GB (raw {out['paper_vsyn_raw_gb']}), "
               f"V_yt {out['paper_vyt_jpeg_gb']} GB (raw {out['paper_vyt_raw_gb']})")
     print(json.dumps(out))
+    return out
 
 
 if __name__ == "__main__":

@@ -1,13 +1,14 @@
 """`python -m vlv.bench nav`: ObjectGoal evaluation throughput at scale=small sizes.
 
 One generated E_test house, 64 px images, 500 steps per episode, Oracle and Policy Stop in one run
-(stop=both), the VLV agent (l = 1, 1, 1). The value function is the scale=small QNet architecture
-with random weights (timing only: its values are meaningless, the cost is the real one); the
+(stop=both), the VLV agent (`conf/nav/vlv.yaml`, l = 1, 1, 1). The value function is the scale=small
+QNet architecture with random weights (timing only: its values are meaningless, the cost is the real one); the
 detector reads the true segmentation (its cost is not the learned detector's). Reports episodes per
 minute with 1 and 2 worker processes, the share of step time spent rendering, mapping, planning,
 in value inference and in detection (perf_counter accumulators), and the projected wall time of a
 1075-episode paper evaluation with 2 workers at these sizes (from the in-episode time; other
-processes on the machine inflate it). The last printed line is one JSON object.
+processes on the machine inflate it). `--workers 1` skips the 2-worker round (and its projection);
+`--episodes 1 --max-steps 20 --workers 1` is the smallest run. The last printed line is one JSON object.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from vlv.evaluate.runner import HouseWorlds
 from vlv.learn.nets import QNet
 from vlv.nav.agents import HierarchicalAgent
 from vlv.nav.oracle_values import TrueDetector
+from vlv.paths import CONF_DIR
 from vlv.sim.episodes import sample_episodes
 from vlv.sim.splits import make_split
 
@@ -47,6 +49,17 @@ class QNetValues:
         return q.max(dim=1).values.gather(1, classes.view(-1, 1)).squeeze(1)
 
 
+def nav_config(name: str = "vlv") -> dict[str, Any]:
+    """`conf/nav/<name>.yaml` composed as `vlv.train` composes it (typed schema, `_target_` NavParams),
+    as a plain dict: what `HierarchicalAgent` builds its settings from."""
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose("train", overrides=[f"nav={name}"])
+    return cast(dict[str, Any], OmegaConf.to_container(cfg.nav, resolve=True))
+
+
 def _shares(results: list[Any]) -> dict[str, float]:
     tot: dict[str, float] = {}
     for r in results:
@@ -63,7 +76,13 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     ap.add_argument("--episodes", type=int, default=4, help="episodes per worker setting")
     ap.add_argument("--max-steps", type=int, default=500)
     ap.add_argument("--image-size", type=int, default=64)
+    ap.add_argument("--workers", default="1,2", help="comma-separated worker counts to time (1 first)")
     args = ap.parse_args(argv)
+    worker_counts = [int(w) for w in args.workers.split(",") if w]
+    if not worker_counts or worker_counts[0] != 1 or any(w < 1 for w in worker_counts):
+        ap.error(f"--workers {args.workers!r}: a comma-separated list of counts starting with 1 (e.g. 1,2)")
+    if args.episodes < 1 or args.max_steps < 1:
+        ap.error("--episodes and --max-steps must be at least 1")
 
     house = make_split(0, "test", 1)[0]
     episodes = sample_episodes([house], args.episodes, seed=0, split="test")
@@ -72,7 +91,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         HierarchicalAgent,
         QNetValues(args.image_size),
         TrueDetector(),
-        {"l1": 1.0, "l2": 1.0, "l3": 1.0},
+        nav_config("vlv"),
         {"thresholds": 1.0},
     )
     out: dict[str, Any] = {
@@ -81,7 +100,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "max_steps": args.max_steps,
         "episodes": args.episodes,
     }
-    for workers in (1, 2):
+    for workers in worker_counts:
         t0 = time.perf_counter()
         res = run_episodes(
             factory,
@@ -109,8 +128,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             out["oracle_success"] = float(np.mean([o["success"] for o in oracle]))
     # 1075 episodes split over 2 workers at the in-episode time measured with 2 running at once
     # (start-up, ~once per worker, is negligible at that length); "_free" if both cores were idle
-    out["projected_paper_eval_h_2w"] = round(PAPER_EPISODES / 2 * out["episode_s_2w"] / 3600.0, 2)
+    if "episode_s_2w" in out:
+        out["projected_paper_eval_h_2w"] = round(PAPER_EPISODES / 2 * out["episode_s_2w"] / 3600.0, 2)
     out["projected_paper_eval_h_2w_free"] = round(PAPER_EPISODES / 2 * out["episode_s_1w"] / 3600.0, 2)
+    out["share_mapping_planning"] = round(out["share_mapping"] + out["share_planning"], 3)
+    print(f"mapping + planning share of a navigation step (1 worker): {out['share_mapping_planning']:.3f}")
     print(json.dumps(out))
     return out
 

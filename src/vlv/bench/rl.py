@@ -5,7 +5,8 @@ oracle-stop training, the `rl_rgbd_resnet_dense` policy at its small size (narro
 3-layer CNN for depth, LSTM 128). For each process count it times (a) stepping the vector env with
 random actions (the simulator's share) and (b) `RecurrentPPO.learn` over whole rollouts (rendering +
 policy inference + PPO updates), and projects the wall time of each Table 1 budget at scale=small.
-The last printed line is one JSON object.
+`--size 32 --frames 8 --env-steps 4 --houses 1 --procs 1` is the smallest run (a budget below one
+rollout shortens the rollouts, as in training). The last printed line is one JSON object.
 """
 
 from __future__ import annotations
@@ -88,13 +89,19 @@ def train_fps(n_envs: int, frames: int, size: int, houses: int) -> float:
         venv.close()
 
 
-def main(argv: list[str] | None = None) -> None:
+def main(argv: list[str] | None = None) -> dict[str, Any]:
     p = argparse.ArgumentParser(prog="python -m vlv.bench rl", description=__doc__.splitlines()[0])
     p.add_argument("--size", type=int, default=64, help="image size in pixels (scale=small: 64)")
     p.add_argument("--frames", type=int, default=512, help="frames timed in PPO training per setting")
     p.add_argument("--env-steps", type=int, default=150, help="vector-env steps timed per setting")
     p.add_argument("--houses", type=int, default=2, help="E_train houses used")
+    p.add_argument("--procs", default="1,2", help="comma-separated env process counts to time")
     args = p.parse_args(argv)
+    procs = [int(n) for n in args.procs.split(",") if n]
+    if not procs or min(procs) < 1 or min(args.env_steps, args.houses) < 1:
+        p.error("--procs, --env-steps and --houses must be positive")
+    if args.frames < 2 * max(procs):
+        p.error(f"--frames {args.frames}: at least 2 per env process ({2 * max(procs)})")
     torch.set_num_threads(1)
     out: dict[str, Any] = {
         "bench": "rl",
@@ -102,15 +109,16 @@ def main(argv: list[str] | None = None) -> None:
         "policy": "rgbd resnet(small)+3cnn, lstm 128",
         "torch_threads": 1,
     }
-    for n in (1, 2):
+    for n in procs:
         fe = env_fps(n, args.env_steps, args.size, args.houses)
         ft = train_fps(n, args.frames, args.size, args.houses)
         out[f"env_fps_{n}proc"] = round(fe, 1)
         out[f"train_fps_{n}proc"] = round(ft, 1)
         print(f"{n} env process(es): env {fe:.1f} frames/s, PPO training {ft:.1f} frames/s", flush=True)
-    best = max(out["train_fps_1proc"], out["train_fps_2proc"])
+    best = max(out[f"train_fps_{n}proc"] for n in procs)
     out["hours_per_100k_frames"] = round(1e5 / best / 3600, 2)
     print(json.dumps(out))
+    return out
 
 
 if __name__ == "__main__":

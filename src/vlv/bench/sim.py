@@ -16,6 +16,7 @@ import argparse
 import json
 import multiprocessing as mp
 import time
+from typing import Any
 
 import numpy as np
 import pybullet as p
@@ -139,7 +140,7 @@ def gen_time(first_seed: int, n: int, size: int = 128) -> float:
     return (time.perf_counter() - t0) / n
 
 
-def main(argv: list[str] | None = None) -> None:
+def main(argv: list[str] | None = None) -> dict[str, Any]:
     ap = argparse.ArgumentParser(prog="python -m vlv.bench sim", description=__doc__.splitlines()[0])
     ap.add_argument("--house-seed", type=int, default=0, help="seed of the benchmark house")
     ap.add_argument("--frames", type=float, default=1.0, help="scale the number of frames per size")
@@ -152,7 +153,7 @@ def main(argv: list[str] | None = None) -> None:
     mem = env_memory(house)
     print(f"house seed {house.seed}: {len(house.rooms)} rooms, {len(house.objects)} objects; "
           f"one env adds {mem:.1f} MiB RSS")
-    out: dict[str, float] = {"env_mem_mb": round(mem, 2)}
+    out: dict[str, Any] = {"bench": "sim", "env_mem_mb": round(mem, 2)}
     run_pair(house, 32, 20, 0)                                  # warm-up
     for size in tqdm(args.sizes, desc="sizes"):
         n = max(int(FRAMES.get(size, 100) * args.frames), 10)
@@ -174,6 +175,7 @@ def main(argv: list[str] | None = None) -> None:
     print(f"house generation + World construction: {gen:.3f} s per house (mean of {args.gen_houses})")
     out["gen_s_per_house"] = round(gen, 4)
     print(json.dumps(out, sort_keys=True))
+    return out
 
 
 if __name__ == "__main__":
