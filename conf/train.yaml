@@ -31,3 +31,5 @@ stages: [data, inverse, detector, labels, learner, calibrate, evaluate]
 # Same artifacts either way. It pays where cores are spare: on 2 cores a cold vlv_yt took 32.4 min with
 # [inverse, pretrain], slower than one stage at a time (each torch stage ran at half speed or less).
 prefetch: []
+# Stages to build afresh although cached, e.g. rebuild=[learner]: the old artifact is quarantined, not deleted.
+rebuild: []

@@ -1,4 +1,5 @@
-"""The stage cache: hit, invalidation by any dependency, resume after a crash, no half-written artifact."""
+"""The stage cache: hit, invalidation by any dependency, resume after a crash, no half-written artifact
+(and no empty `.partial` folder from a build that failed before writing)."""
 
 from __future__ import annotations
 
@@ -47,3 +48,12 @@ def test_crash_leaves_nothing_complete_and_rerun_resumes(tmp_path: Path):
 
     path = cached_stage(tmp_path, "learner", {"s": 1}, resuming, log=lambda s: None)
     assert seen["had_part"] and is_complete(path) and (path / "part-2").exists()
+
+
+def test_a_build_that_fails_before_writing_leaves_no_partial_folder(tmp_path: Path):
+    def failing(out: Path) -> None:
+        raise RuntimeError("the accelerator is not there")
+
+    with pytest.raises(RuntimeError):
+        cached_stage(tmp_path, "inverse", {"s": 1}, failing, log=lambda s: None)
+    assert [p.name for p in (tmp_path / "inverse").iterdir() if p.is_dir()] == []  # no empty .partial

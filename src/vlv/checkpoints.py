@@ -5,6 +5,12 @@ Every torch file the project reads (its own Lightning checkpoints, a user's weig
 refuses anything else before it is built, so a crafted file cannot run code on load. Our checkpoints
 hold only such values (state dicts, hyper-parameters of ints, floats, strings, lists and dicts), so
 nothing of ours needs `add_safe_globals`.
+
+A loaded checkpoint is also checked for NaN and infinite values: the first floating-point tensor that
+holds one, at any depth of dicts, lists and tuples, is named in a ValueError with the file. Exempt is
+what Lightning keeps under a checkpoint's top-level `callbacks`: that is bookkeeping, not weights, and
+holds infinities by design (ModelCheckpoint's `kth_value` starts at +-inf, EarlyStopping's `best_score`
+too).
 """
 
 from __future__ import annotations
@@ -28,13 +34,42 @@ def load_checkpoint(path: str | Path, what: str = "checkpoint", map_location: An
     if not path.is_file():
         raise FileNotFoundError(f"{what} not found: {path}")
     try:
-        return torch.load(path, map_location=map_location, weights_only=True)
+        obj = torch.load(path, map_location=map_location, weights_only=True)
     except pickle.UnpicklingError as e:  # torch's weights_only unpickler refused what it read
         raise UnsafeCheckpointError(
             f"refusing to load {what} {path}: it is not made only of tensors and plain types, and "
             f"unpickling it could run code ({_reason(e)})") from e
     except (RuntimeError, EOFError, zipfile.BadZipFile) as e:  # truncated, or not a torch file at all
         raise ValueError(f"{path} is not a readable {what}: {e}") from e
+    bad = first_non_finite(obj)
+    if bad is not None:
+        raise ValueError(f"{what} {path} holds non-finite values (NaN or inf) in tensor {bad!r}: the run "
+                         "that wrote it diverged or the file is damaged; rebuild it")
+    return obj
+
+
+NON_FINITE_EXEMPT = ("callbacks",)  # top-level keys of a Lightning checkpoint that may hold +-inf
+
+
+def first_non_finite(obj: Any, where: str = "") -> str | None:
+    """The key path (`state_dict.head.weight`, `optimizer_states.0.state.3.exp_avg`) of the first
+    floating-point tensor in `obj` holding a NaN or an infinity, or None; dicts, lists and tuples are
+    searched in order, the top-level keys in NON_FINITE_EXEMPT are skipped."""
+    if isinstance(obj, torch.Tensor):
+        if (obj.is_floating_point() or obj.is_complex()) and not bool(torch.isfinite(obj).all()):
+            return where or "<the file's tensor>"
+        return None
+    if isinstance(obj, dict):
+        items: Any = ((k, v) for k, v in obj.items() if where or k not in NON_FINITE_EXEMPT)
+    elif isinstance(obj, list | tuple):
+        items = enumerate(obj)
+    else:
+        return None
+    for k, v in items:
+        found = first_non_finite(v, f"{where}.{k}" if where else str(k))
+        if found is not None:
+            return found
+    return None
 
 
 def _reason(e: Exception) -> str:

@@ -7,7 +7,7 @@ so a sweep fails at its start, not an hour in.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
@@ -112,7 +112,12 @@ RULES: list[tuple[str, Callable[[Any], bool], str]] = [
     ("nav.k", _positive_int, "a positive integer"),
     ("eval.tau", _probability, "a detector score in [0, 1]"),
     ("eval.workers", _positive_int, "a positive integer"),
-    ("eval.classes", _class_list, f"a list of class names from {TARGET_CLASSES}"),
+    ("eval.classes", lambda v: _class_list(v) and len(v) > 0,
+     f"a non-empty list of class names from {TARGET_CLASSES}"),
+    ("eval.episodes", _positive_int, "a positive number of episodes"),
+    ("eval.calib_episodes", _positive_int, "a positive number of episodes"),
+    ("eval.max_steps", _positive_int, "a positive number of steps"),
+    ("eval.bootstrap", _positive_int, "a positive number of resamples"),
     ("eval.split", _one_of("train", "test", "video"), "'train', 'test' or 'video'"),
     ("eval.step_policy", _one_of("sample", "greedy"), "'sample' or 'greedy'"),
     ("eval.spl_reference", _one_of("nearest_instance", "success_boundary"),
@@ -133,5 +138,42 @@ def validate(cfg: DictConfig) -> None:
             value = OmegaConf.to_container(value, resolve=True)
         if not check(value):
             problems.append(f"{key}={value!r} is invalid: expected {expected}")
+    problems += _accelerator_problems(cfg)
     if problems:
         raise ConfigError("bad config value(s):\n  " + "\n  ".join(problems))
+
+
+def _accelerator_problems(cfg: DictConfig) -> list[str]:
+    """`trainer.accelerator` naming a device this machine lacks (gpu/cuda without CUDA, mps without
+    MPS): caught here, before a stage makes its `.partial` folder and Lightning fails inside it."""
+    acc = OmegaConf.select(cfg, "trainer.accelerator", default=None)
+    if not isinstance(acc, str) or acc.lower() not in ("gpu", "cuda", "mps"):
+        return []
+    import torch
+
+    if acc.lower() == "mps":
+        if torch.backends.mps.is_available():
+            return []
+        return [f"trainer.accelerator={acc!r} is invalid: this machine has no MPS device "
+                "(use trainer.accelerator=cpu or auto)"]
+    if torch.cuda.is_available() or (acc.lower() == "gpu" and torch.backends.mps.is_available()):
+        return []
+    return [f"trainer.accelerator={acc!r} is invalid: torch sees no CUDA GPU on this machine "
+            "(use trainer.accelerator=cpu or auto)"]
+
+
+def rebuild_stages(cfg: DictConfig, known: Sequence[str]) -> list[str]:
+    """The stage names `rebuild` lists (none when unset), checked against `known` (vlv.pipeline's
+    STAGES, which this layer cannot import); a ConfigError names a bad value."""
+    raw = OmegaConf.select(cfg, "rebuild", default=None)
+    if raw is None:
+        return []
+    names = OmegaConf.to_container(raw, resolve=True) if OmegaConf.is_config(raw) else raw
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        raise ConfigError(f"rebuild={names!r} is invalid: expected a list of stage names, "
+                          "e.g. rebuild=[learner]")
+    unknown = [n for n in names if n not in known]
+    if unknown:
+        raise ConfigError(f"rebuild={names!r} is invalid: unknown stage(s) {unknown}; "
+                          f"expected some of {list(known)}")
+    return list(names)

@@ -16,7 +16,7 @@ import hydra
 from omegaconf import DictConfig, OmegaConf
 
 from vlv.compare.rows import register_resolvers
-from vlv.config import validate
+from vlv.config import rebuild_stages, validate
 from vlv.console import quiet_console
 from vlv.evaluate.results import retire_metrics
 from vlv.fileio import write_atomic
@@ -44,12 +44,13 @@ def train(cfg: DictConfig, run_dir: Path | None = None) -> dict[str, Any]:
 
     from vlv.pipeline.prefetch import Prefetch, prefetch_stages
     from vlv.pipeline.projection import paper_cpu_warning
-    from vlv.pipeline.stages import Pipeline
+    from vlv.pipeline.stages import STAGES, Pipeline
 
     validate(cfg)
     if warning := paper_cpu_warning(cfg):
         log.warning(warning)
     ahead = prefetch_stages(cfg)  # a bad `prefetch` fails here, before anything is written
+    rebuild_stages(cfg, STAGES)   # and a bad `rebuild`
     run_dir = Path(run_dir) if run_dir is not None else run_dir_of(cfg)
     run_dir.mkdir(parents=True, exist_ok=True)
     metrics_path = run_dir / "metrics.json"

@@ -151,7 +151,8 @@ def _override_value(overrides: list[str], key: str) -> str | None:
 
 
 # Overrides that say which row and seed a run is, or where and how it ran, rather than what it computed.
-_NOT_OPTIONS = ("experiment", "ablation", "seed", "sweep", "pretrain", "model.pretrained_path", "prefetch")
+_NOT_OPTIONS = ("experiment", "ablation", "seed", "sweep", "pretrain", "model.pretrained_path", "prefetch",
+                "rebuild")
 _NOT_OPTION_PREFIXES = ("hydra", "paths", "logger", "trainer")
 
 

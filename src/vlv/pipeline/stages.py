@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import logging
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, cast
@@ -21,6 +22,7 @@ from typing import Any, cast
 from hydra.utils import get_method
 from omegaconf import DictConfig, OmegaConf
 
+from vlv.config import rebuild_stages
 from vlv.data.build import build_dataset, dataset_config, store_key
 from vlv.data.ingest import INGEST_LAYOUT, VIDEO_EXTENSIONS
 from vlv.data.store import FrameStore
@@ -98,7 +100,14 @@ class Pipeline:
         return stage_info(self.get(stage))["key"]
 
     def cached(self, stage: str, deps: dict[str, Any], build: Callable[[Path], None]) -> Path:
-        return cached_stage(self.cache_dir, stage, {"version": PIPELINE_VERSION, **deps}, build, log.info)
+        """`cached_stage` of `stage`; one listed in `rebuild` is built afresh if it was completed before
+        this run started (when vlv.train wrote the run's resolved config, which its prefetch shares)."""
+        since = None
+        if stage.split("_")[0] in rebuild_stages(self.cfg, STAGES):  # data_<source>: the `data` stage
+            started = self.run_dir / "resolved_config.yaml"
+            since = started.stat().st_mtime if started.is_file() else time.time()
+        return cached_stage(self.cache_dir, stage, {"version": PIPELINE_VERSION, **deps}, build, log.info,
+                            rebuild_before=since, warn=log.warning)
 
     def world(self) -> dict[str, Any]:
         return {"sim": sim_key(_c(self.cfg, "sim")), "image_size": _c(self.cfg, "scale.image_size")}
