@@ -1,12 +1,15 @@
 """Real codec test files written with the ffmpeg binary that imageio-ffmpeg bundles (H.264 with
-B-frames and an AAC track, VP9), at small resolution so that decoding them takes seconds."""
+B-frames and an AAC track, VP9, variable-frame-rate H.264 from frames made here), at small resolution
+so that decoding them takes seconds."""
 
 from __future__ import annotations
 
 import subprocess
+from collections.abc import Sequence
 from pathlib import Path
 
 import imageio_ffmpeg
+import numpy as np
 
 
 def ffmpeg(*args: str) -> None:
@@ -39,3 +42,19 @@ def acceptance_folder(d: Path, h264_s: float = 180, vp9_s: float = 60) -> Path:
     (d / "empty.mp4").write_bytes(b"")
     (d / "notes.mp4").write_text("a text file with a video's name\n" * 40)
     return d
+
+
+def encode_frames(path: Path, frames: Sequence[np.ndarray], setpts: str | None = None, fps: int = 30) -> Path:
+    """H.264 (B-frames) of RGB `frames` (each (H, W, 3) uint8), frame N shown at N / fps or, with
+    `setpts`, at the time (in seconds) that expression of N gives; the timestamps are kept as they
+    are (`-fps_mode passthrough`, a 1/90000 time base), so the file is variable-frame-rate when the
+    expression is."""
+    h, w = frames[0].shape[:2]
+    pts = f"settb=1/90000,setpts='({setpts})/TB'" if setpts else "null"
+    subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-loglevel", "error", "-y",
+                    "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{w}x{h}", "-r", str(fps), "-i", "-",
+                    "-vf", pts, "-fps_mode", "passthrough", "-enc_time_base:v", "1/90000",
+                    "-c:v", "libx264", "-preset", "veryfast", "-crf", "18", "-bf", "3", "-pix_fmt", "yuv420p",
+                    str(path)], input=b"".join(np.ascontiguousarray(f).tobytes() for f in frames),
+                   check=True, timeout=120)
+    return path

@@ -190,3 +190,116 @@ def test_resume_skips_stored_videos_and_keeps_earlier_work(tmp_path):
     assert find_videos(src)[0][0].name == "a.mp4"
     # the store on disk agrees with the returned object
     assert len(FrameStore(tmp_path / "s").videos) == 2
+
+
+def texture(seed: int, size: int = 96) -> np.ndarray:
+    """A sharp random-block RGB frame, different for every seed (frame N of a test video is texture N)."""
+    small = np.random.default_rng(seed).integers(40, 256, (12, 12, 3), dtype=np.uint8)
+    return cv2.resize(small, (size, size), interpolation=cv2.INTER_NEAREST)
+
+
+def assert_frames_are(st: FrameStore, name: str, indices: np.ndarray, size: int) -> None:
+    """The stored frames of `name` show the textures of the source frames `indices`."""
+    frames = np.asarray(st.frames(name))[:, 0]
+    for f, n in zip(frames, indices, strict=True):
+        want = cv2.resize(texture(int(n)), (size, size), interpolation=cv2.INTER_AREA)
+        assert np.abs(f.astype(int) - want.astype(int)).mean() < 12, n
+
+
+@pytest.mark.parametrize("ext", ["mp4", "mkv"])
+def test_a_timestamp_gap_is_sampled_by_time_and_splits_the_segment(tmp_path, ext):
+    from tests.ffmpeg_videos import encode_frames
+    from vlv.data.ingest.cli import summary_table
+
+    # 300 frames at 30 fps whose timestamps jump 3 s at frame 100: frame N is shown at N/30 + 3 [N >= 100]
+    src = tmp_path / "v"
+    src.mkdir()
+    encode_frames(src / f"gap.{ext}", [texture(n) for n in range(300)], setpts="N/30+3*gte(N,100)")
+    st = ingest_videos(src, tmp_path / "s", image_size=32, filters=NO_FILTERS, workers=0, progress=False)
+    first, second = st.videos
+    # one sample every 1.5 s of presentation time; the sample after the hole starts a new segment and the
+    # next targets count from it
+    np.testing.assert_array_equal(st.meta(first.name)["frame_index"], [0, 45, 90])
+    np.testing.assert_array_equal(st.meta(second.name)["frame_index"], [100, 145, 190, 235, 280])
+    for v in (first, second):
+        idx = st.meta(v.name)["frame_index"]
+        shown = idx / 30 + 3 * (idx >= 100)
+        np.testing.assert_allclose(st.meta(v.name)["time_s"], shown, atol=1e-3)  # the true times
+        np.testing.assert_allclose(np.diff(st.meta(v.name)["time_s"]), 1.5, atol=1 / 30)
+        assert_frames_are(st, v.name, idx, 32)  # and the frames shown then
+    (rec,) = st.info["manifest"]["files"]
+    assert rec["time_gaps"] == 1
+    assert [s["start_s"] for s in rec["segments"]] == [0.0, pytest.approx(6.3333, abs=1e-3)]
+    assert rec["duration_s"] == pytest.approx(13.0, abs=1e-3) and not rec["truncated"]
+    timing = rec["pts_irregularity"]
+    assert timing["vfr"] and timing["gaps"] == 1 and timing["repaired"] == 0
+    assert timing["median_interval_s"] == pytest.approx(1 / 30, abs=1e-3)
+    assert timing["max_deviation_s"] == pytest.approx(3.0, abs=1e-3)
+    assert st.info["manifest"]["vfr_files"] == 1 and st.info["manifest"]["time_gaps"] == 1
+    assert first.info["pts_irregularity"] == timing  # the index has it too
+    assert "VFR: frame intervals up to 3.000 s off the median, 1 gap(s), 1 split(s)" in summary_table(
+        st.info["manifest"], 1.0)
+
+
+def test_jittered_timestamps_are_sampled_every_interval_of_presentation_time(tmp_path):
+    from tests.ffmpeg_videos import encode_frames
+
+    # frame N shown at N/30 + 0.01 sin(N): intervals from 24 to 43 ms, no gap
+    src = tmp_path / "v"
+    src.mkdir()
+    encode_frames(src / "jitter.mkv", [texture(n) for n in range(300)], setpts="N/30+0.01*sin(N)")
+    st = ingest_videos(src, tmp_path / "s", image_size=32, filters=NO_FILTERS, workers=0, progress=False)
+    (v,) = st.videos
+    n = np.arange(300)
+    shown = n / 30 + 0.01 * np.sin(n)
+    d = np.diff(shown)
+    idx, t = st.meta(v.name)["frame_index"], st.meta(v.name)["time_s"]
+    assert len(idx) == 7
+    np.testing.assert_allclose(t, shown[idx], atol=1e-3)  # Matroska rounds to whole milliseconds
+    steps = np.diff(t)
+    assert np.all(np.abs(steps - 1.5) <= d.max() + 1e-3), steps  # within one frame of 1.5 s
+    assert_frames_are(st, v.name, idx, 32)
+    timing = st.info["manifest"]["files"][0]["pts_irregularity"]
+    dev = d - np.median(d)
+    assert timing["vfr"] and timing["gaps"] == 0
+    assert timing["max_deviation_s"] == pytest.approx(np.abs(dev).max(), abs=1.5e-3)
+    assert timing["std_deviation_s"] == pytest.approx(dev.std(), abs=1e-3)
+
+
+@pytest.mark.parametrize("rate", ["15", "25", "30000/1001"])
+def test_constant_frame_rate_samples_the_frames_counting_did(tmp_path, rate):
+    from tests.ffmpeg_videos import ffmpeg
+
+    # 25 fps puts samples halfway between two frames (37.5 frames apart); 30000/1001 and 15 fps in
+    # Matroska have timestamps rounded to milliseconds: the frames are those the frame-count sampler
+    # chose (round(k * 1.5 * fps), ties to even), at k / fps
+    src = tmp_path / "v"
+    src.mkdir()
+    for ext in ("mp4", "mkv"):
+        ffmpeg("-f", "lavfi", "-i", f"testsrc2=size=64x48:rate={rate}", "-t", "20", "-c:v", "libx264",
+               "-preset", "ultrafast", "-bf", "3", "-pix_fmt", "yuv420p", str(src / f"cfr.{ext}"))
+    st = ingest_videos(src, tmp_path / "s", image_size=16, filters=NO_FILTERS, workers=0, progress=False)
+    for rec in st.info["manifest"]["files"]:
+        fps, n = rec["fps"], rec["frames_decoded"]
+        want = [round(k * 1.5 * fps) for k in range(n) if round(k * 1.5 * fps) < n]
+        (seg,) = rec["segments"]
+        meta = st.meta(seg["name"])
+        np.testing.assert_array_equal(meta["frame_index"], want, err_msg=rec["file"])
+        np.testing.assert_allclose(meta["time_s"], np.asarray(want) / fps, atol=1e-5)
+        assert rec["duration_s"] == pytest.approx(n / fps) and rec["time_gaps"] == 0
+        assert not rec["pts_irregularity"]["vfr"] and rec["pts_irregularity"]["gaps"] == 0
+
+
+def test_ingested_files_follow_the_umask(tmp_path):
+    src = tmp_path / "v"
+    write_pattern_video(src / "a.mp4", seconds=4, fps=30, size=(64, 64))
+    old = os.umask(0o027)
+    try:
+        for codec in ("npy", "jpeg"):
+            out = tmp_path / codec
+            ingest_videos(src, out, image_size=16, codec=codec, workers=0, progress=False)
+            written = [p for p in out.rglob("*") if p.is_file()]
+            assert {p.name for p in written} >= {"index.json", "manifest.json", ".index.lock"}
+            assert {oct(p.stat().st_mode & 0o777) for p in written} == {"0o640"}, codec
+    finally:
+        os.umask(old)

@@ -150,3 +150,64 @@ def test_truncated_streamable_file_keeps_what_decodes_and_says_so(tmp_path):
     (rec,) = json.loads((tmp_path / "out" / "manifest.json").read_text())["files"]
     assert rec["status"] == "ingested" and rec["truncated"] and 5 <= rec["kept"] < 20
     assert rec["declared_frames"] == 900 and rec["frames_decoded"] < 900 and "truncated?" in r.stdout
+
+
+def snapshot(root: Path) -> dict[str, tuple[int, int]]:
+    """Every path under `root` (itself included) with its size and mtime."""
+    return {str(p): (p.stat().st_size, p.stat().st_mtime_ns) for p in [root, *root.rglob("*")]}
+
+
+def test_out_dir_that_is_a_file_is_one_clear_error_and_nothing_is_written(tmp_path, capsys):
+    from vlv.data.ingest.cli import main
+
+    src = tmp_path / "v"
+    src.mkdir()
+    vp9(src / "a.webm", 4.5)
+    out = tmp_path / "out.txt"
+    out.write_text("a file where the store should go\n")
+    before = snapshot(tmp_path)
+    assert main([str(src), str(out)]) == 1
+    err = capsys.readouterr()
+    assert err.err.strip() == f"error: OUT_DIR {out} is a file, not a folder; nothing was written"
+    assert err.out == ""
+    assert main([str(src), str(out / "store")]) == 1
+    assert f"OUT_DIR {out / 'store'} lies under {out}, which is a file" in capsys.readouterr().err
+    assert snapshot(tmp_path) == before
+    with pytest.raises(NotADirectoryError, match="OUT_DIR .*out.txt is a file"):
+        ingest_videos(src, out, image_size=16, progress=False)
+
+
+def test_reingest_at_another_image_size_is_refused_before_anything_is_written(tmp_path, capsys):
+    from vlv.data.ingest.cli import main
+
+    src = tmp_path / "v"
+    src.mkdir()
+    vp9(src / "a.webm", 4.5)
+    ingest_videos(src, tmp_path / "out", image_size=32, workers=0, progress=False)
+    vp9(src / "b.webm", 4.5, size="96x96")  # something new to ingest: the refusal is not "nothing to do"
+    capsys.readouterr()
+    before = snapshot(tmp_path / "out")
+    assert main([str(src), str(tmp_path / "out"), "image_size=64"]) == 1
+    res = capsys.readouterr()
+    assert res.out == ""  # no table of the earlier run's manifest, no "ingested N"
+    assert res.err.strip() == (
+        f"error: OUT_DIR {tmp_path / 'out'} holds a store with image_size=32, this run asks for "
+        "image_size=64; nothing was written: ingest into another OUT_DIR, or pass image_size=32 to add "
+        "to this store")
+    assert main([str(src), str(tmp_path / "out"), "image_size=32", "codec=jpeg"]) == 1
+    assert "codec=npy, this run asks for codec=jpeg" in capsys.readouterr().err
+    assert snapshot(tmp_path / "out") == before
+    assert main([str(src), str(tmp_path / "out"), "image_size=32"]) == 0  # the store's size: it adds b
+    res = capsys.readouterr()
+    assert "ingested 1, resumed 1" in res.out and len(FrameStore(tmp_path / "out").videos) == 2
+
+
+def test_help_names_the_override_an_experiment_needs(capsys):
+    from vlv.data.ingest.cli import main
+
+    with pytest.raises(SystemExit) as stop:
+        main(["--help"])
+    assert stop.value.code == 0
+    text = capsys.readouterr().out
+    assert "+dataset.store_dir=OUT_DIR" in text and "VIDEO_DIR OUT_DIR" in text
+    assert " dataset.store_dir" not in text.replace("\n", " ")

@@ -2,34 +2,40 @@
 
 `ingest_videos(video_dir, out_dir, image_size=..)` walks `video_dir` recursively for .mp4, .avi,
 .mov, .mkv and .webm files, decodes each sequentially (`grab()` every frame, `retrieve()` only the
-wanted ones, one every `sample_every_s` seconds; no seeking), centre-crops each sampled frame to a
-square, resizes it to `image_size` and applies the frame filters (`vlv.data.filters`: dark, blur,
-near-duplicate, and with local weights person and outdoor).
+wanted ones, one every `sample_every_s` seconds of presentation time, by the frames' timestamps, so
+variable-frame-rate files are sampled evenly: `decode.TimeSampler`; no seeking), centre-crops each
+sampled frame to a square, resizes it to `image_size` and applies the frame filters
+(`vlv.data.filters`: dark, blur, near-duplicate, and with local weights person and outdoor). Meta
+`time_s` is each frame's presentation time.
 
 Segments. Every consumer of a store (pairs, quadruples, pseudo-labels, trajectories, n-step
 targets, returns, BC sequences) takes frames t and t+1 of a store video as one transition. A
 file's kept frames are therefore stored as several videos, one per run of consecutive samples:
 `<name>-s000`, `<name>-s001`, ... (views = 1, RGB, meta `time_s` and `frame_index`; info
 `segment`, `segments`, `start_s` and the file's stats). A run ends wherever a sample was dropped
-for a reason in `filters.SEGMENT_BREAKS` (dark, blur, person, outdoor) or could not be decoded; a
-near-duplicate does not end it (the kept frame it repeats stands in for it). Runs of one frame
-(`MIN_SEGMENT` = 2) hold no transition and are not stored; the manifest counts them (`isolated`).
+for a reason in `filters.SEGMENT_BREAKS` (dark, blur, person, outdoor) or could not be decoded, and
+where consecutive samples lie more than `decode.MAX_GAP_INTERVALS` (2) intervals apart (a hole in
+the timestamps; `time_gaps`); a near-duplicate does not end it (the kept frame it repeats stands
+in for it). Runs of one frame (`MIN_SEGMENT` = 2) hold no transition and are not stored; the
+manifest counts them (`isolated`).
 This was chosen over a per-frame segment id because it keeps every consumer correct unchanged,
 the official code's contiguous valid ranges being exactly what a store video already means
 (only psi's training splits by video, on the interaction store; a split of V_yt would group a
 file's segments by their `sha256` info).
 
 A manifest (store info `manifest`, and `<out_dir>/manifest.json`) records per file: name, size,
-sha256, duration, fps, frames sampled, kept (passed the filters), `frames_stored` (in segments)
-and `isolated`, drops per reason, its `segments` (name, frames, start_s), and status (`ingested`,
-`resumed`, `skipped` with the reason). Bad files (corrupt, truncated, empty, not a video, zero
-fps, shorter than one sample interval, no run of two kept frames, a decoder that crashes, a write
-that fails) are skipped with a warning naming the file and the reason; unreadable folders
-likewise; symlinked folders are followed once (cycles are not) and listed. Resume: a file whose
-content hash (file sha256, settings, filter weights' sha256, `INGEST_LAYOUT`) is stored with all
-its segments is not decoded again; entering a file's segments replaces what the store held of the
-same file before (other settings, or the earlier one-video layout). Nothing here reads
-walkthrough sidecars (`*.traj.json`).
+sha256, duration, fps, frames sampled, kept (passed the filters), `frames_stored` (in segments) and
+`isolated`, drops per reason, its `segments` (name, frames, start_s), `pts_irregularity` (how far
+the frame intervals stray from their median, gaps, `vfr`), `time_gaps`, and status (`ingested`,
+`resumed`, `skipped` with the reason). An `out_dir` that is a file, or that holds a store of another
+image size or codec, is refused before anything is written (`index.check_out_dir`). Bad files
+(corrupt, truncated, empty, not a video, zero fps, shorter than one sample interval, no run of two
+kept frames, a decoder that crashes, a write that fails) are skipped with a warning naming the file
+and the reason; unreadable folders likewise; symlinked folders are followed once (cycles are not)
+and listed. Resume: a file whose content hash (file sha256, settings, filter weights' sha256,
+`INGEST_LAYOUT`, `SAMPLING`) is stored with all its segments is not decoded again; entering a file's
+segments replaces what the store held of the same file before (other settings, or the earlier
+one-video layout). Nothing here reads walkthrough sidecars (`*.traj.json`).
 
 Each file is one unit of work (`ingest_file`): hash it, decode it, stream the kept frames into
 the store's files. Units run in worker processes (`workers`, joblib's loky executor), so a file
@@ -67,6 +73,7 @@ from vlv.data.ingest.decode import (
 )
 from vlv.data.ingest.index import (
     build_manifest,
+    check_out_dir,
     enter_segments,
     index_lock,
     merge_parts,
@@ -88,10 +95,10 @@ from vlv.data.ingest.workers import run_units
 from vlv.data.store import FrameStore
 from vlv.fileio import atomic_write
 
-__all__ = ["INGEST_LAYOUT", "MIN_SEGMENT", "VIDEO_EXTENSIONS", "IngestParams", "SkipVideo", "display_name",
-           "filter_weights", "find_videos", "index_lock", "ingest_file", "ingest_videos", "iter_samples",
-           "remove_unlisted_segments", "sample_video", "segment_name", "square_resize", "stored_files",
-           "video_name"]
+__all__ = ["INGEST_LAYOUT", "MIN_SEGMENT", "VIDEO_EXTENSIONS", "IngestParams", "SkipVideo", "check_out_dir",
+           "display_name", "filter_weights", "find_videos", "index_lock", "ingest_file", "ingest_videos",
+           "iter_samples", "remove_unlisted_segments", "sample_video", "segment_name", "square_resize",
+           "stored_files", "video_name"]
 
 
 def ingest_videos(
@@ -118,8 +125,10 @@ def ingest_videos(
     the store format (`FrameStore.create`). `part`/`parts`: this job ingests files
     `part, part + parts, ...` of the sorted listing, for a cluster sweep over one store.
     `file_timeout_s` > 0: a file whose decoding takes longer is skipped (its worker is killed).
-    Raises FileNotFoundError for a missing `video_dir` and ValueError when no video is found or
-    no frames at all are kept (after writing the manifest; earlier videos stay intact).
+    Raises, before anything is written, NotADirectoryError when `out_dir` is a file and ValueError
+    when it holds a store of another image size or codec (`check_out_dir`); FileNotFoundError for
+    a missing `video_dir`; and ValueError when no video is found or no frames at all are kept
+    (after writing the manifest; earlier videos stay intact).
     """
     if sample_every_s <= 0:
         raise ValueError(f"sample_every_s must be positive, got {sample_every_s}")
@@ -128,10 +137,11 @@ def ingest_videos(
     if not 0 <= part < parts:
         raise ValueError(f"part must be in [0, parts), got part={part} parts={parts}")
     filters = filters or FilterConfig()
+    out = Path(out_dir)
+    check_out_dir(out, image_size=image_size, codec=codec)
     links: list[dict[str, str]] = []
     files, unreadable = find_videos(video_dir, extensions, links)
     root = Path(video_dir)
-    out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     with index_lock(out):
         store = FrameStore.create(

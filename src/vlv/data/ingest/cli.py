@@ -62,6 +62,10 @@ def summary_table(manifest: dict[str, Any], seconds: float) -> str:
         reason = str(r.get("reason", ""))
         if not reason and r.get("truncated"):  # kept what decodes, but say so
             reason = f"truncated? decoded {r.get('frames_decoded')} of {r.get('declared_frames')} frames"
+        timing = r.get("pts_irregularity") or {}
+        if not reason and timing.get("vfr"):  # sampled by time all the same; say how irregular
+            reason = (f"VFR: frame intervals up to {timing['max_deviation_s']:.3f} s off the "
+                      f"median, {timing['gaps']} gap(s), {r.get('time_gaps', 0)} split(s)")
         kept = str(r.get("kept", ""))
         if r.get("segments"):  # stored frames in how many segments, when that differs from kept
             n, stored = len(r["segments"]), r.get("frames_stored", 0)
@@ -79,15 +83,25 @@ def summary_table(manifest: dict[str, Any], seconds: float) -> str:
     return "\n".join(lines)
 
 
+def _version(path: Path) -> tuple[int, int, int] | None:
+    """Which file is at `path` (device, inode, mtime), None when there is none; a file written
+    atomically (a new inode renamed into place) is another version even within one clock tick."""
+    try:
+        st = path.stat()
+    except OSError:
+        return None
+    return st.st_dev, st.st_ino, st.st_mtime_ns
+
+
 def main(argv: list[str] | None = None) -> int:
     """`python -m vlv.data.ingest VIDEO_DIR OUT_DIR [key=value ...]`: ingest a folder of videos into
     a frame store (options of `conf/dataset/yt.yaml` plus image_size, workers, codec=npy|jpeg,
     quality, part/parts, launcher=local|slurm with slurm.* executor options to submit the parts as
     jobs), print a summary table, and write OUT_DIR/manifest.json. Exit status 0 when
-    any frame is stored, 1 otherwise. Point an experiment at the result with `dataset.store_dir=OUT_DIR`."""
+    any frame is stored, 1 otherwise. Point an experiment at the result with `+dataset.store_dir=OUT_DIR`."""
     ap = argparse.ArgumentParser(prog="python -m vlv.data.ingest", description=main.__doc__)
-    ap.add_argument("video_dir", type=os.fsencode)
-    ap.add_argument("out_dir", type=os.fsencode)
+    ap.add_argument("video_dir", metavar="VIDEO_DIR", type=os.fsencode)
+    ap.add_argument("out_dir", metavar="OUT_DIR", type=os.fsencode)
     ap.add_argument("overrides", nargs="*", help="key=value options, e.g. image_size=224 workers=2")
     args = ap.parse_args(argv)
     cfg = cli_config(args.overrides)
@@ -105,6 +119,8 @@ def main(argv: list[str] | None = None) -> int:
         "file_timeout_s": float(cfg["file_timeout_s"]),
     }
     video_dir, out_dir = os.fsdecode(args.video_dir), os.fsdecode(args.out_dir)
+    manifest_path = Path(out_dir) / "manifest.json"
+    before = _version(manifest_path)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the table below gives every reason once
         try:
@@ -117,10 +133,9 @@ def main(argv: list[str] | None = None) -> int:
                 ingest_videos(video_dir, out_dir, part=int(cfg["part"]), parts=int(cfg["parts"]),
                               progress=bool(cfg["progress"]) and sys.stderr.isatty(), **kwargs)
             failed = None
-        except (ValueError, FileNotFoundError, NotADirectoryError) as e:
+        except (ValueError, FileNotFoundError, NotADirectoryError, PermissionError) as e:
             failed = str(e)
-    manifest_path = Path(os.fsdecode(args.out_dir)) / "manifest.json"
-    if manifest_path.is_file():
+    if _version(manifest_path) not in (None, before):  # this run's manifest, not one an earlier run left
         print(summary_table(json.loads(manifest_path.read_text()), time.perf_counter() - t0))
         print(f"manifest: {manifest_path}")
     if failed:

@@ -14,7 +14,29 @@ from typing import Any
 from vlv.data.filters import DROP_REASONS
 from vlv.data.ingest.segments import remove_video_files, segment_entry
 from vlv.data.store import FrameStore, VideoInfo
+from vlv.data.store_layout import INDEX_NAME
 from vlv.fileio import atomic_write
+
+
+def check_out_dir(out: Path, *, image_size: int, codec: str, source: str = "yt", views: int = 1) -> None:
+    """Raise before anything is written when `out` cannot take this run's store: it (or a folder above
+    it) is a file (NotADirectoryError), or it holds a store of another image size, codec, source or
+    number of views (ValueError naming both values)."""
+    for p in (out, *out.parents):
+        if p.is_dir():
+            break
+        if p.exists() or p.is_symlink():
+            where = "is a file" if p == out else f"lies under {p}, which is a file"
+            raise NotADirectoryError(f"OUT_DIR {out} {where}, not a folder; nothing was written")
+    if not (out / INDEX_NAME).is_file():
+        return
+    store = FrameStore(out)
+    for key, have, want in (("image_size", store.image_size, image_size), ("codec", store.codec, codec),
+                            ("source", store.source, source), ("views", store.views, views)):
+        if have != want:
+            raise ValueError(
+                f"OUT_DIR {out} holds a store with {key}={have}, this run asks for {key}={want}; nothing "
+                f"was written: ingest into another OUT_DIR, or pass {key}={have} to add to this store")
 
 
 @contextlib.contextmanager
@@ -103,6 +125,9 @@ def merge_parts(out: Path, root: Path, params: dict[str, Any], manifest: dict[st
 def build_manifest(
     root: Path, params: dict[str, Any], records: list[dict[str, Any]], unreadable: list[dict[str, str]]
 ) -> dict[str, Any]:
+    """The manifest of `records` (one per file) and its totals: counts per status, frames kept and
+    stored, segments, isolated frames, drops per reason, variable-frame-rate files (`vfr_files`) and
+    the segment splits at holes in the timestamps (`time_gaps`) of the stored files."""
     counts: dict[str, int] = {}
     for r in records:
         counts[r["status"]] = counts.get(r["status"], 0) + 1
@@ -122,4 +147,6 @@ def build_manifest(
         "segments": sum(len(r.get("segments") or ()) for r in records),
         "isolated": sum(int(r.get("isolated") or 0) for r in records if r.get("segments")),
         "dropped": dropped,
+        "vfr_files": sum(bool((r.get("pts_irregularity") or {}).get("vfr")) for r in records),
+        "time_gaps": sum(int(r.get("time_gaps") or 0) for r in records if r.get("segments")),
     }

@@ -16,7 +16,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from vlv.data.ingest import ingest_videos
+from vlv.data.ingest import check_out_dir, ingest_videos
 
 
 def run_part(video_dir: str, out_dir: str, part: int, parts: int, kwargs: dict[str, Any]) -> dict[str, Any]:
@@ -33,12 +33,15 @@ def run_part(video_dir: str, out_dir: str, part: int, parts: int, kwargs: dict[s
 def submit_ingest(video_dir: str | os.PathLike[str], out_dir: str | os.PathLike[str], parts: int, *,
                   cluster: str = "slurm", executor_params: dict[str, Any] | None = None,
                   **ingest_kwargs: Any) -> dict[str, Any]:
-    """Submit `parts` ingestion jobs, wait for them, and return the merged manifest."""
+    """Submit `parts` ingestion jobs, wait for them, and return the merged manifest (`out_dir` is
+    checked first, as `ingest_videos` checks it)."""
     import submitit
 
     if parts < 1:
         raise ValueError(f"parts must be at least 1, got {parts}")
     out = Path(out_dir)
+    check_out_dir(out, image_size=int(ingest_kwargs["image_size"]),
+                  codec=str(ingest_kwargs.get("codec", "npy")))
     out.mkdir(parents=True, exist_ok=True)
     ex = submitit.AutoExecutor(folder=out / ".submitit" / "%j", cluster=cluster)
     ex.update_parameters(**{"timeout_min": 240, "name": "vlv-ingest", **(executor_params or {})})

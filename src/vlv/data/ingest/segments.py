@@ -23,6 +23,10 @@ MIN_SEGMENT = 2  # frames in a stored segment: one transition at least
 # In every content hash and in the V_yt stage key: 2 = a file's kept frames are stored as contiguous
 # segments (a cache of the earlier layout, one video per file spanning its gaps, is not reused).
 INGEST_LAYOUT = 2
+# In every content hash (not in the V_yt stage key): "pts" = frames sampled by presentation time
+# (`decode.TimeSampler`), so a store resumed from the earlier frame-count sampling samples its files
+# again (identical frames for a constant frame rate; variable-frame-rate files are corrected).
+SAMPLING = "pts"
 
 
 @dataclass(frozen=True)
@@ -51,6 +55,7 @@ class IngestParams:
             if self.person_detector
             else None,
             "layout": INGEST_LAYOUT,
+            "sampling": SAMPLING,
         }
 
 
@@ -65,7 +70,7 @@ def filter_weights(filters: FilterConfig) -> dict[str, str]:
 
 
 RESUMED_KEYS = ("fps", "duration_s", "sampled", "kept", "dropped", "frames_decoded", "truncated",
-                "declared_frames", "frames_stored", "isolated")
+                "declared_frames", "frames_stored", "isolated", "time_gaps", "pts_irregularity")
 
 
 def video_name(rel: str, sha: str) -> str:
