@@ -23,6 +23,8 @@ PAPER_TABLE1 = ["topological_exploration", "detection_seeker", "rl_rgbd_resnet_s
                 "rl_rgbd_resnet_dense", "rl_rgbd_3cnn_dense", "rl_rgb_resnet_dense", "rl_depth_3cnn_dense",
                 "bc_yt", "bc_rl_yt", "vlv_yt", "bc_syn", "bc_rl_syn", "vlv_syn", "strong_sup",
                 "strong_sup_vlv"]
+# Rows beyond the paper, after its own (issue 45: LAQ on V_yt)
+BEYOND_TABLE1 = ["laq_yt"]
 PAPER_S6 = ["base", "true_actions", "true_detections", "true_rewards", "no_video_noise", "dcoco_score",
             "pano360"]
 
@@ -34,8 +36,8 @@ def _sweep_params(name: str) -> dict[str, str]:
 
 
 def test_the_sweeps_run_the_rows_the_files_declare_in_the_papers_order():
-    assert [r.key for r in experiment_rows("table1")] == PAPER_TABLE1
-    assert _sweep_params("table1")["+experiment"].split(",") == PAPER_TABLE1
+    assert [r.key for r in experiment_rows("table1")] == PAPER_TABLE1 + BEYOND_TABLE1
+    assert _sweep_params("table1")["+experiment"].split(",") == PAPER_TABLE1 + BEYOND_TABLE1
     assert [r.key for r in ablation_rows()] == PAPER_S6
     assert _sweep_params("ablations")["ablation"].split(",") == PAPER_S6
     labels = {r.key: r.label for r in experiment_rows("table1")}
@@ -71,4 +73,5 @@ def test_a_new_experiment_file_alone_is_a_row_of_table_1(tmp_path: Path, cold_vl
     mine = rows["Exploration, my variant [scale=tiny]"]  # a tiny run is a row apart from small ones
     assert mine["n_seeds"] == "1" and mine["seeds"] == "0" and mine["OS-SPL"] != "missing"
     assert rows["Ours (VLV), V_yt"]["OS-SPL"] == "missing"  # the declared rows stay, marked missing
-    assert list(rows)[: len(PAPER_TABLE1)] == [r.label for r in experiment_rows("table1")]
+    declared = [r.label for r in experiment_rows("table1")]
+    assert list(rows)[: len(declared)] == declared

@@ -77,6 +77,10 @@ def test_experiment_runs_end_to_end(name: str, root: Path, request: pytest.Fixtu
     from vlv.pipeline.cache import stage_info
 
     arts = json.loads((run_dir / "artifacts.json").read_text())
+    if name == "laq_yt":  # latent actions from the videos alone: no interaction, no inverse model
+        assert "latent" in arts and not {"interaction", "inverse"} & set(arts), arts
+        from vlv.labels.pseudo import label_actions
+        assert label_actions(arts["labels"])[0] == "latent"
     pretrained = cfg.model.name not in ("none", "ppo") or (
         cfg.model.name == "ppo" and cfg.model.rgb_encoder == "resnet" and cfg.model.sensors != "depth")
     if pretrained:

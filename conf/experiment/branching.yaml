@@ -3,6 +3,7 @@
 # to G_far. One learner per run: python -m vlv.train +experiment=branching model=td0
 # All three: python -m vlv.train +sweep=branching       (vlv.learn.branching.run_branching)
 # Pseudo-labelled actions: python -m vlv.train +sweep=branching_pseudo  (branching.actions=pseudo)
+# Latent actions from the videos alone (LAQ): python -m vlv.train +sweep=branching_latent  (branching.actions=latent)
 defaults:
   - override /model: dqn
 
@@ -30,11 +31,16 @@ branching:
                           # those untrained actions inflates every Q target (docs/results.md, Branching)
   rollouts: 20            # greedy episodes from random starts in S
   max_steps: 60
-  actions: "true"         # true: the videos' true actions | pseudo: psi's labels (psi below)
+  actions: "true"         # true: the videos' true actions | pseudo: psi's labels (psi below) | latent: latents below
   inverse:                # psi: vlv.labels.inverse.InverseModel on random-action interaction here
     episodes: 200         # random starts, uniformly random moves, true labels
     length: 30
     val_fraction: 0.2     # held-out episodes: the reported accuracy
     steps: 600
     batch: 64
+  latent:                 # latent actions (vlv.labels.latent) learnt from the videos' frames, no interaction
+    k: 8                  # latent codes (those no transition uses are dropped: the Q-net's heads)
+    target_size: 7        # the 7 x 7 cells of a view, one pooled pixel each
+    steps: 1000
+    batch: 128
   seed: ${seed}

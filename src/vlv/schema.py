@@ -1,5 +1,5 @@
 """Typed schemas of the config groups: model, nav, detector, logger (the groups that build objects),
-eval, sim, inverse and pretrain.
+eval, sim, inverse, actions and pretrain.
 
 Each `conf/<group>/<name>.yaml` starts from one of these (`defaults: [/schema/<group>/<kind>@_here_]`),
 so Hydra checks it at compose time: a key the schema lacks (a typo in a YAML file or an experiment)
@@ -279,6 +279,33 @@ class InverseSchema:
 
 
 @dataclass
+class InverseActionsSchema:
+    """actions=inverse: the inverse model psi labels the videos' actions (the paper; the `inverse` group)."""
+
+    source: str = MISSING
+
+
+@dataclass
+class LatentActionsSchema:
+    """actions=latent: K latent actions learnt from the videos alone (vlv.labels.latent, LAQ)."""
+
+    source: str = MISSING
+    k: int = MISSING
+    target_size: int = MISSING
+    eps: float = MISSING
+    restart_every: int = MISSING
+    restart_ratio: float = MISSING
+    init_noise: float = MISSING
+    lr: float = MISSING
+    steps: int = MISSING
+    batch: int = MISSING
+    view: int = MISSING
+    num_workers: int = MISSING
+    eval_pairs: int = MISSING
+    seed: int = MISSING
+
+
+@dataclass
 class NoPretrainSchema:
     name: str = MISSING
 
@@ -314,6 +341,7 @@ SCHEMAS: dict[str, dict[str, type]] = {
     "eval": {"eval": EvalSchema},
     "sim": {"sim": SimSchema},
     "inverse": {"inverse": InverseSchema},
+    "actions": {"inverse": InverseActionsSchema, "latent": LatentActionsSchema},
     "pretrain": {"none": NoPretrainSchema, "seg": SegPretrainSchema},
 }
 

@@ -2,9 +2,15 @@
 
 Writes `<out_dir>/<video>.npz` (`action` (T-1,) int64, `action_conf` (T-1,) float32, `reward` (T, 5)
 float32, `det_score` (T, 5) float32, all zeros where no detector was given) atomically, and
-`<out_dir>/summary.json`: the predicted action distribution, the reward rate per class and, where the
-store has the ground truth, psi's accuracy against the true actions and the agreement between the
+`<out_dir>/summary.json`: the number of actions (`n_actions`: 3 moves, or the latents used), the
+predicted action distribution, the reward rate per class and, where the store has the ground truth, psi's
+accuracy against the true actions (or the latents' refinement of them) and the agreement between the
 detector's rewards and the `true_detections` rewards. `vlv.data.datasets.QuadrupleDataset` reads these.
+
+With `latent_ckpt` (a `vlv.labels.latent` model) the actions are latent actions instead: each pair's
+best-predicting code, the codes no pair uses dropped and the rest numbered by frequency
+(`compact_codes`; `summary.json` `latent.codes` maps a label to the model's code), and `action_conf` is
+the code's margin (1 - best error / second-best error).
 """
 
 from __future__ import annotations
@@ -12,13 +18,15 @@ from __future__ import annotations
 import json
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from tqdm.auto import tqdm
 
 from vlv.fileio import atomic_write, write_atomic
 from vlv.labels.inverse import load_inverse, predict_actions
+from vlv.labels.latent import assign_latents, compact_codes, load_latent
+from vlv.labels.refinement import refinement
 from vlv.labels.rewards import (
     RULES,
     agreement,
@@ -58,6 +66,14 @@ def _agreement(pred: dict[str, np.ndarray], truth: dict[str, np.ndarray]) -> dic
     return {cls: agreement(p[:, c], t[:, c]) for c, cls in enumerate(TARGET_CLASSES)}
 
 
+def label_actions(labels_dir: str | Path) -> tuple[str, int]:
+    """Where the actions of the labels in `labels_dir` come from (`psi`, `true` or `latent`) and how many
+    there are, from its summary.json (3 moves for labels written before `n_actions` was recorded)."""
+    path = Path(labels_dir) / "summary.json"
+    summary = json.loads(path.read_text()) if path.is_file() else {}
+    return str(summary.get("action_source", "psi")), int(summary.get("n_actions", NUM_MOVE_ACTIONS))
+
+
 def pseudo_label(
     store: Any,
     inverse_ckpt: str | Path | None,
@@ -67,11 +83,13 @@ def pseudo_label(
     true_actions: bool = False,
     batch_size: int = 256,
     progress: bool = True,
+    latent_ckpt: str | Path | None = None,
 ) -> Path:
     """Label every consecutive pair and every frame of `store`; returns `out_dir`.
 
     `true_actions=True` copies the stored true actions (confidence 1) instead of running psi and raises a
-    ValueError on a store without them; `inverse_ckpt` may then be None.
+    ValueError on a store without them; `inverse_ckpt` may then be None. `latent_ckpt` labels latent
+    actions (module docstring) and needs no `inverse_ckpt`.
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -79,11 +97,17 @@ def pseudo_label(
     videos = list(store.videos)
     if not videos:
         raise ValueError(f"frame store {getattr(store, 'root', store)} has no videos to label")
-    model = None
-    if not true_actions:
+    if true_actions and latent_ckpt is not None:
+        raise ValueError("pseudo_label: true_actions=True and latent_ckpt are exclusive (one action source)")
+    source = "true" if true_actions else "latent" if latent_ckpt is not None else "psi"
+    model: Any = None
+    if source == "latent":
+        model = load_latent(cast(str | Path, latent_ckpt))
+    elif source == "psi":
         if inverse_ckpt is None:
-            raise ValueError("pseudo_label needs inverse_ckpt unless true_actions=True")
+            raise ValueError("pseudo_label needs inverse_ckpt unless true_actions=True or latent_ckpt is set")
         model = load_inverse(inverse_ckpt)
+    label = assign_latents if source == "latent" else predict_actions
 
     actions: dict[str, np.ndarray] = {}
     confs: dict[str, np.ndarray] = {}
@@ -103,9 +127,17 @@ def pseudo_label(
         for i in range(0, v.length - 1, batch_size):  # chunks keep memory flat on long videos
             j = min(i + batch_size, v.length - 1)
             obs, nxt = np.asarray(front[i:j]), np.asarray(front[i + 1 : j + 1])
-            ai, ci = predict_actions(model, obs, nxt, batch_size)
+            ai, ci = label(model, obs, nxt, batch_size)
             a, c = np.concatenate([a, ai]), np.concatenate([c, ci])
         actions[v.name], confs[v.name] = a, c
+
+    n_actions, latent_info = NUM_MOVE_ACTIONS, None
+    if source == "latent":  # one numbering over the whole store: the codes used, by frequency
+        names = [v.name for v in videos]
+        flat, order = compact_codes(np.concatenate([actions[n] for n in names]), model.k)
+        ends = np.cumsum([len(actions[n]) for n in names])[:-1]
+        actions = dict(zip(names, np.split(flat, ends), strict=True))
+        n_actions, latent_info = len(order), {"k": model.k, "codes": order}
 
     scores = detector_scores(store, detector, rcfg["views"], progress) if detector is not None else None
     rewards = compute_rewards(rcfg, store, detector, scores=scores, progress=progress)
@@ -121,14 +153,23 @@ def pseudo_label(
         "videos": len(videos),
         "frames": int(sum(v.length for v in videos)),
         "pairs": int(len(all_a)),
-        "action_source": "true" if true_actions else "psi",
+        "action_source": source,
+        "n_actions": n_actions,
         "reward": rcfg,
         "detector": type(detector).__name__ if detector is not None else None,
         "action_distribution": {m: float((all_a == i).mean()) if len(all_a) else 0.0
-                                for i, m in enumerate(MOVES)},
+                                for i, m in enumerate(MOVES if source != "latent" else
+                                                      [f"z{i}" for i in range(n_actions)])},
         "reward_rate": dict(zip(TARGET_CLASSES, all_r.mean(0).tolist(), strict=True)),
     }
-    if truth and not true_actions:
+    if latent_info is not None:
+        summary["latent"] = latent_info
+    if truth and source == "latent":
+        p, t = np.concatenate([actions[n] for n in truth]), np.concatenate([truth[n] for n in truth])
+        ok = t < NUM_MOVE_ACTIONS
+        if ok.any():
+            summary["refinement"] = refinement(t[ok], p[ok], NUM_MOVE_ACTIONS, n_actions)
+    if truth and source == "psi":
         p = np.concatenate([actions[n] for n in truth])
         t = np.concatenate([truth[n] for n in truth])
         cm = np.zeros((NUM_MOVE_ACTIONS, NUM_MOVE_ACTIONS), np.int64)

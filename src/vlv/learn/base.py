@@ -2,7 +2,9 @@
 the value-function API (`values`, `all_values`) and a tag in the checkpoint naming the learner.
 
 Subclasses (`DQNLearner`, `TD0Learner`, `MCLearner`, `StrongLearner`, `StrongVLVLearner`) only
-write `training_step`. The network outputs (B, n_actions, 5); `n_actions=1` is a state-value net.
+write `training_step`. The network outputs (B, n_actions, 5); `n_actions=1` is a state-value net. The
+class sets the default (the 3 moves); `n_actions=K` gives K heads, one per latent action of labels from
+`vlv.labels.latent`, and the value f(I, c) is then the max over the K latents.
 """
 
 from __future__ import annotations
@@ -64,6 +66,7 @@ class ValueLearner(pl.LightningModule):
         fusion: str = "early",
         compile: bool = False,
         trunk: str = "finetune",
+        n_actions: int | None = None,
         **extra: Any,
     ) -> None:
         super().__init__()
@@ -77,6 +80,11 @@ class ValueLearner(pl.LightningModule):
             raise ValueError(f"model.target_sync={target_sync} is invalid: expected steps >= 1")
         if trunk not in TRUNK_MODES:
             raise ValueError(f"model.trunk={trunk!r} is invalid: expected one of {TRUNK_MODES}")
+        if n_actions is not None:  # a Q-learner over K latent actions (vlv.labels.latent): K heads
+            if int(n_actions) < 1 or (type(self).n_actions == 1 and int(n_actions) != 1):
+                raise ValueError(f"n_actions={n_actions} is invalid for {type(self).__name__}: expected "
+                                 f"{'1 (a state-value net)' if type(self).n_actions == 1 else '>= 1'}")
+            self.n_actions = int(n_actions)
         self.save_hyperparameters()
         self.net = QNet(arch, width, image_size, views, self.n_actions, NUM_CLASSES, pretrained_path,
                         fusion=fusion, freeze_trunk=trunk == "frozen")

@@ -8,7 +8,9 @@ Carlo policy evaluation learn the value of the filming policy and follow the vid
 Videos are a 50 / 49.5 / 0.5 % mix of T1 (sub-optimal to G_near), T2 (to G_far) and T3 (optimal to
 G_near); at least one T3 video is always included. `branching.actions=true` labels them with the true
 actions; `branching.actions=pseudo` with the actions an inverse model psi predicts from consecutive
-frames (the paper's setting), psi trained on random-action interaction in the same world. After training,
+frames (the paper's setting), psi trained on random-action interaction in the same world;
+`branching.actions=latent` with K latent actions learnt from the videos alone (`vlv.labels.latent`, LAQ;
+`branching.latent.k`), no interaction at all, and Q-learning over the latents. After training,
 agents start at random cells of S and follow the learned value greedily: each move goes to the
 neighbouring cell whose arrival view has the highest f(I', c) (the known dynamics of the world turn
 the agent towards it), preferring cells it has visited least (never back while a new one is open).
@@ -27,6 +29,8 @@ import torch
 from tqdm import tqdm
 
 from vlv.labels.inverse import build_inverse, predict_actions
+from vlv.labels.latent import assign_latents, build_latent, compact_codes, fit_latent
+from vlv.labels.refinement import refinement
 from vlv.learn.branching_plots import plot_branching, plot_sweep
 from vlv.learn.branching_world import EAST, HEADINGS, NORTH, SOUTH, BranchingWorld
 from vlv.learn.datamodule import VideoQuadruples, make_loader
@@ -36,10 +40,11 @@ from vlv.paths import CONF_DIR
 from vlv.sim.classes import FORWARD, NUM_MOVE_ACTIONS
 
 KINDS = ("T1", "T2", "T3")
-ACTION_SOURCES = ("true", "pseudo")
+ACTION_SOURCES = ("true", "pseudo", "latent")
 DEFAULTS: dict[str, Any] = {
     "videos": 200, "mix": [0.5, 0.495, 0.005], "far": 14, "image_size": 35, "look_prob": 0.1,
     "rollouts": 20, "max_steps": 60, "seed": 0, "num_workers": 0, "actions": "true", "inverse": {},
+    "latent": {},
 }
 # psi for the branching world: the project's InverseModel, narrowed for 14-35 px images of a few
 # hundred states (one ResNet stage keeps a 4 x 4 map at 14 px, so a one-cell shift stays visible)
@@ -47,6 +52,11 @@ INVERSE_DEFAULTS: dict[str, Any] = {
     "episodes": 200, "length": 30, "val_fraction": 0.2, "steps": 600, "batch": 64,
     "trunk_layers": 1, "width": 16, "conv_channels": 32, "fc_hidden": 64, "pool": 4, "lr": 1e-3,
     "weight_decay": 1e-4,
+}
+# the latent action model for the branching world (vlv.labels.latent): 7 x 7 cells pooled to one pixel each
+LATENT_DEFAULTS: dict[str, Any] = {
+    "k": 8, "target_size": 7, "steps": 1000, "batch": 128, "eps": 0.05, "restart_every": 100,
+    "restart_ratio": 0.5, "init_noise": 1.0, "lr": 1e-2,
 }
 
 
@@ -62,6 +72,7 @@ def _opts(cfg: Mapping[str, Any]) -> dict[str, Any]:
     if opts["actions"] not in ACTION_SOURCES:
         raise ValueError(f"branching.actions={opts['actions']!r} is invalid: expected {ACTION_SOURCES}")
     opts["inverse"] = {**INVERSE_DEFAULTS, **dict(opts.get("inverse") or {})}
+    opts["latent"] = {**LATENT_DEFAULTS, **dict(opts.get("latent") or {})}
     return opts
 
 
@@ -166,6 +177,29 @@ def pseudo_label(data: VideoQuadruples, model: Any) -> float:
     return right / max(total, 1)
 
 
+def latent_label(data: VideoQuadruples, opts: Mapping[str, Any]) -> dict[str, Any]:
+    """Learn latent actions from the videos' own frames (no interaction, no actions read) and replace the
+    videos' actions by them in place (the codes used, numbered by frequency: `compact_codes`).
+
+    Returns {"k", "n_actions" (the latents used), "train_seconds", "restarts", "refinement"}: the
+    refinement of the true actions by the latents (`vlv.labels.refinement`), measured on every transition.
+    """
+    lcfg = dict(opts["latent"])
+    seed = int(opts["seed"])
+    torch.manual_seed(seed + 2000)  # not psi's or the learner's stream
+    model = build_latent(lcfg)
+    seconds = fit_latent(model, data, int(lcfg["steps"]), int(lcfg["batch"]), seed + 2000)
+    true = [a.clone() for a in data.actions]
+    codes = [assign_latents(model, f[:-1], f[1:])[0] for f in data.frames]
+    flat, order = compact_codes(np.concatenate(codes), model.k)
+    ends = np.cumsum([len(c) for c in codes])[:-1]
+    for i, labels in enumerate(np.split(flat, ends)):
+        data.actions[i] = torch.from_numpy(labels)
+    ref = refinement(torch.cat(true).numpy(), flat, NUM_MOVE_ACTIONS, len(order))
+    return {"k": model.k, "n_actions": len(order), "train_seconds": round(seconds, 1),
+            "restarts": model.restarts, "refinement": ref}
+
+
 def rollout(world: BranchingWorld, value: Any, start: tuple[int, int, int], max_steps: int) -> dict[str, Any]:
     """Follow the value greedily from `start`; returns the path (states) and the goal reached, if any.
 
@@ -229,6 +263,10 @@ def train_and_probe(cfg: Mapping[str, Any], out_dir: str | Path) -> dict[str, An
         psi, inv_metrics = train_branching_inverse(world, opts)
         labels["inverse"] = inv_metrics
         labels["pseudo_label_acc"] = pseudo_label(data, psi)
+    if opts["actions"] == "latent":
+        labels["latent"] = latent_label(data, opts)
+        if model_cfg["name"] == "dqn":   # a Q head per latent; td0 and mc ignore the actions
+            model_cfg["n_actions"] = labels["latent"]["n_actions"]
     torch.manual_seed(int(opts["seed"]))
     learner = build_learner(model_cfg, image_size=world.image_size)
     steps, batch = int(model_cfg.get("steps", 1000)), int(model_cfg.get("batch_size", 32))
@@ -256,7 +294,7 @@ def train_and_probe(cfg: Mapping[str, Any], out_dir: str | Path) -> dict[str, An
 
 
 METRIC_KEYS = ("learner", "reach_near", "reach_far", "videos", "quadruples", "steps", "actions",
-               "branch_values", "inverse", "pseudo_label_acc")
+               "branch_values", "inverse", "pseudo_label_acc", "latent")
 
 
 def _write_json(path: Path, obj: Any) -> None:
@@ -269,8 +307,8 @@ def run_branching(cfg: Mapping[str, Any], out_dir: str | Path) -> dict[str, Any]
     """Train `cfg.model.name` (dqn, td0 or mc) in the branching world; write metrics.json and branching.png.
 
     metrics.json: {"learner", "reach_near", "reach_far", "videos", "quadruples", "steps", "actions",
-    "branch_values"} (+ "inverse", "pseudo_label_acc" with pseudo labels). branching_map.json: the value
-    map and rollout paths, for `plot_sweep`.
+    "branch_values"} (+ "inverse", "pseudo_label_acc" with pseudo labels, "latent" with latent actions).
+    branching_map.json: the value map and rollout paths, for `plot_sweep`.
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

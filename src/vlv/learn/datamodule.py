@@ -45,7 +45,8 @@ def _chw(frames: np.ndarray | torch.Tensor) -> torch.Tensor:
 class VideoQuadruples(Dataset):
     """All consecutive-frame quadruples of a list of videos, in memory.
 
-    frames[i]: (T_i, ...) uint8 (see `_chw`); actions[i]: (T_i - 1,) ints in [0, 3); rewards[i]: (T_i, 5)
+    frames[i]: (T_i, ...) uint8 (see `_chw`); actions[i]: (T_i - 1,) ints in [0, n_actions) (the 3 moves,
+    or K latent actions); rewards[i]: (T_i, 5)
     reward of each frame. `gamma` set: items also carry `return` (5,), the Monte Carlo return.
     `extra[key][i]`: per-frame arrays (T_i, ...) added to items by the transition's first frame
     (e.g. `steps_next` (T, 3, 5) for the strong learner).
@@ -58,6 +59,7 @@ class VideoQuadruples(Dataset):
         rewards: Sequence[Any],
         gamma: float | None = None,
         extra: Mapping[str, Sequence[Any]] | None = None,
+        n_actions: int = NUM_MOVE_ACTIONS,
     ) -> None:
         if not (len(frames) == len(actions) == len(rewards)):
             raise ValueError(f"frames, actions and rewards list different numbers of videos: "
@@ -69,8 +71,8 @@ class VideoQuadruples(Dataset):
             r = torch.as_tensor(np.asarray(r, dtype=np.float32))
             if a.shape != (len(f) - 1,):
                 raise ValueError(f"video {i}: actions must be ({len(f) - 1},), got {tuple(a.shape)}")
-            if len(a) and (int(a.min()) < 0 or int(a.max()) >= NUM_MOVE_ACTIONS):
-                raise ValueError(f"video {i}: actions must be in [0, {NUM_MOVE_ACTIONS}), "
+            if len(a) and (int(a.min()) < 0 or int(a.max()) >= n_actions):
+                raise ValueError(f"video {i}: actions must be in [0, {n_actions}), "
                                  f"got {a.unique().tolist()}")
             if r.shape != (len(f), NUM_CLASSES):
                 raise ValueError(f"video {i}: rewards must be ({len(f)}, {NUM_CLASSES}), "

@@ -54,7 +54,10 @@ def vanilla_dqn_target(
 
 
 class DQNLearner(ValueLearner):
-    """Q(I, a, c) by (Double) DQN. `double=False` uses the vanilla max target (for comparison)."""
+    """Q(I, a, c) by (Double) DQN. `double=False` uses the vanilla max target (for comparison).
+
+    `n_actions=K` learns Q over K latent actions (labels of `vlv.labels.latent`, LAQ): the same update
+    with A = K, and f(I, c) = max over the K latents."""
 
     learner_name = "dqn"
     train_data = "q_learning"  # quadruples, with n-step parts and the return bound when configured

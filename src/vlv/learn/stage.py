@@ -14,6 +14,10 @@
 | bc         | `BCSequences` from the labels' actions and rewards                             |
 
 and writes `<out>/value.ckpt` (or `<out>/bc.ckpt`), resuming from `<out>/checkpoints/last.ckpt`.
+
+Labels of K latent actions (`actions=latent`, `vlv.labels.latent`; their summary.json says K) give the
+dqn learner a head per latent (`n_actions=K`); td0 and mc ignore the actions; the learners that need the
+robot's own moves (strong_vlv, bc) refuse them.
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ import numpy as np
 
 from vlv.data.datasets import QuadrupleDataset
 from vlv.data.store import FrameStore
+from vlv.labels.pseudo import label_actions
 from vlv.learn.bc import BCSequences
 from vlv.learn.datamodule import StoreStrongDataset, make_loader, with_nstep, with_returns
 from vlv.learn.features import FeatureQuadruples, FeatureStrong, store_features
@@ -32,6 +37,7 @@ from vlv.learn.fit import build_learner, fit_learner
 from vlv.learn.nets import QNet
 from vlv.learn.strong import joint_loader
 from vlv.schema import plain
+from vlv.sim.classes import NUM_MOVE_ACTIONS
 
 
 def _quadruples(data_dir: Path, labels_dir: Path | None, views: int) -> Any:
@@ -77,6 +83,14 @@ def train_value_learner(cfg: Any, data_dir: str | Path, labels_dir: str | Path |
     views, batch, steps, workers = int(model["views"]), int(model["batch_size"]), int(model["steps"]), \
         int(model["num_workers"])
     seed = int(plain(cfg, "seed"))
+    source, n_actions = label_actions(labels) if labels is not None else ("none", NUM_MOVE_ACTIONS)
+    if source == "latent":  # K latent actions: K heads for Q-learning, none for V nets
+        if model["name"] not in ("dqn", "td0", "mc"):
+            raise ValueError(f"model={model['name']} needs labels of the robot's {NUM_MOVE_ACTIONS} moves, "
+                             f"but the labels at {labels} have {n_actions} latent actions (actions=latent): "
+                             "use model=dqn")
+        if model["name"] == "dqn":
+            model["n_actions"] = n_actions
     learner = build_learner(model, image_size=image_size)
     frozen = model.get("trunk") == "frozen"   # only value learners have the key (BC: always trained)
     if frozen:

@@ -3,7 +3,8 @@
     interaction --> inverse --.
     walkthrough --> data -----+--> labels --> learner --> calibrate --> evaluate (run dir)
                     detector -'    pretrain -'           episodes -'
-(`pretrain` with `pretrain=seg`, the default: the learner's trunk starts from it.)
+(`pretrain` with `pretrain=seg`, the default: the learner's trunk starts from it. With `actions=latent`
+the `latent` stage, learnt from `data` alone, replaces `interaction --> inverse`.)
 The world and the data depend on `sim` and `scale`, not on `seed`, so every seed and every table row
 reuses one world and one data set. The inverse model and the detector take `seed` (their configs set
 `seed: ${seed}`), so each seed has its own, shared by every row of that seed; the labels, the learner
@@ -34,6 +35,7 @@ from vlv.labels.coco import load_detector_dir, save_detector_spec
 from vlv.labels.detector import train_detector
 from vlv.labels.detector_data import evaluate_detector
 from vlv.labels.inverse import train_inverse
+from vlv.labels.latent import train_latent
 from vlv.labels.pretrain import TRUNK_NAME, pretrain_trunk, takes_trunk, trunk_layers, trunk_width
 from vlv.labels.pseudo import pseudo_label
 from vlv.learn.branching import run_branching
@@ -52,8 +54,14 @@ PIPELINE_VERSION = 1
 # an older cached policy is rebuilt once rather than refused.
 PPO_FORMAT = 2
 # The stage names `stages` (and `prefetch`) may list, in data-flow order.
-STAGES = ("interaction", "walkthrough", "data", "inverse", "detector", "pretrain", "labels", "learner",
-          "calibrate", "evaluate", "branching")
+STAGES = ("interaction", "walkthrough", "data", "inverse", "latent", "detector", "pretrain", "labels",
+          "learner", "calibrate", "evaluate", "branching")
+
+
+def latent_actions(cfg: DictConfig) -> bool:
+    """Whether a run's actions are latent actions learnt from its videos (`actions=latent`, LAQ) rather than
+    psi's labels (`actions` absent or `inverse`)."""
+    return OmegaConf.select(cfg, "actions.source", default="inverse") == "latent"
 
 
 def uses_pretrain(cfg: DictConfig) -> bool:
@@ -284,7 +292,38 @@ class Pipeline:
         model = {**_c(self.cfg, "model"), "pretrained_path": str(self.get("pretrain") / TRUNK_NAME)}
         return _replaced(self.cfg, model=model)
 
+    def _latent(self) -> Path:
+        """K latent actions learnt from the run's own videos (`actions=latent`): no interaction, no psi."""
+        if not latent_actions(self.cfg):
+            raise ValueError("stage 'latent' needs actions=latent (this run's actions come from psi)")
+        acfg = _c(self.cfg, "actions")
+        deps = self.trained({"data": self.key("data"), "actions": acfg})
+        store = self.get("data")
+
+        def build(out: Path) -> None:
+            train_latent(FrameStore(store), acfg, self.trainer_cfg(), out, logger=self.loggers("latent"))
+
+        return self.cached("latent", deps, build)
+
+    def _latent_labels(self) -> Path:
+        """The labels stage with latent actions: the latent model's codes instead of psi's moves."""
+        if OmegaConf.select(self.cfg, "ablation.true_actions", default=False):
+            raise ValueError("ablation.true_actions and actions=latent exclude each other: one action source")
+        reward = _c(self.cfg, "reward")
+        deps: dict[str, Any] = {"data": self.key("data"), "reward": reward, "latent": self.key("latent")}
+        if reward["source"] == "detector":
+            deps["detector"] = self.key("detector")
+        data = self.get("data")
+
+        def build(out: Path) -> None:
+            det = load_detector_dir(self.get("detector")) if "detector" in deps else None
+            pseudo_label(FrameStore(data), None, reward, det, out, latent_ckpt=self.get("latent"))
+
+        return self.cached("labels", deps, build)
+
     def _labels(self) -> Path:
+        if latent_actions(self.cfg):
+            return self._latent_labels()
         true_actions = bool(OmegaConf.select(self.cfg, "ablation.true_actions", default=False))
         reward = _c(self.cfg, "reward")
         deps: dict[str, Any] = {"data": self.key("data"), "reward": reward, "true_actions": true_actions}

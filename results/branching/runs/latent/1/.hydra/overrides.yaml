@@ -1,0 +1,7 @@
+- +experiment=branching
+- model=dqn
+- branching.actions=latent
+- +sweep=branching_latent
+- seed=1
+- logger=csv
+- trainer.enable_progress_bar=False
