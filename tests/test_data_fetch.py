@@ -107,3 +107,19 @@ def test_fetch_records_every_failure_then_ingests_and_resumes(server, tmp_path):
     assert Handler.served == served  # no file downloaded twice
     st = FrameStore(tmp_path / "out" / "store")
     assert st.total_frames == 6 + 4 and st.codec == "jpeg"
+
+
+def test_fetch_refuses_an_out_dir_that_cannot_take_the_store_before_downloading(server, tmp_path, capsys):
+    """OUT_DIR a file, or its store of another image size: an error naming it, nothing fetched."""
+    urls = tmp_path / "urls.txt"
+    urls.write_text(f"{server}/full.mp4\n")
+    as_file = tmp_path / "a_file"
+    as_file.write_text("not a folder")
+    assert main([str(urls), str(as_file)]) == 1
+    assert "is a file" in capsys.readouterr().err and Handler.served == {}
+    out = tmp_path / "out"
+    assert main([str(urls), str(out), "image_size=16"]) == 0  # a 16-px store
+    served = dict(Handler.served)
+    assert main([str(urls), str(out), "image_size=32"]) == 1
+    err = capsys.readouterr().err
+    assert "image_size=16" in err and "image_size=32" in err and Handler.served == served

@@ -206,6 +206,18 @@ def main(argv: list[str] | None = None) -> int:
     given = cast(dict[str, Any], OmegaConf.to_container(OmegaConf.from_dotlist(args.overrides)))
     assert isinstance(given, dict)
     fetch_opts = {k: given.pop(k) for k in list(given) if k in FETCH_DEFAULTS}
+    rest = [f"{k}={json.dumps(v) if not isinstance(v, str) else v}" for k, v in _flat(given).items()]
+    if {**FETCH_DEFAULTS, **fetch_opts}["ingest"]:  # a store that cannot take this run: say so first
+        from vlv.data.ingest import check_out_dir
+        from vlv.data.ingest.cli import cli_config
+
+        opts = cli_config(rest)
+        try:
+            check_out_dir(Path(args.out_dir) / "store", image_size=int(opts["image_size"]),
+                          codec=str(opts["codec"]))
+        except (NotADirectoryError, ValueError) as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 1
     manifest = fetch_urls(args.urls_file, args.out_dir, fetch_opts, progress=sys.stderr.isatty())
     for r in manifest["links"]:
         print(f"{r['status']:8s} {r['url']}" + (f"  ({r['reason']})" if r.get("reason") else ""))
@@ -213,7 +225,6 @@ def main(argv: list[str] | None = None) -> int:
           f"; manifest: {Path(args.out_dir) / 'fetch_manifest.json'}")
     if not {**FETCH_DEFAULTS, **fetch_opts}["ingest"]:
         return 0
-    rest = [f"{k}={json.dumps(v) if not isinstance(v, str) else v}" for k, v in _flat(given).items()]
     return ingest_main([str(Path(args.out_dir) / "videos"), str(Path(args.out_dir) / "store"), *rest])
 
 
