@@ -1,0 +1,2 @@
+- +experiment=vlv_yt
+- seed=0

@@ -1,0 +1,3 @@
+- +experiment=vlv_yt
+- seed=0
+- rebuild=[learner,calibrate]
