@@ -42,7 +42,7 @@ def branching(k: int, seed: int, steps: int) -> dict[str, Any]:
 def store(path: str, k: int, seed: int, steps: int, batch: int, size: int) -> dict[str, Any]:
     cfg = {"k": k, "target_size": size, "eps": 0.05, "restart_every": 100, "restart_ratio": 0.5,
            "init_noise": 1.0, "lr": 1e-2, "steps": steps, "batch": batch, "view": 0, "eval_pairs": 0,
-           "seed": seed}
+           "seed": seed, "num_workers": 0}
     st = FrameStore(path)
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()

@@ -10,7 +10,8 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from vlv.evaluate.__main__ import main as cli_main
-from vlv.evaluate.stage import calibrate_run, evaluate_run
+from vlv.evaluate.stage import agent_factory, calibrate_run, evaluate_run
+from vlv.nav.factory import load_value_fn
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
 
@@ -87,3 +88,13 @@ def test_agent_seed_follows_the_run_seed_and_episodes_do_not(cfg) -> None:
     a, _ = split_episodes(cfg, "test", 3, int(cfg.eval.seed))
     b, _ = split_episodes(OmegaConf.merge(cfg, {"seed": 2}), "test", 3, int(cfg.eval.seed))
     assert a == b
+
+
+def test_the_oracles_discount_comes_from_the_config(cfg) -> None:
+    """eval.value_fn=oracle builds gamma ** (actions to success) with eval.oracle_gamma, no other value."""
+    assert cfg.eval.oracle_gamma == pytest.approx(0.95)
+    other = OmegaConf.merge(cfg, {"eval": {"oracle_gamma": 0.5}})
+    agent = agent_factory(other, None, None, 1.0)()
+    assert agent.value_fn.gamma == pytest.approx(0.5)
+    with pytest.raises(ValueError, match="eval.oracle_gamma"):
+        load_value_fn("oracle")

@@ -21,7 +21,8 @@ from vlv.sim.fixtures import two_room_house
 SIZE = 32            # image size of the test stores
 TRAINER = {"accelerator": "cpu", "devices": 1, "enable_progress_bar": False, "log_every_n_steps": 5}
 INVERSE_CFG = {"trunk_layers": 2, "width": 16, "conv_channels": 32, "fc_hidden": 64, "pool": 2, "lr": 2e-3,
-               "steps": 150, "batch": 16, "val_fraction": 0.25, "val_every_n_epochs": 1000, "seed": 0}
+               "steps": 150, "batch": 16, "val_fraction": 0.25, "val_every_n_epochs": 1000, "seed": 0,
+               "view": 0, "num_workers": 0}
 DETECTOR_CFG = {"arch": "unet", "width": 8, "depth": 3, "lr": 5e-3, "steps": 60, "batch": 16, "seed": 0,
                 "class_weight_power": 1.0, "class_weight_cap": 20.0,
                 "score_topk": 0.01, "mask_threshold": 0.5, "min_area": 0.005}

@@ -108,7 +108,8 @@ def test_latents_refine_the_moves_of_the_branching_videos():
     """The branching experiment's videos (mostly FORWARD, the turns at corners and glances, the same
     transitions in a hundred videos): K = 3 latents learnt from their frames are still the three moves."""
     world = BranchingWorld(far=14, image_size=14)
-    data, _ = make_videos(world, {"videos": 200, "mix": [0.5, 0.495, 0.005], "look_prob": 0.1, "seed": 0})
+    data, _ = make_videos(world, {"videos": 200, "mix": [0.5, 0.495, 0.005], "look_prob": 0.1, "seed": 0,
+                                      "gamma": 0.99})
     model = _fit(3, data, steps=800)
     codes = np.concatenate([assign_latents(model, f[:-1], f[1:])[0] for f in data.frames])
     r = refinement(torch.cat(data.actions).numpy(), codes, 3, 3)
@@ -122,7 +123,7 @@ def test_train_latent_on_a_store_and_label_it(tmp_path: Path):
     them, and the summary measures how the latents refine the true moves."""
     st = interaction_store()
     cfg = {"k": 8, **WARP, "target_size": 8, "steps": 150, "batch": 32, "view": 0, "eval_pairs": 400,
-           "seed": 0}
+           "seed": 0, "num_workers": 0}
     ckpt = train_latent(st, cfg, {"enable_progress_bar": False}, tmp_path / "latent", logger=False)
     metrics = json.loads((tmp_path / "latent" / "latent_metrics.json").read_text())
     assert metrics["k"] == 8 and metrics["eval_pairs"] == 400 and 1 <= metrics["codes_used"] <= 8

@@ -32,7 +32,8 @@ def test_trunk_width_follows_the_model():
 @pytest.mark.slow
 def test_pretrained_trunk_loads_into_a_qnet(tmp_path: Path):
     cfg = {"images": 12, "steps": 3, "batch": 4, "eval_images": 0, "lr": 2e-3, "seed": 0,
-           "class_weight_power": 0.5, "class_weight_cap": 5.0}
+           "class_weight_power": 0.5, "class_weight_cap": 5.0, "split": "external", "look_at_prob": 0.7,
+           "renderer": "tiny", "room_types": False}
     path = pretrain_trunk(0, 1, 32, 8, cfg, tmp_path, {"enable_progress_bar": False})
     assert path == tmp_path / TRUNK_NAME and path.is_file()
     assert not list(tmp_path.glob("*.ckpt"))  # only the trunk is kept

@@ -29,7 +29,8 @@ def test_room_labels_mark_each_rooms_surfaces_and_leave_the_targets():
 
 def test_a_trunk_pretrained_with_room_types_loads_into_a_qnet(tmp_path: Path):
     cfg = {"images": 12, "steps": 3, "batch": 4, "eval_images": 4, "lr": 2e-3, "seed": 0,
-           "class_weight_power": 0.5, "class_weight_cap": 5.0, "room_types": True}
+           "class_weight_power": 0.5, "class_weight_cap": 5.0, "room_types": True, "split": "external",
+           "look_at_prob": 0.7, "renderer": "tiny"}
     path = pretrain_trunk(0, 1, 32, 8, cfg, tmp_path, {"enable_progress_bar": False})
     info = json.loads((tmp_path / "pretrain.json").read_text())
     assert 0.0 <= info["room_type_accuracy_e_test"] <= 1.0

@@ -18,5 +18,6 @@ spl_reference: nearest_instance
 seed: 0                    # bootstrap and agent seeds
 step_policy: sample       # how step-level policies (BC) act: sample (their action distribution) | greedy
 value_fn: learned          # learned (the learner stage) | oracle (the perfect value function, vlv.nav.oracle_values)
+oracle_gamma: 0.95         # value_fn=oracle: its values are oracle_gamma ** (actions to success)
 detector: learned          # learned (the detector stage) | true (detections from the true segmentation)
 pictures: 2                # episodes re-run and drawn into <run>/pictures/ (trajectory, best node's panorama)

@@ -239,6 +239,7 @@ class EvalSchema:
     seed: int = MISSING
     step_policy: str = MISSING
     value_fn: str = MISSING
+    oracle_gamma: float = MISSING
     detector: str = MISSING
     pictures: int = MISSING
 

@@ -77,7 +77,7 @@ def finish_wandb() -> None:
 def log_summary(cfg: DictConfig, run_dir: Path, metrics: dict[str, Any]) -> None:
     """Log the evaluation summary of a run as its own W&B run (job_type=evaluate) for the dashboard."""
     wcfg = cfg.logger.get("wandb")
-    if not wcfg or wcfg.get("mode", "offline") == "disabled":
+    if not wcfg or wcfg.mode == "disabled":
         return
     import wandb
 
@@ -88,9 +88,9 @@ def log_summary(cfg: DictConfig, run_dir: Path, metrics: dict[str, Any]) -> None
         name=f"{cfg.experiment_name}-evaluate-s{cfg.seed}",
         group=str(cfg.experiment_name),
         job_type="evaluate",
-        tags=[*list(wcfg.get("tags", [])), f"ablation:{ablation}", f"scale:{cfg.scale.name}"],
+        tags=[*list(wcfg.tags), f"ablation:{ablation}", f"scale:{cfg.scale.name}"],
         dir=str(run_dir),
-        mode=wcfg.get("mode", "offline"),
+        mode=wcfg.mode,
         config=cast(dict[str, Any], OmegaConf.to_container(cfg, resolve=True)),
         reinit="finish_previous",
     )

@@ -29,7 +29,7 @@ from vlv.data.interaction import generate_interaction
 from vlv.data.store import FrameStore, config_hash
 from vlv.data.tours import generate_syn
 from vlv.data.videographer import Videographer
-from vlv.data.walkthrough import RENDER_EVERY, generate_walkthrough
+from vlv.data.walkthrough import generate_walkthrough
 from vlv.paths import CONF_DIR
 from vlv.sim.splits import house_options, sim_key
 
@@ -90,6 +90,11 @@ KEYS: dict[str, set[str]] = {
     },
 }
 
+# The keys a dataset may have that its YAML leaves out (added with `+dataset.<key>=`, so that the default
+# stage keys stay as they are), with the value a build uses when a key is absent. Every other value comes
+# from conf/dataset/<name>.yaml and is required.
+OPTIONAL: dict[str, Any] = {"yt_workers": 1, "codec": "npy", "quality": 90}
+
 
 def _plain(cfg: Any) -> dict[str, Any]:
     if cfg is None:
@@ -112,9 +117,11 @@ def _check(name: str, ds: dict[str, Any]) -> None:
         raise ValueError(f"dataset {name!r}: unknown key(s) {unknown}; expected some of {sorted(KEYS[name])}")
 
 
-def _need(ds: dict[str, Any], key: str, name: str) -> Any:
+def _need(ds: Mapping[str, Any], key: str, name: str) -> Any:
+    """`ds[key]`, or a ValueError naming the config and the key: every value lives in conf/, none here."""
     if ds.get(key) is None:
-        raise ValueError(f"dataset {name!r}: missing key {key!r}")
+        where = name if name in ("sim", "scale") else f"dataset {name!r}"
+        raise ValueError(f"{where}: missing key {key!r}")
     return ds[key]
 
 
@@ -148,11 +155,12 @@ def build_dataset(
         raise ValueError(f"unknown dataset name {name!r}; expected one of {sorted(KEYS)}")
     _check(name, ds)
     image_size = int(_need(scale, "image_size", "scale"))
-    world_seed = int(sim.get("world_seed", 0))
-    renderer = str(sim.get("renderer", "tiny"))
-    grid_res = float(sim.get("grid_resolution", 0.05))
-    common = {"workers": int(ds.get("workers", 2)), "renderer": renderer, "grid_resolution": grid_res,
-              **house_options(sim)}
+    world_seed = int(_need(sim, "world_seed", "sim"))
+    renderer = str(_need(sim, "renderer", "sim"))
+    grid_res = float(_need(sim, "grid_resolution", "sim"))
+    common = {"renderer": renderer, "grid_resolution": grid_res, **house_options(sim)}
+    if name != "yt":  # the generators' processes (yt's decoding workers are an optional key, OPTIONAL)
+        common["workers"] = int(_need(ds, "workers", name))
     codec, quality = ds.get("codec"), ds.get("quality")
     if codec is not None and name in ("interaction", "syn"):  # the generators fill a store made here
         src_name, views = (interaction.SOURCE, 1) if name == "interaction" else (tours.SOURCE, 4)
@@ -165,10 +173,10 @@ def build_dataset(
             int(_need(ds, "n_houses", name)),
             int(_need(ds, "n_frames", name)),
             image_size,
-            int(ds.get("seed", 0)),
-            action_probs=ds.get("action_probs", (0.6, 0.2, 0.2)),
-            episode_len=ds.get("episode_len", (10, 60)),
-            split=ds.get("split", "train"),
+            int(_need(ds, "seed", name)),
+            action_probs=_need(ds, "action_probs", name),
+            episode_len=_need(ds, "episode_len", name),
+            split=_need(ds, "split", name),
             **common,
         )
     if name == "syn":
@@ -178,12 +186,12 @@ def build_dataset(
             int(_need(ds, "n_houses", name)),
             int(_need(ds, "tours_per_house", name)),
             image_size,
-            int(ds.get("seed", 0)),
-            noise_prob=float(ds.get("noise_prob", 0.2)),
-            min_geodesic=float(ds.get("min_geodesic", 2.0)),
-            max_geodesic=float(ds.get("max_geodesic", 8.0)),
-            visible_fraction=float(ds.get("visible_fraction", 0.002)),
-            split=ds.get("split", "video"),
+            int(_need(ds, "seed", name)),
+            noise_prob=float(_need(ds, "noise_prob", name)),
+            min_geodesic=float(_need(ds, "min_geodesic", name)),
+            max_geodesic=float(_need(ds, "max_geodesic", name)),
+            visible_fraction=float(_need(ds, "visible_fraction", name)),
+            split=_need(ds, "split", name),
             **common,
         )
     if name == "walkthrough":
@@ -197,12 +205,12 @@ def build_dataset(
             int(_need(ds, "n_houses", name)),
             int(_need(ds, "videos", name)),
             float(_need(ds, "seconds", name)),
-            int(ds.get("seed", 0)),
-            fps=float(ds.get("fps", 30)),
-            render_every=int(ds.get("render_every", RENDER_EVERY)),
-            width=int(ds.get("width", 160)),
-            height=int(ds.get("height", 120)),
-            split=ds.get("split", "video"),
+            int(_need(ds, "seed", name)),
+            fps=float(_need(ds, "fps", name)),
+            render_every=int(_need(ds, "render_every", name)),
+            width=int(_need(ds, "width", name)),
+            height=int(_need(ds, "height", name)),
+            split=_need(ds, "split", name),
             videographer=vg,
             **common,
         )
@@ -212,7 +220,7 @@ def build_dataset(
     src = video_dir if video_dir is not None else ds.get("video_dir")
     if src is None:
         wt = dataset_config("walkthrough", scale)
-        check_fresh_samples(wt, float(ds.get("sample_every_s", 1.5)))
+        check_fresh_samples(wt, float(_need(ds, "sample_every_s", name)))
         key = config_hash({"walkthrough": wt, "sim": sim_key(sim)})[:12]
         # a walkthrough builds a folder of videos (a Path), not a FrameStore
         src = cast(Path, build_dataset(wt, scale, sim, Path(out_dir).resolve().parent / f"walkthrough_{key}"))
@@ -220,14 +228,14 @@ def build_dataset(
         src,
         out_dir,
         image_size=image_size,
-        sample_every_s=float(ds.get("sample_every_s", 1.5)),
+        sample_every_s=float(_need(ds, "sample_every_s", name)),
         filters=FilterConfig.from_mapping(ds.get("filters")),
         person_detector=load_person_detector(ds.get("person_detector")),
-        extensions=tuple(ds.get("extensions") or (".mp4", ".avi", ".mov", ".mkv", ".webm")),
-        min_frames=int(ds.get("min_frames", 2)),
-        workers=int(ds.get("workers", 1)),
-        codec=str(codec or "npy"),
-        quality=int(quality or 90),
+        extensions=tuple(_need(ds, "extensions", name)),
+        min_frames=int(_need(ds, "min_frames", name)),
+        workers=int(ds.get("workers", OPTIONAL["yt_workers"])),
+        codec=str(codec or OPTIONAL["codec"]),
+        quality=int(quality or OPTIONAL["quality"]),
     )
 
 
@@ -235,7 +243,8 @@ def check_fresh_samples(wt: Mapping[str, Any], sample_every_s: float) -> None:
     """Raise a ValueError naming both keys unless every frame ingestion samples from the walkthrough
     (one every `sample_every_s` s at its `fps`) is a fresh render (one every `render_every` frames):
     otherwise some samples repeat the frame before them and the filters drop them as duplicates."""
-    step, every = sample_every_s * float(wt.get("fps", 30)), int(wt.get("render_every", RENDER_EVERY))
+    step = sample_every_s * float(_need(wt, "fps", "walkthrough"))
+    every = int(_need(wt, "render_every", "walkthrough"))
     if abs(step - round(step)) > 1e-6 or round(step) % every:
         raise ValueError(
             f"dataset.sample_every_s={sample_every_s} samples the walkthrough every {step:g} frames, "

@@ -105,7 +105,9 @@ def agent_factory(
         deterministic = bool(plain(cfg, "model.deterministic"))
         return PPOAgentFactory(str(learner_dir), detector, thresholds, tau, seed, deterministic)
     value = "oracle" if val == "oracle" else (str(learner_dir) if learner_dir is not None else None)
-    return AgentFactory(nav_params(plain(cfg, "nav")), value, detector, thresholds, tau, seed)
+    oracle_gamma = float(plain(cfg, "eval.oracle_gamma")) if value == "oracle" else None
+    return AgentFactory(nav_params(plain(cfg, "nav")), value, detector, thresholds, tau, seed,
+                        oracle_gamma=oracle_gamma)
 
 
 def calibrate_run(cfg: DictConfig, learner_dir: Path | None, detector_dir: Path | None, out: Path) -> Path:

@@ -46,9 +46,9 @@ def build_detector(cfg: Mapping[str, Any], checkpoint: str | Path | None = None)
         if not cfg.get("weights_path"):
             raise ValueError("detector=coco_maskrcnn needs detector.weights_path (a local COCO state dict)")
         return CocoDetector(
-            cfg["weights_path"], int(cfg.get("min_size", 800)), int(cfg.get("max_size", 1333)),
-            int(cfg.get("batch_size", 4)), float(cfg.get("mask_threshold", 0.5)),
-            float(cfg.get("score_threshold", 0.05)), int(cfg.get("detections_per_img", 100)),
+            cfg["weights_path"], int(cfg["min_size"]), int(cfg["max_size"]),
+            int(cfg["batch_size"]), float(cfg["mask_threshold"]),
+            float(cfg["score_threshold"]), int(cfg["detections_per_img"]),
         )
     raise ValueError(f"unknown detector {name!r}; choose 'ours' or 'coco_maskrcnn'")
 

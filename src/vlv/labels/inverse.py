@@ -169,17 +169,17 @@ def train_inverse(
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    seed = int(cfg.get("seed", 0))
+    seed = int(cfg["seed"])
     pl.seed_everything(seed, workers=True, verbose=False)
-    train_names, val_names = split_videos(_video_names(store), float(cfg.get("val_fraction", 0.1)), seed)
-    view = int(cfg.get("view", 0))
+    train_names, val_names = split_videos(_video_names(store), float(cfg["val_fraction"]), seed)
+    view = int(cfg["view"])
     pairs = PairDataset(store, view=view)
     if all((a < 0).all() for a in pairs.actions):
         raise ValueError(f"frame store {getattr(store, 'root', store)} has no true actions to train psi on")
     train_ds, val_ds = labelled_pairs(pairs, train_names), labelled_pairs(pairs, val_names)
     if len(train_ds) == 0 or len(val_ds) == 0:
         raise ValueError(f"no labelled pairs to train on (train {len(train_ds)}, validation {len(val_ds)})")
-    batch, workers = int(cfg.get("batch", 32)), int(cfg.get("num_workers", 0))
+    batch, workers = int(cfg["batch"]), int(cfg["num_workers"])
     train_dl = DataLoader(train_ds, batch_size=batch, shuffle=True, drop_last=len(train_ds) > batch,
                           num_workers=workers, persistent_workers=workers > 0,
                           multiprocessing_context=loader_context(workers))
@@ -191,9 +191,9 @@ def train_inverse(
     if logger is None:
         logger = pl.loggers.CSVLogger(str(out_dir), name="inverse_logs")
     trainer = pl.Trainer(
-        max_steps=int(cfg.get("steps", 100)),
+        max_steps=int(cfg["steps"]),
         max_epochs=-1,
-        check_val_every_n_epoch=int(cfg.get("val_every_n_epochs", 5)),
+        check_val_every_n_epoch=int(cfg["val_every_n_epochs"]),
         logger=logger,
         enable_checkpointing=False,
         enable_model_summary=False,

@@ -274,19 +274,19 @@ def train_latent(
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    seed = int(cfg.get("seed", 0))
+    seed = int(cfg["seed"])
     pl.seed_everything(seed, workers=True, verbose=False)
-    pairs = PairDataset(store, view=int(cfg.get("view", 0)))
+    pairs = PairDataset(store, view=int(cfg["view"]))
     model = build_latent(cfg)
     if logger is None:
         logger = pl.loggers.CSVLogger(str(out_dir), name="latent_logs")
     seconds = fit_latent(model, pairs, int(cfg["steps"]), int(cfg["batch"]), seed, trainer_cfg, logger,
-                         int(cfg.get("num_workers", 0)))
+                         int(cfg["num_workers"]))
     tmp = out_dir / f".{CKPT_NAME}.tmp"
     torch.save({"state_dict": model.state_dict(), "hyper_parameters": dict(model.hparams),
                 "vlv_latent": 1}, tmp)
     os.replace(tmp, out_dir / CKPT_NAME)
-    n_eval = min(len(pairs), int(cfg.get("eval_pairs", 4000)))
+    n_eval = min(len(pairs), int(cfg["eval_pairs"]))
     idx = np.sort(np.random.default_rng(seed).choice(len(pairs), size=n_eval, replace=False))
     items = [pairs[int(i)] for i in idx]
     metrics: dict[str, Any] = {"k": model.k, "steps": int(cfg["steps"]), "train_pairs": len(pairs),

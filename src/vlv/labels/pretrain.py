@@ -38,7 +38,7 @@ def trunk_width(model: Mapping[str, Any]) -> int:
     `rgb_arch` and `rgb_width` for `model=ppo`)."""
     if model.get("name") == "ppo":
         return 64 if model.get("rgb_arch") == "paper" else int(model["rgb_width"])
-    return 64 if model.get("arch", "small") == "paper" else int(model.get("width", 16))
+    return 64 if model["arch"] == "paper" else int(model["width"])
 
 
 def trunk_layers(model: Mapping[str, Any]) -> int:
@@ -88,11 +88,11 @@ def pretrain_trunk(
     stages) + head on them, and write `<out_dir>/trunk.pt` (the trunk's state dict, atomically) and
     `pretrain.json`; returns the trunk path."""
     out_dir = Path(out_dir)
-    rooms = bool(cfg.get("room_types", False))   # also label every other pixel with its room's type
+    rooms = bool(cfg["room_types"])   # also label every other pixel with its room's type
     images, labels = render_detector_set(
-        world_seed, str(cfg.get("split", "external")), n_houses, int(cfg["images"]), image_size,
-        seed=int(cfg.get("seed", 0)), look_at_prob=float(cfg.get("look_at_prob", 0.7)),
-        renderer=str(cfg.get("renderer", "tiny")), one_finish=one_finish, n_rooms=n_rooms, room_types=rooms,
+        world_seed, str(cfg["split"]), n_houses, int(cfg["images"]), image_size,
+        seed=int(cfg["seed"]), look_at_prob=float(cfg["look_at_prob"]),
+        renderer=str(cfg["renderer"]), one_finish=one_finish, n_rooms=n_rooms, room_types=rooms,
     )
     fit_cfg = {**cfg, "arch": "trunk", "width": int(width), "depth": int(layers),
                "num_classes": NUM_ROOM_SEG_CLASSES if rooms else NUM_SEG_CLASSES}
@@ -102,10 +102,10 @@ def pretrain_trunk(
     tmp = out_dir / f".{TRUNK_NAME}.tmp"
     torch.save(net.trunk.state_dict(), tmp)
     os.replace(tmp, out_dir / TRUNK_NAME)
-    info = {"width": int(width), "layers": int(layers), "split": str(cfg.get("split", "external")),
+    info = {"width": int(width), "layers": int(layers), "split": str(cfg["split"]),
             "images": int(len(images)), "houses": int(n_houses),
-            "steps": int(cfg.get("steps", 0)), "image_size": int(image_size)}
-    n_eval = int(cfg.get("eval_images", 0))
+            "steps": int(cfg["steps"]), "image_size": int(image_size)}
+    n_eval = int(cfg["eval_images"])
     if n_eval:  # the head's masks on held-out E_test renders: a check that the trunk learned the classes
         info["eval_e_test"] = evaluate_detector(det, world_seed, n_eval, image_size=image_size,
                                                   one_finish=one_finish, n_rooms=n_rooms)

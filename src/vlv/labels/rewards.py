@@ -20,7 +20,7 @@ The true sources need the simulator's ground truth; a store without it (real vid
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from tqdm.auto import tqdm
@@ -179,24 +179,41 @@ def true_labels(store: Any, source: str, success_distance: float = SUCCESS_DISTA
 
 
 def reward_settings(source: str | Mapping[str, Any]) -> dict[str, Any]:
-    """Normalise a reward source name or `reward` config into a dict with every key set."""
-    cfg = {"source": source} if isinstance(source, str) else dict(source)
+    """Normalise a reward source name or `reward` config into a dict with every key set.
+
+    A name takes its values from `conf/reward/<name>.yaml`; a config keeps its own. The keys a source does
+    not use (a detector rule's for true rewards, and so on) come from `conf/reward/detector.yaml` and
+    `conf/reward/true_rewards.yaml`, so every value has one place, the YAML."""
+    cfg = reward_yaml(source) if isinstance(source, str) else dict(source)
     name = cfg.get("source")
     if name not in SOURCES:
         raise ValueError(f"unknown reward source {name!r}; choose one of {SOURCES}")
+    filled = {**reward_yaml("detector"), **reward_yaml("true_rewards"), **cfg}
     out = {
         "source": name,
-        "quantile": float(cfg.get("quantile", 0.10)),
-        "views": [int(v) for v in cfg.get("views", [0])],
-        "success_distance": float(cfg.get("success_distance", SUCCESS_DISTANCE)),
+        "quantile": float(filled["quantile"]),
+        "views": [int(v) for v in filled["views"]],
+        "success_distance": float(filled["success_distance"]),
     }
     if name == "detector":
-        out["rule"] = str(cfg.get("rule", "top_detections"))
+        out["rule"] = str(filled["rule"])
         if out["rule"] not in RULES:
             raise ValueError(f"reward.rule must be one of {RULES}, got {out['rule']!r}")
-        out["fires_at"] = float(cfg.get("fires_at", 0.5))
-        out["thresholds"] = [float(t) for t in cfg.get("thresholds", OFFICIAL_THRESHOLDS)]
+        out["fires_at"] = float(filled["fires_at"])
+        out["thresholds"] = [float(t) for t in filled["thresholds"]]
     return out
+
+
+def reward_yaml(source: str) -> dict[str, Any]:
+    """`conf/reward/<source>.yaml` (the file of each reward source) as a plain dict."""
+    from omegaconf import OmegaConf
+
+    from vlv.paths import CONF_DIR
+
+    if source not in SOURCES:
+        raise ValueError(f"unknown reward source {source!r}; choose one of {SOURCES}")
+    data = OmegaConf.to_container(OmegaConf.load(CONF_DIR / "reward" / f"{source}.yaml"))
+    return {k: v for k, v in cast(dict[str, Any], data).items() if k != "defaults"}
 
 
 

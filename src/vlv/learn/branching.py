@@ -99,7 +99,7 @@ def make_videos(world: BranchingWorld, opts: Mapping[str, Any]) -> tuple[VideoQu
             frames.append(np.stack([cache[s] for s in states]))
             actions.append(np.array([a for _, a in steps[:-1]], np.int64))
             rewards.append(np.stack([world.reward(s) for s in states]))
-    return VideoQuadruples(frames, actions, rewards, gamma=float(opts.get("gamma", 0.99))), counts
+    return VideoQuadruples(frames, actions, rewards, gamma=float(opts["gamma"])), counts
 
 
 def interaction(world: BranchingWorld, episodes: int, length: int,
@@ -255,7 +255,7 @@ def train_and_probe(cfg: Mapping[str, Any], out_dir: str | Path) -> dict[str, An
     """Train the learner `cfg.model.name` on branching videos; roll it out; return results (no files)."""
     model_cfg = dict(cfg["model"])
     opts = _opts(cfg)
-    opts["gamma"] = float(model_cfg.get("gamma", 0.99))
+    opts["gamma"] = float(model_cfg["gamma"])
     world = BranchingWorld(far=int(opts["far"]), image_size=int(opts["image_size"]))
     data, counts = make_videos(world, opts)
     labels: dict[str, Any] = {"actions": opts["actions"]}
@@ -269,7 +269,7 @@ def train_and_probe(cfg: Mapping[str, Any], out_dir: str | Path) -> dict[str, An
             model_cfg["n_actions"] = labels["latent"]["n_actions"]
     torch.manual_seed(int(opts["seed"]))
     learner = build_learner(model_cfg, image_size=world.image_size)
-    steps, batch = int(model_cfg.get("steps", 1000)), int(model_cfg.get("batch_size", 32))
+    steps, batch = int(model_cfg["steps"]), int(model_cfg["batch_size"])
     loader = make_loader(data, batch, steps, int(opts["num_workers"]), int(opts["seed"]))
     trainer_cfg = dict(cfg.get("trainer") or {})
     trainer_cfg.setdefault("accelerator", "cpu")

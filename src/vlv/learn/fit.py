@@ -34,7 +34,7 @@ def build_learner(model_cfg: Mapping[str, Any], image_size: int) -> pl.Lightning
     every key but the training loop's (`vlv.schema.TRAINING_KEYS`: steps, batch_size, ...)."""
     target = model_cfg.get("_target_")
     if not target:
-        raise ValueError(f"model config {model_cfg.get('name', '?')!r} lacks `_target_` (the learner class)")
+        raise ValueError(f"model config {model_cfg.get('name')!r} lacks `_target_` (the learner class)")
     cls = get_class(str(target))
     if not (isinstance(cls, type) and issubclass(cls, pl.LightningModule)):
         raise ValueError(f"model._target_={target!r} is not a LightningModule class")

@@ -163,11 +163,11 @@ class QNet(nn.Module):
 def build_qnet(cfg: dict, image_size: int, n_actions: int = NUM_MOVE_ACTIONS) -> QNet:
     """A QNet from model-config keys (arch, width, views, pretrained_path)."""
     return QNet(
-        arch=str(cfg.get("arch", "small")),
-        width=int(cfg.get("width", 16)),
+        arch=str(cfg["arch"]),
+        width=int(cfg["width"]),
         image_size=int(image_size),
-        views=int(cfg.get("views", 1)),
+        views=int(cfg["views"]),
         n_actions=n_actions,
-        fusion=str(cfg.get("fusion", "early")),
+        fusion=str(cfg["fusion"]),
         pretrained_path=cfg.get("pretrained_path"),
     )

@@ -110,7 +110,7 @@ class HierarchicalAgent:
         self.value_fn = value_fn
         self.detector = detector
         if isinstance(stop_cfg, Mapping):
-            stop_cfg = StopCriterion(stop_cfg.get("thresholds", 1.0), float(stop_cfg.get("tau", 0.75)))
+            stop_cfg = StopCriterion(stop_cfg["thresholds"], float(stop_cfg["tau"]))
         if stop_cfg is not None and detector is None:
             raise ValueError("HierarchicalAgent: the stop criterion needs a detector (detector is None)")
         self.stopper: StopCriterion | None = stop_cfg

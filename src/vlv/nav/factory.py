@@ -14,12 +14,15 @@ from vlv.nav.params import NavParams, nav_params
 from vlv.nav.stopping import StopCriterion
 
 
-def load_value_fn(spec: str | None) -> Any:
-    """None / "none" -> None; "oracle" -> OracleValueFunction; anything else a checkpoint path."""
+def load_value_fn(spec: str | None, oracle_gamma: float | None = None) -> Any:
+    """None / "none" -> None; "oracle" -> OracleValueFunction with discount `oracle_gamma`
+    (`eval.oracle_gamma`; required then); anything else a checkpoint path."""
     if spec is None or spec == "none":
         return None
     if spec == "oracle":
-        return OracleValueFunction()
+        if oracle_gamma is None:
+            raise ValueError("value_fn='oracle' needs its discount (eval.oracle_gamma)")
+        return OracleValueFunction(gamma=float(oracle_gamma))
     return load_value_function(spec)
 
 
@@ -38,7 +41,8 @@ class AgentFactory:
     """Builds a `HierarchicalAgent` from paths (loaded inside the calling process).
 
     `value_fn`: checkpoint path, "oracle" or None; `detector`: checkpoint path, "true" or None;
-    `thresholds`: per-class d_c (None: no stop criterion; the agent then never stops by itself).
+    `thresholds`: per-class d_c (None: no stop criterion; the agent then never stops by itself);
+    `oracle_gamma`: the oracle's discount when `value_fn` is "oracle" (`eval.oracle_gamma`).
     """
 
     nav: NavParams
@@ -48,10 +52,11 @@ class AgentFactory:
     tau: float = 0.75
     seed: int = 0
     keep_images: bool = False
+    oracle_gamma: float | None = None
 
     def __call__(self) -> HierarchicalAgent:
         nav = nav_params(self.nav)
-        value_fn = load_value_fn(self.value_fn) if nav.l1 != 0 else None
+        value_fn = load_value_fn(self.value_fn, self.oracle_gamma) if nav.l1 != 0 else None
         detector = load_detector_spec(self.detector)
         stop = StopCriterion(self.thresholds, self.tau) if self.thresholds is not None and detector else None
         return HierarchicalAgent(value_fn, detector, nav, stop, seed=self.seed, keep_images=self.keep_images)

@@ -23,7 +23,7 @@ def learner_seconds_per_update(model: dict[str, Any], image_size: int, batch: in
     `TIMED_UPDATES` after one warm-up)."""
     net = build_qnet({**model, "pretrained_path": None}, image_size)
     opt = torch.optim.Adam(net.parameters(), lr=1e-4)
-    views = int(model.get("views", 1))
+    views = int(model["views"])
     images = torch.randint(0, 256, (batch, 3 * views, image_size, image_size), dtype=torch.uint8)
 
     def update() -> None:
@@ -49,7 +49,7 @@ def paper_cpu_warning(cfg: DictConfig) -> str | None:
     if OmegaConf.select(cfg, "scale.name") != "paper" or torch.cuda.is_available():
         return None
     model = cast(dict[str, Any], OmegaConf.to_container(cfg.model, resolve=True) if "model" in cfg else {})
-    target = str(model.get("_target_", ""))
+    target = str(model.get("_target_") or "")
     if "learner" not in list(cfg.stages) or not target.startswith(QNET_LEARNERS):
         return GENERIC
     size, batch, steps = int(cfg.scale.image_size), int(model["batch_size"]), int(model["steps"])

@@ -158,7 +158,7 @@ def build_model(model_cfg: Mapping[str, Any], venv: Any, frames: int, seed: int 
         venv,
         policy_kwargs=policy_kwargs(model_cfg),
         seed=int(seed),
-        device=str(model_cfg.get("device", "auto")),
+        device=str(model_cfg["device"]),
         verbose=0,
         **_ppo_args(model_cfg, venv.num_envs, frames),
     )

@@ -30,7 +30,7 @@ _CODES = {"external": 0, "train": 1, "test": 2, "video": 3}
 def sim_key(sim: dict | None) -> dict | None:
     """The `sim` config as it enters cache keys: `one_finish: 0` (the default) is left out, so the
     keys of worlds made before that option are unchanged."""
-    if not sim or sim.get("one_finish", 0.0):
+    if not sim or sim.get("one_finish"):
         return sim
     return {k: v for k, v in sim.items() if k != "one_finish"}
 
