@@ -56,6 +56,7 @@ ENTRY_POINTS: dict[str, str] = {
 BENCH_PARTS: dict[str, str] = {
     "sim": "tests/test_sim_env.py::test_sim_benchmark_prints_the_json_figures",
     "labels": "tests/test_labels_config.py::test_bench_prints_json_last",
+    "rooms": "tests/test_bench_rooms.py::test_rooms_bench_quick_prints_every_input_and_json_last",
     **dict.fromkeys(("data", "learn", "nav", "rl", "all"),
                     f"{HERE}::test_bench_all_quick_prints_every_benchmarks_figures"),
 }
@@ -95,7 +96,7 @@ def runs_as_main(module: str) -> bool:
 
 
 def test_every_documented_command_exists_and_has_a_smoke_test() -> None:
-    from vlv.bench.__main__ import BENCHES
+    from vlv.bench.__main__ import BENCHES, MEASURES
 
     documented = documented_modules()
     assert {"vlv.train", "vlv.bench", "vlv.compare"} <= set(documented)  # the parser finds them at all
@@ -105,8 +106,9 @@ def test_every_documented_command_exists_and_has_a_smoke_test() -> None:
     assert not missing, f"documented commands whose module does not exist or does not run as -m: {missing}"
     parts = documented_bench_parts()
     assert {"learn", "nav"} <= parts
-    assert parts <= {*BENCHES, "all"}, f"documented benchmarks that vlv.bench lacks: {parts - set(BENCHES)}"
-    assert set(BENCH_PARTS) == {*BENCHES, "all"}, "every part of vlv.bench needs a row in BENCH_PARTS"
+    known = {*BENCHES, *MEASURES, "all"}
+    assert parts <= known, f"documented benchmarks that vlv.bench lacks: {parts - known}"
+    assert set(BENCH_PARTS) == known, "every part of vlv.bench needs a row in BENCH_PARTS"
     for name, where in [*ENTRY_POINTS.items(), *((f"vlv.bench.{k}", v) for k, v in BENCH_PARTS.items())]:
         path, _, test = where.partition("::")
         text = (REPO / path).read_text(encoding="utf-8")

@@ -1,9 +1,11 @@
-"""`python -m vlv.bench {sim,data,labels,learn,nav,rl,all} [--quick] [args...]`: run one benchmark (or all).
+"""`python -m vlv.bench {sim,data,labels,learn,nav,rl,rooms,all} [--quick] [args...]`: run one (or all).
 
-`all` runs every benchmark in turn at its default sizes (`make bench`); it takes no other arguments,
+`all` runs every speed benchmark in turn at its default sizes (`make bench`); it takes no other arguments,
 since each benchmark has its own. `--quick` runs a benchmark (or all of them) at its smallest sizes
 (`QUICK`), a check that it runs whose figures mean little; arguments after it override those sizes.
-Each benchmark prints figures and, as its last line, one JSON object.
+`rooms` (how well a view's room type can be recognised) is a measurement of the world rather than of
+speed, about an hour at its defaults, so `all` leaves it out. Each benchmark prints figures and, as its
+last line, one JSON object.
 """
 
 from __future__ import annotations
@@ -11,7 +13,8 @@ from __future__ import annotations
 import importlib
 import sys
 
-BENCHES = ("sim", "data", "labels", "learn", "nav", "rl")
+BENCHES = ("sim", "data", "labels", "learn", "nav", "rl")   # what `all` runs
+MEASURES = ("rooms",)                                       # run one at a time
 
 # The smallest run of each benchmark: what `--quick` (and the entry-point tests) run.
 QUICK: dict[str, list[str]] = {
@@ -22,6 +25,8 @@ QUICK: dict[str, list[str]] = {
               "--image-size", "32", "--batch", "4", "--workers", "1"],
     "nav": ["--episodes", "1", "--max-steps", "20", "--workers", "1"],
     "rl": ["--size", "32", "--frames", "8", "--env-steps", "4", "--houses", "1", "--procs", "1"],
+    "rooms": ["--train-views", "120", "--test-views", "40", "--sizes", "16", "--epochs", "1",
+              "--feature-epochs", "1", "--threads", "1"],
 }
 
 
@@ -38,8 +43,8 @@ def main(argv: list[str] | None = None) -> None:
     if name == "all" and rest:
         raise SystemExit(f"`all` takes no benchmark arguments (each benchmark has its own), got {rest}")
     for n in names:
-        if n not in BENCHES:
-            raise SystemExit(f"unknown benchmark {n!r}; choose one of {BENCHES} or 'all'")
+        if n not in BENCHES + MEASURES:
+            raise SystemExit(f"unknown benchmark {n!r}; choose one of {BENCHES + MEASURES} or 'all'")
         importlib.import_module(f"vlv.bench.{n}").main([*(QUICK[n] if quick else []), *rest])
 
 
