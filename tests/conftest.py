@@ -26,6 +26,10 @@ os.environ.setdefault("WANDB_SILENT", "true")
 
 register_resolvers()  # the sweeps list their rows through ${vlv_table:...}, as under vlv.train
 
+# torch imports dynamo (and with it triton) lazily, at the first optimiser built; when that comes after
+# pybullet's EGL plugin was loaded in the same process (tests/test_sim_world.py), triton's import
+# segfaults. Imported here, before any test, it is already loaded whichever order the tests run in.
+import torch._dynamo  # noqa: E402,F401
 
 # The files whose tests take longest (`make test` prints the slowest), slowest first: they start first,
 # so the two xdist workers of `make test` finish close together instead of one waiting on a long tail.

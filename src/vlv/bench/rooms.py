@@ -41,6 +41,7 @@ from tqdm.auto import tqdm
 from vlv.fileio import write_atomic
 from vlv.sim.agent import Pose
 from vlv.sim.classes import CONTEXT_CLASSES, ROOM_TYPES, SEG_BACKGROUND, SEG_TARGET_OFFSET, TARGET_CLASSES
+from vlv.sim.decor import STYLES
 from vlv.sim.house import House
 from vlv.sim.room_maps import NONE, back_project, room_type_map
 from vlv.sim.splits import SPLITS, make_split
@@ -142,9 +143,9 @@ def cache_dir() -> Path:
 
 
 def render_split(world_seed: int, split: str, n_views: int, img_size: int, seed: int,
-                 one_finish: float = 0.0, progress: bool = True) -> RoomViews:
+                 one_finish: float = 0.0, style: str = "v1", progress: bool = True) -> RoomViews:
     """`n_views` views spread evenly over every house of `split`, each house cached on its own."""
-    houses = make_split(world_seed, split, None, one_finish=one_finish, progress=False)
+    houses = make_split(world_seed, split, None, one_finish=one_finish, style=style, progress=False)
     per_house = np.full(len(houses), n_views // len(houses))
     per_house[: n_views % len(houses)] += 1
     out = cache_dir()
@@ -153,7 +154,7 @@ def render_split(world_seed: int, split: str, n_views: int, img_size: int, seed:
     for i, (house, n) in enumerate(tqdm(list(zip(houses, per_house, strict=True)), disable=not progress,
                                         desc=f"render {split} {img_size}px", leave=False)):
         path = out / (f"v{CACHE_VERSION}_w{world_seed}_{split}_h{house.seed}_s{img_size}_n{int(n)}"
-                      f"_seed{seed}_f{one_finish:g}.npz")
+                      f"_seed{seed}_f{one_finish:g}_{style}.npz")
         if path.exists():
             try:
                 with np.load(path) as z:
@@ -297,6 +298,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     ap.add_argument("--epochs", type=int, default=8, help="epochs of the image classifier")
     ap.add_argument("--feature-epochs", type=int, default=40, help="epochs of the colour / objects MLPs")
     ap.add_argument("--one-finish", type=float, default=0.0, help="sim.one_finish of the houses")
+    ap.add_argument("--style", default="v1", choices=STYLES, help="house style (vlv.sim.decor)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--out", default="", help="also write the JSON here")
@@ -310,13 +312,16 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             raise SystemExit(f"--sizes must be powers of two >= 8, got {s}")
     torch.set_num_threads(args.threads)
     out: dict[str, Any] = {"bench": "rooms", "world_seed": args.world_seed, "one_finish": args.one_finish,
+                           "style": args.style,
                            "houses": {"external": SPLITS["external"], "test": SPLITS["test"]}}
     results: dict[str, Any] = {}
     render_s: dict[str, float] = {}
     for k, size in enumerate(args.sizes):
         t0 = time.perf_counter()
-        train = render_split(args.world_seed, "external", args.train_views, size, args.seed, args.one_finish)
-        test = render_split(args.world_seed, "test", args.test_views, size, args.seed + 1, args.one_finish)
+        train = render_split(args.world_seed, "external", args.train_views, size, args.seed, args.one_finish,
+                             args.style)
+        test = render_split(args.world_seed, "test", args.test_views, size, args.seed + 1, args.one_finish,
+                            args.style)
         render_s[str(size)] = round(time.perf_counter() - t0, 1)
         runs = [("rgb", f"rgb_{size}", args.epochs)]
         if k == 0:   # colour and objects do not depend on the image size: once, on the first size

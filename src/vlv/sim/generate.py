@@ -10,6 +10,9 @@ Each room type also gets some optional context objects with its own probabilitie
 `one_finish` is the probability that a house has one floor and one wall finish in every room
 (materials.uniform_finish) instead of a finish per room. The choice and the finish come from a random
 stream of their own, so layouts and furniture are those of the same seed with `one_finish=0`.
+
+`style` picks the look: "v1" the houses above; "v2" the same houses with the room-typical fixtures,
+lamps, clutter and floor-standing extras of `vlv.sim.decor`, drawn from a stream of their own.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ import math
 import numpy as np
 
 from vlv.sim.classes import TARGET_CLASSES
+from vlv.sim.decor import STYLES, decorate, more_furniture
 from vlv.sim.floorplan import build_floors, build_openings, build_walls, make_plan
 from vlv.sim.furniture import sample_size
 from vlv.sim.house import House, Room, SceneObject
@@ -267,12 +271,13 @@ def furnish_room(f: RoomFurnisher, kinds: list[str]) -> None:
 
 def generate_house(seed: int, n_rooms: tuple[int, ...] = (5, 12),
                    require: tuple[str, ...] = TARGET_CLASSES, max_tries: int = 20,
-                   one_finish: float = 0.0) -> House:
-    """A procedural house determined by `seed` (and `one_finish`) alone.
+                   one_finish: float = 0.0, style: str = "v1") -> House:
+    """A procedural house determined by `seed` (and `one_finish`, `style`) alone.
 
     It has n_rooms[0] to n_rooms[1] rooms (drawn uniformly) and at least one instance of every class
     in `require`; layouts that miss one are redrawn (up to `max_tries`) from the same random stream.
-    With probability `one_finish` every room has the same floor and wall finish.
+    With probability `one_finish` every room has the same floor and wall finish. `style` is one of
+    `vlv.sim.decor.STYLES` (module docstring).
     """
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
@@ -284,6 +289,9 @@ def generate_house(seed: int, n_rooms: tuple[int, ...] = (5, 12),
         raise ValueError(f"require holds unknown classes {unknown}; expected a subset of {TARGET_CLASSES}")
     if isinstance(one_finish, bool) or not 0.0 <= float(one_finish) <= 1.0:
         raise ValueError(f"one_finish must be a probability in [0, 1], got {one_finish!r}")
+    if style not in STYLES:
+        raise ValueError(f"unknown house style {style!r}; expected one of {STYLES}")
+    decor_rng = np.random.default_rng(np.random.SeedSequence([int(seed), 3]))     # own stream
     finish_rng = np.random.default_rng(np.random.SeedSequence([int(seed), 1]))   # own stream
     uniform = float(one_finish) > 0.0 and finish_rng.uniform() < float(one_finish)
     rng = np.random.default_rng(np.random.SeedSequence(int(seed)))
@@ -304,9 +312,16 @@ def generate_house(seed: int, n_rooms: tuple[int, ...] = (5, 12),
         for i, room in enumerate(rooms):
             f = RoomFurnisher(i, room.kind, room.rect, [d for d in doors if i in (d.a, d.b)], rng)
             furnish_room(f, plan.kinds)
+            if style == "v2":                      # extras from the decor stream: the main one stays
+                f.rng = decor_rng
+                more_furniture(f)
+                f.rng = rng
             objects += f.objects
         if all(any(o.category == c for o in objects) for c in require):
-            return House(int(seed), rooms, doors, walls, floors, objects, wall_height=height)
+            house = House(int(seed), rooms, doors, walls, floors, objects, wall_height=height)
+            if style == "v2":
+                house.fixtures = decorate(house, decor_rng)
+            return house
     raise RuntimeError(f"house {seed}: no layout with every class of {require} in {max_tries} tries")
 
 

@@ -80,6 +80,8 @@ class House:
     floors: list[Box]         # floor slabs (and ceilings when present)
     objects: list[SceneObject] = field(default_factory=list)
     wall_height: float = 2.6
+    fixtures: list[Box] = field(default_factory=list)   # decor (vlv.sim.decor): rendered as structure,
+                                                         # never an obstacle
 
     @property
     def bounds(self) -> tuple[float, float, float, float]:

@@ -192,6 +192,8 @@ class Scene:
             sid = seg_id(obj.category)
             for part in obj.parts:
                 self._add_box(part, sid)
+        for box in h.fixtures:
+            self._add_box(box, SEG_BACKGROUND)
         n = max(self._seg) + 2 if self._seg else 1
         self._lut = np.zeros(n + 1, dtype=np.int16)   # index = pybullet id + 1 (background -1 -> 0)
         for body, sid in self._seg.items():

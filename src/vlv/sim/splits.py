@@ -65,10 +65,11 @@ def split_seeds(world_seed: int, split: str) -> list[int]:
 
 
 def make_split(world_seed: int, split: str, n: int | None = None, n_rooms: tuple[int, ...] = (5, 12),
-               progress: bool = True, one_finish: float = 0.0) -> list[House]:
+               progress: bool = True, one_finish: float = 0.0, style: str = "v1") -> list[House]:
     """The first `n` houses (all when None) of `split` under `world_seed`, with a progress bar.
 
-    `n_rooms` and `one_finish` go to `generate_house` (the config's `sim.rooms`, `sim.one_finish`).
+    `n_rooms`, `one_finish` and `style` go to `generate_house` (the config's `sim.rooms`,
+    `sim.one_finish`; `style` is so far chosen from Python and `vlv.bench rooms --style` only).
     """
     _check_split(world_seed, split)
     total = SPLITS[split]
@@ -77,5 +78,5 @@ def make_split(world_seed: int, split: str, n: int | None = None, n_rooms: tuple
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 0 <= n <= total:
         raise ValueError(f"n must be an integer in [0, {total}] for split {split!r}, got {n!r}")
     seeds = split_seeds(world_seed, split)[:n]
-    return [generate_house(s, tuple(n_rooms), one_finish=one_finish)
+    return [generate_house(s, tuple(n_rooms), one_finish=one_finish, style=style)
             for s in tqdm(seeds, desc=f"houses {split}", disable=not progress, leave=False)]
