@@ -106,6 +106,7 @@ def test_ablation_base_uses_the_papers_weights():
         ("model.return_bound=maybe", "model.return_bound"),   # a bool in vlv.schema: fails at compose
         ("model.n_step=0", "model.n_step"),
         ("sim.one_finish=1.5", "sim.one_finish"),
+        ("sim.style=v3", "sim.style"),
         ("model.fusion=middle", "model.fusion"),
         ("eval.spl_reference=start", "eval.spl_reference"),
         ("reward.rule=median", "reward.rule"),
@@ -162,3 +163,6 @@ def test_one_finish_enters_the_world_key_only_when_set(tmp_path: Path):
     assert "one_finish" not in plain["sim"] and one["sim"]["one_finish"] == 1.0   # default: key as before
     assert {k: v for k, v in one["sim"].items() if k != "one_finish"} == plain["sim"]
     assert config_hash(plain) != config_hash(one)
+    v2 = world("sim.style=v2")
+    assert "style" not in plain["sim"] and v2["sim"]["style"] == "v2"          # v1: key as before
+    assert {k: v for k, v in v2["sim"].items() if k != "style"} == plain["sim"]

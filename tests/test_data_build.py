@@ -89,6 +89,19 @@ def test_one_finish_changes_the_look_of_the_tours_not_their_paths(tmp_path):
     assert not np.array_equal(plain.frames(name), one.frames(name))     # same route, other walls and floors
 
 
+def test_the_v2_style_reaches_the_data_sources_and_their_params(tmp_path):
+    over = ["dataset=syn", "scale=tiny", "dataset.n_houses=1", "dataset.tours_per_house=1",
+            "dataset.workers=1", "scale.image_size=24"]
+    stores = {}
+    for style in ("v1", "v2"):
+        cfg = compose_cfg([*over, f"sim.style={style}"])
+        stores[style] = build_dataset(cfg.dataset, cfg.scale, cfg.sim, tmp_path / f"syn_{style}")
+    assert "style" not in stores["v1"].info["params"] and stores["v2"].info["params"]["style"] == "v2"
+    (a,), (b,) = ([v.name for v in s.videos] for s in stores.values())
+    fa, fb = np.asarray(stores["v1"].frames(a)), np.asarray(stores["v2"].frames(b))
+    assert fa.shape != fb.shape or not np.array_equal(fa, fb)                 # the fixtures are seen
+
+
 def test_build_yt_from_folder_and_errors(tmp_path):
     write_pattern_video(tmp_path / "videos" / "a.mp4", seconds=4, fps=30, size=(64, 48))
     cfg = compose_cfg(["dataset=yt", "scale=tiny"])

@@ -9,4 +9,6 @@ grid_resolution: 0.05     # metres per occupancy cell
 rooms: [5, 12]            # rooms per house (min, max)
 one_finish: 0.0           # probability a house has one floor and one wall finish in every room
                           # (walls and floors then alias across rooms; layouts and furniture stay)
+style: v1                 # v1: the houses of every committed result | v2: the same houses plus the
+                          # room-typical fixtures, lamps and clutter of vlv.sim.decor
 splits: {train: 15, test: 5, video: 85}   # house counts per split (scale decides how many are used)

@@ -59,6 +59,7 @@ RULES: list[tuple[str, Callable[[Any], bool], str]] = [
     ("sim.renderer", _one_of("tiny", "egl"), "'tiny' or 'egl'"),
     ("sim.grid_resolution", _positive, "a positive number of metres"),
     ("sim.one_finish", _probability, "a probability in [0, 1]"),
+    ("sim.style", _one_of("v1", "v2"), "'v1' or 'v2' (vlv.sim.decor)"),
     ("scale.image_size", _positive_int, "a positive integer (pixels)"),
     ("scale.houses.train", _positive_int, "a positive integer"),
     ("scale.houses.test", _positive_int, "a positive integer"),

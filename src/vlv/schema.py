@@ -254,6 +254,7 @@ class SimSchema:
     grid_resolution: float = MISSING
     rooms: list[int] = MISSING
     one_finish: float = MISSING
+    style: str = MISSING
     splits: dict[str, int] = MISSING
 
 

@@ -126,6 +126,7 @@ def generate_interaction(
     houses: Sequence[House] | None = None,
     n_rooms: tuple[int, int] = (5, 12),
     one_finish: float = 0.0,
+    style: str = "v1",
 ) -> FrameStore:
     """Random-action interaction frames in the `split` houses (see module doc); returns the store.
 
@@ -140,7 +141,7 @@ def generate_interaction(
     if n_frames < 2:
         raise ValueError(f"n_frames must be at least 2, got {n_frames}")
     lo, hi = (int(v) for v in episode_len)
-    houses = source_houses("interaction", houses, world_seed, split, n_houses, n_rooms, one_finish)
+    houses = source_houses("interaction", houses, world_seed, split, n_houses, n_rooms, one_finish, style)
     params: dict[str, Any] = {
         "source": SOURCE,
         "version": VERSION,
@@ -152,7 +153,7 @@ def generate_interaction(
         "grid_resolution": grid_resolution,
         "split": split,
     }
-    params.update(house_params(n_rooms, one_finish))   # only options that differ from the defaults
+    params.update(house_params(n_rooms, one_finish, style))   # only options that differ from the defaults
     store = FrameStore.create(
         out_dir,
         source=SOURCE,

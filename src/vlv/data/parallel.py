@@ -126,25 +126,27 @@ def run_jobs(
 
 
 def load_houses(world_seed: int, split: str, n: int, n_rooms: tuple[int, int] = (5, 12),
-                one_finish: float = 0.0) -> list[Any]:
-    """The first `n` houses of `split` for `world_seed` (vlv.sim.splits; `n_rooms` and `one_finish`
-    as in `vlv.sim.generate.generate_house`)."""
+                one_finish: float = 0.0, style: str = "v1") -> list[Any]:
+    """The first `n` houses of `split` for `world_seed` (vlv.sim.splits; `n_rooms`, `one_finish` and
+    `style` as in `vlv.sim.generate.generate_house`)."""
     if n <= 0:
         raise ValueError(f"number of houses must be positive, got {n} for split {split!r}")
-    return list(make_split(world_seed, split, n, tuple(n_rooms), one_finish=one_finish))
+    return list(make_split(world_seed, split, n, tuple(n_rooms), one_finish=one_finish, style=style))
 
 
 def source_houses(source: str, houses: Any, world_seed: int, split: str, n: int,
-                  n_rooms: tuple[int, int] = (5, 12), one_finish: float = 0.0) -> list[Any]:
+                  n_rooms: tuple[int, int] = (5, 12), one_finish: float = 0.0,
+                  style: str = "v1") -> list[Any]:
     """The first `n` houses a data source renders: of `houses` as given (tests pass their own), else of
     `load_houses`; fewer than `n` is an error that names the source."""
-    houses = list(load_houses(world_seed, split, n, n_rooms, one_finish) if houses is None else houses)
+    houses = list(load_houses(world_seed, split, n, n_rooms, one_finish, style) if houses is None else houses)
     if len(houses) < n:
         raise ValueError(f"{source} needs {n} houses, got {len(houses)}")
     return houses[:n]
 
 
-def house_params(n_rooms: tuple[int, int] = (5, 12), one_finish: float = 0.0) -> dict[str, Any]:
+def house_params(n_rooms: tuple[int, int] = (5, 12), one_finish: float = 0.0,
+                 style: str = "v1") -> dict[str, Any]:
     """The generator options that differ from the defaults, for a data set's recorded parameters
     (empty for the defaults, so that data sets made before these options keep their hashes)."""
     out: dict[str, Any] = {}
@@ -152,4 +154,6 @@ def house_params(n_rooms: tuple[int, int] = (5, 12), one_finish: float = 0.0) ->
         out["n_rooms"] = list(n_rooms)
     if float(one_finish) != 0.0:
         out["one_finish"] = float(one_finish)
+    if style != "v1":
+        out["style"] = style
     return out

@@ -160,6 +160,7 @@ def generate_syn(
     houses: Sequence[House] | None = None,
     n_rooms: tuple[int, int] = (5, 12),
     one_finish: float = 0.0,
+    style: str = "v1",
 ) -> FrameStore:
     """Render V_syn (see module doc) into a 4-view frame store at `out_dir` and return it.
 
@@ -171,7 +172,7 @@ def generate_syn(
         raise ValueError(f"tours_per_house must be at least 1, got {tours_per_house}")
     if not 0 <= min_geodesic <= max_geodesic:
         raise ValueError(f"need 0 <= min_geodesic <= max_geodesic, got {min_geodesic}, {max_geodesic}")
-    houses = source_houses("syn", houses, world_seed, split, n_houses, n_rooms, one_finish)
+    houses = source_houses("syn", houses, world_seed, split, n_houses, n_rooms, one_finish, style)
     params: dict[str, Any] = {
         "source": SOURCE,
         "version": VERSION,
@@ -186,7 +187,7 @@ def generate_syn(
         "grid_resolution": grid_resolution,
         "split": split,
     }
-    params.update(house_params(n_rooms, one_finish))   # only options that differ from the defaults
+    params.update(house_params(n_rooms, one_finish, style))   # only options that differ from the defaults
     store = FrameStore.create(
         out_dir,
         source=SOURCE,

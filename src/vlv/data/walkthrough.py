@@ -138,6 +138,7 @@ def generate_walkthrough(
     houses: Sequence[House] | None = None,
     n_rooms: tuple[int, int] = (5, 12),
     one_finish: float = 0.0,
+    style: str = "v1",
 ) -> Path:
     """Write the walkthrough corpus (see module doc) to `out_dir`; returns `out_dir`."""
     if n_videos < 1 or seconds <= 0:
@@ -147,7 +148,7 @@ def generate_walkthrough(
     if height > width or height <= 0:
         raise ValueError(f"need 0 < height <= width, got {width}x{height}")
     vg = videographer or Videographer()
-    houses = source_houses("walkthrough", houses, world_seed, split, n_houses, n_rooms, one_finish)
+    houses = source_houses("walkthrough", houses, world_seed, split, n_houses, n_rooms, one_finish, style)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     params: dict[str, Any] = {
@@ -164,7 +165,7 @@ def generate_walkthrough(
         "split": split,
         "videographer": asdict(vg),
     }
-    params.update(house_params(n_rooms, one_finish))   # only options that differ from the defaults
+    params.update(house_params(n_rooms, one_finish, style))   # only options that differ from the defaults
     per_house: dict[int, list[tuple[int, str]]] = {}
     for k in range(n_videos):
         house = houses[k % len(houses)]

@@ -21,7 +21,7 @@ class HouseWorlds:
     """Picklable `house_seed -> World` factory for worker processes.
 
     Houses given in `houses` (e.g. hand-made fixtures) are used as they are; any other seed is
-    generated with `vlv.sim.generate.generate_house(seed, n_rooms, one_finish=one_finish)`.
+    generated with `vlv.sim.generate.generate_house(seed, n_rooms, one_finish=one_finish, style=style)`.
     """
 
     img_size: int = 64
@@ -30,11 +30,13 @@ class HouseWorlds:
     houses: dict[int, House] = field(default_factory=dict)
     n_rooms: tuple[int, int] = (5, 12)
     one_finish: float = 0.0
+    style: str = "v1"
 
     def __call__(self, house_seed: int) -> Any:
         house = self.houses.get(int(house_seed))
         if house is None:
-            house = generate_house(int(house_seed), tuple(self.n_rooms), one_finish=self.one_finish)
+            house = generate_house(int(house_seed), tuple(self.n_rooms), one_finish=self.one_finish,
+                                       style=self.style)
         return World(house, self.img_size, self.renderer, self.grid_resolution)
 
 

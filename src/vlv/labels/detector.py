@@ -276,6 +276,7 @@ def train_detector(
     trainer_cfg: Mapping[str, Any] | None = None,
     logger: Any = None,
     one_finish: float = 0.0,
+    style: str = "v1",
     n_rooms: tuple[int, int] = (5, 12),
 ) -> Path:
     """Render `n_images` views of the first `n_houses` houses of split `cfg.split` (E_external, the COCO
@@ -284,6 +285,6 @@ def train_detector(
     images, labels = render_detector_set(
         world_seed, str(cfg["split"]), n_houses, n_images, image_size,
         seed=int(cfg["seed"]), look_at_prob=float(cfg["look_at_prob"]),
-        renderer=str(cfg["renderer"]), one_finish=one_finish, n_rooms=n_rooms,
+        renderer=str(cfg["renderer"]), one_finish=one_finish, n_rooms=n_rooms, style=style,
     )
     return fit_detector(images, labels, cfg, out_dir, trainer_cfg, logger)

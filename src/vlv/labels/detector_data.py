@@ -112,12 +112,13 @@ def render_detector_set(
     renderer: str = "tiny",
     progress: bool = True,
     one_finish: float = 0.0,
+    style: str = "v1",
     n_rooms: tuple[int, int] = (5, 12),
     room_types: bool = False,
 ) -> tuple[np.ndarray, np.ndarray]:
     """`render_views` over the first `n_houses` (all when None) houses of `split` ("external", "train",
     "test") of `world_seed` (`n_rooms` and `one_finish` as in `vlv.sim.generate.generate_house`)."""
-    houses = make_split(world_seed, split, n_houses, tuple(n_rooms), one_finish=one_finish)
+    houses = make_split(world_seed, split, n_houses, tuple(n_rooms), one_finish=one_finish, style=style)
     return render_views(houses, n_images, image_size, seed, look_at_prob, renderer, progress, room_types)
 
 
@@ -176,11 +177,13 @@ def evaluate_detector(
     look_at_prob: float = 0.7,
     renderer: str = "tiny",
     one_finish: float = 0.0,
+    style: str = "v1",
     n_rooms: tuple[int, int] = (5, 12),
 ) -> dict[str, Any]:
     """Render `n_images` held-out views of E_test houses and score the detector on them."""
     rgb, lab = render_detector_set(world_seed, "test", n_houses, n_images, image_size, seed,
-                                   look_at_prob, renderer, one_finish=one_finish, n_rooms=n_rooms)
+                                   look_at_prob, renderer, one_finish=one_finish, n_rooms=n_rooms,
+                                   style=style)
     out = score_detector(detector, rgb, lab)
     out.update(world_seed=world_seed, split="test", image_size=image_size)
     return out

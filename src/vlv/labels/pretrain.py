@@ -59,12 +59,12 @@ def takes_trunk(model: Mapping[str, Any]) -> bool:
 
 
 def room_type_accuracy(det: Any, world_seed: int, n_images: int, image_size: int, one_finish: float,
-                       n_rooms: tuple[int, int]) -> float:
+                       n_rooms: tuple[int, int], style: str = "v1") -> float:
     """The fraction of E_test pixels that see a room (and no target) whose most likely room type, among
     the head's room-type channels, is the true one (chance: about 1/8)."""
     images, labels = render_detector_set(world_seed, "test", None, n_images, image_size, seed=1,
                                          one_finish=one_finish, n_rooms=n_rooms, room_types=True,
-                                         progress=False)
+                                         progress=False, style=style)
     probs = det.probs(images)                                          # (N, 6 + R, H, W)
     pred = probs[:, ROOM_LABEL_OFFSET:].argmax(1).numpy() + ROOM_LABEL_OFFSET
     mask = labels >= ROOM_LABEL_OFFSET
@@ -83,6 +83,7 @@ def pretrain_trunk(
     one_finish: float = 0.0,
     n_rooms: tuple[int, int] = (5, 12),
     layers: int = TRUNK_LAYERS,
+    style: str = "v1",
 ) -> Path:
     """Render `cfg.images` views of `cfg.split` (E_external) with true masks, train trunk (`layers` ResNet
     stages) + head on them, and write `<out_dir>/trunk.pt` (the trunk's state dict, atomically) and
@@ -93,6 +94,7 @@ def pretrain_trunk(
         world_seed, str(cfg["split"]), n_houses, int(cfg["images"]), image_size,
         seed=int(cfg["seed"]), look_at_prob=float(cfg["look_at_prob"]),
         renderer=str(cfg["renderer"]), one_finish=one_finish, n_rooms=n_rooms, room_types=rooms,
+        style=style,
     )
     fit_cfg = {**cfg, "arch": "trunk", "width": int(width), "depth": int(layers),
                "num_classes": NUM_ROOM_SEG_CLASSES if rooms else NUM_SEG_CLASSES}
@@ -108,10 +110,10 @@ def pretrain_trunk(
     n_eval = int(cfg["eval_images"])
     if n_eval:  # the head's masks on held-out E_test renders: a check that the trunk learned the classes
         info["eval_e_test"] = evaluate_detector(det, world_seed, n_eval, image_size=image_size,
-                                                  one_finish=one_finish, n_rooms=n_rooms)
+                                                  one_finish=one_finish, n_rooms=n_rooms, style=style)
         if rooms:
             info["room_type_accuracy_e_test"] = room_type_accuracy(det, world_seed, n_eval, image_size,
-                                                                   one_finish, n_rooms)
+                                                                   one_finish, n_rooms, style)
     write_atomic(out_dir / "pretrain.json", json.dumps(info, indent=2))
     ckpt.unlink()  # the trunk is what the learners need; the head is not kept
     return out_dir / TRUNK_NAME

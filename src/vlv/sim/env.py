@@ -31,6 +31,7 @@ from gymnasium import spaces
 from vlv.sim import ENV_ID
 from vlv.sim.agent import Pose
 from vlv.sim.classes import ACTIONS, NUM_CLASSES, STOP, SUCCESS_DISTANCE
+from vlv.sim.decor import STYLES
 from vlv.sim.episodes import MAX_START_DISTANCE, Episode, make_episode
 from vlv.sim.generate import generate_house
 from vlv.sim.house import House
@@ -100,8 +101,8 @@ def check_action(action: Any, space: spaces.Discrete) -> int:
     return int(action)
 
 
-def _generate(seed: int, n_rooms: tuple[int, int], one_finish: float = 0.0) -> House:
-    return generate_house(int(seed), tuple(n_rooms), one_finish=one_finish)
+def _generate(seed: int, n_rooms: tuple[int, int], one_finish: float = 0.0, style: str = "v1") -> House:
+    return generate_house(int(seed), tuple(n_rooms), one_finish=one_finish, style=style)
 
 
 def _check_split(split: str | None, world_seed: int) -> int:
@@ -161,7 +162,7 @@ class ObjectNavEnv(gym.Env):
                  success_reward: float = 2.5, slack: float = -0.01, allow_stop: bool = True,
                  episodes: Sequence[Episode] | None = None, renderer: str = "tiny",
                  grid_resolution: float = 0.05, n_rooms: tuple[int, int] = (5, 12),
-                 render_mode: str | None = None, one_finish: float = 0.0) -> None:
+                 render_mode: str | None = None, one_finish: float = 0.0, style: str = "v1") -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"unknown render_mode {render_mode!r}; expected 'rgb_array' or None")
         if reward not in REWARDS:
@@ -180,6 +181,9 @@ class ObjectNavEnv(gym.Env):
         self.one_finish = _real_arg("one_finish", one_finish)
         if not 0.0 <= self.one_finish <= 1.0:
             raise ValueError(f"one_finish must be a probability in [0, 1], got {one_finish!r}")
+        if style not in STYLES:
+            raise ValueError(f"unknown house style {style!r}; expected one of {STYLES}")
+        self.style = style
         lo, hi = N_ROOMS_RANGE
         pair = isinstance(n_rooms, (Sequence, np.ndarray)) and not isinstance(n_rooms, str)
         rooms = n_rooms if pair else ()
@@ -243,7 +247,7 @@ class ObjectNavEnv(gym.Env):
             return self._houses[seed]
         if self._houses and seed not in self.house_seeds:
             raise ValueError(f"episode house seed {seed} is not among this env's houses {self.house_seeds}")
-        return _generate(seed, self.n_rooms, self.one_finish)
+        return _generate(seed, self.n_rooms, self.one_finish, self.style)
 
     def _use_world(self, seed: int) -> World:
         if self._world_seed != seed or self._world is None:

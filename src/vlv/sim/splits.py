@@ -28,18 +28,20 @@ _CODES = {"external": 0, "train": 1, "test": 2, "video": 3}
 
 
 def sim_key(sim: dict | None) -> dict | None:
-    """The `sim` config as it enters cache keys: `one_finish: 0` (the default) is left out, so the
-    keys of worlds made before that option are unchanged."""
-    if not sim or sim.get("one_finish"):
+    """The `sim` config as it enters cache keys: `one_finish: 0` and `style: v1` (the defaults) are left
+    out, so the keys of worlds made before those options are unchanged."""
+    if not sim:
         return sim
-    return {k: v for k, v in sim.items() if k != "one_finish"}
+    return {k: v for k, v in sim.items()
+            if not (k == "one_finish" and not v or k == "style" and v == "v1")}
 
 
 def house_options(sim: Mapping[str, Any] | None) -> dict[str, Any]:
-    """`generate_house`'s options from a plain `sim` config: `n_rooms` (`sim.rooms`) and `one_finish`,
-    as keyword arguments for `make_split`, the data sources, the renders and the envs."""
+    """`generate_house`'s options from a plain `sim` config: `n_rooms` (`sim.rooms`), `one_finish` and
+    `style`, as keyword arguments for `make_split`, the data sources, the renders and the envs."""
     sim = sim or {}
-    return {"n_rooms": tuple(sim.get("rooms") or (5, 12)), "one_finish": float(sim.get("one_finish") or 0.0)}
+    return {"n_rooms": tuple(sim.get("rooms") or (5, 12)), "one_finish": float(sim.get("one_finish") or 0.0),
+            "style": str(sim.get("style") or "v1")}
 
 
 def _check_split(world_seed: int, split: str) -> None:
@@ -69,7 +71,7 @@ def make_split(world_seed: int, split: str, n: int | None = None, n_rooms: tuple
     """The first `n` houses (all when None) of `split` under `world_seed`, with a progress bar.
 
     `n_rooms`, `one_finish` and `style` go to `generate_house` (the config's `sim.rooms`,
-    `sim.one_finish`; `style` is so far chosen from Python and `vlv.bench rooms --style` only).
+    `sim.one_finish`, `sim.style`).
     """
     _check_split(world_seed, split)
     total = SPLITS[split]
