@@ -50,6 +50,7 @@ from vlv.nav.high_level import NUM_VIEWS
 from vlv.nav.oracle_values import OracleValueFunction
 from vlv.sim.agent import Pose
 from vlv.sim.classes import NUM_CLASSES
+from vlv.sim.decor import STYLES
 from vlv.sim.splits import make_split
 from vlv.sim.world import World
 
@@ -276,6 +277,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--world-seed", type=int, default=0)
     ap.add_argument("--one-finish", type=float, default=0.0, help="sim.one_finish of the runs probed")
+    ap.add_argument("--style", default="v1", choices=STYLES, help="sim.style of the runs probed")
     ap.add_argument("--img-size", type=int, default=64)
     args = ap.parse_args(argv)
     specs = []
@@ -287,7 +289,7 @@ def main(argv: list[str] | None = None) -> int:
     value_fns = [(name, _load(path)) for name, path in specs]  # fail on a bad path before rendering
 
     worlds = [World(h, args.img_size) for h in make_split(args.world_seed, args.split, args.houses,
-                                                              one_finish=args.one_finish)]
+                                                              one_finish=args.one_finish, style=args.style)]
     try:
         poses = probe_poses(worlds, args.per_house, args.seed)
         if len(poses) < MIN_POSES:
