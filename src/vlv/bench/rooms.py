@@ -16,8 +16,8 @@ Each is trained with cross-entropy and keeps the epoch of best accuracy on every
 (never a test view). Reported on E_test: top-1, per-type recall, the confusion matrix (rows true,
 columns predicted, counts), and the majority-class baseline. Rendered views are cached per house under
 `VLV_ROOT/.cache/vlv/rooms/`, so an interrupted run resumes at the next house and a second run only
-trains. The last printed line is one JSON object; `--out` also writes it (and `--plot` the confusion
-matrices as a picture).
+trains. The last printed line is one JSON object; `--out` also writes it, after each classifier with
+`"complete": false` until the last (and `--plot` the confusion matrices as a picture).
 """
 
 from __future__ import annotations
@@ -311,6 +311,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         if s < 8 or s & (s - 1):
             raise SystemExit(f"--sizes must be powers of two >= 8, got {s}")
     torch.set_num_threads(args.threads)
+    if args.out:
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     out: dict[str, Any] = {"bench": "rooms", "world_seed": args.world_seed, "one_finish": args.one_finish,
                            "style": args.style,
                            "houses": {"external": SPLITS["external"], "test": SPLITS["test"]}}
@@ -337,8 +339,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             results[name] = {**scores(test.label, predict(net, inputs_of(test, inputs))), "fit": info}
             print(f"{name:8s} top-1 {results[name]['top1']:.3f}  (val {info['val_top1']:.3f}, "
                   f"best epoch {info['best_epoch']}, {info['fit_cpu_s']:.0f} CPU s)")
+            if args.out:   # what is done so far, so a run cut off later keeps it
+                write_atomic(args.out, json.dumps({**out, "render_s": render_s, "results": results,
+                                                   "complete": False}, indent=1, sort_keys=True) + "\n")
     out["render_s"] = render_s
     out["results"] = results
+    out["complete"] = True
     print("| input | top-1 | " + " | ".join(ROOM_TYPES) + " |")
     print("| --- " * (NUM_TYPES + 2) + "|")
     for name, r in results.items():
@@ -346,7 +352,6 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         print(f"| {name} | {r['top1']:.3f} | {rec} |")
     text = json.dumps(out, sort_keys=True)
     if args.out:
-        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         write_atomic(args.out, json.dumps(out, indent=1, sort_keys=True) + "\n")
     if args.plot:
         plot_confusions({k: v for k, v in results.items() if k != "majority"}, args.plot)
