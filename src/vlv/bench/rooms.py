@@ -292,7 +292,11 @@ def plot_confusions(results: dict[str, Any], path: str) -> None:
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     ap = argparse.ArgumentParser(prog="python -m vlv.bench rooms", description=__doc__.split("\n\n")[0])
     ap.add_argument("--world-seed", type=int, default=0)
-    ap.add_argument("--train-views", type=int, default=51_200, help="E_external views (all its houses)")
+    ap.add_argument("--train-views", type=int, default=51_200, help="training views (all the houses of"
+                    " --train-splits, evenly)")
+    ap.add_argument("--train-splits", nargs="+", default=["external"], choices=("external", "video", "train"),
+                    help="splits whose houses train the classifiers (default E_external; adding E_video"
+                         " measures what more houses give)")
     ap.add_argument("--test-views", type=int, default=4_000, help="E_test views (all its houses)")
     ap.add_argument("--sizes", type=int, nargs="+", default=[64, 128], help="image sizes for the rgb input")
     ap.add_argument("--epochs", type=int, default=8, help="epochs of the image classifier")
@@ -314,14 +318,18 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     out: dict[str, Any] = {"bench": "rooms", "world_seed": args.world_seed, "one_finish": args.one_finish,
-                           "style": args.style,
-                           "houses": {"external": SPLITS["external"], "test": SPLITS["test"]}}
+                           "style": args.style, "train_splits": args.train_splits,
+                           "houses": {**{sp: SPLITS[sp] for sp in args.train_splits}, "test": SPLITS["test"]}}
     results: dict[str, Any] = {}
     render_s: dict[str, float] = {}
     for k, size in enumerate(args.sizes):
         t0 = time.perf_counter()
-        train = render_split(args.world_seed, "external", args.train_views, size, args.seed, args.one_finish,
-                             args.style)
+        total = sum(SPLITS[sp] for sp in args.train_splits)
+        shares = [args.train_views * SPLITS[sp] // total for sp in args.train_splits]
+        shares[0] += args.train_views - sum(shares)
+        train = RoomViews.concat([render_split(args.world_seed, sp, n, size, args.seed, args.one_finish,
+                                               args.style)
+                                  for sp, n in zip(args.train_splits, shares, strict=True)])
         test = render_split(args.world_seed, "test", args.test_views, size, args.seed + 1, args.one_finish,
                             args.style)
         render_s[str(size)] = round(time.perf_counter() - t0, 1)
