@@ -38,8 +38,9 @@ def main(argv: list[str] | None = None) -> None:
         import matplotlib.pyplot as plt
         import numpy as np
 
+        order = ("majority", "colour", "objects")
         inputs = sorted({k for run in runs.values() for k in run["results"]},
-                        key=lambda k: ("majority", "colour", "objects").index(k) if not k.startswith("rgb") else 3)
+                        key=lambda k: (order.index(k) if k in order else 3, k))
         fig, ax = plt.subplots(figsize=(7, 3.6))
         width = 0.8 / len(runs)
         for i, (name, run) in enumerate(runs.items()):
