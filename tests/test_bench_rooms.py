@@ -112,6 +112,7 @@ def test_rooms_bench_quick_prints_every_input_and_json_last(tmp_path, monkeypatc
     last = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert set(last["results"]) == {"majority", "rgb_16", "colour", "objects"}
     assert last["train_views"] == 120 and last["test_views"] == 40
-    assert last["complete"] and json.loads(out.read_text()) == last and (tmp_path / "rooms.png").stat().st_size > 0
+    assert last["complete"] and json.loads(out.read_text()) == last
+    assert (tmp_path / "rooms.png").stat().st_size > 0
     with pytest.raises(SystemExit, match="powers of two"):
         main(["rooms", "--sizes", "48"])

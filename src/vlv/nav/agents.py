@@ -110,7 +110,7 @@ class HierarchicalAgent:
         self.value_fn = value_fn
         self.detector = detector
         if isinstance(stop_cfg, Mapping):
-            stop_cfg = StopCriterion(stop_cfg["thresholds"], float(stop_cfg["tau"]))
+            stop_cfg = StopCriterion(**stop_cfg)   # thresholds (and tau), StopCriterion's defaults else
         if stop_cfg is not None and detector is None:
             raise ValueError("HierarchicalAgent: the stop criterion needs a detector (detector is None)")
         self.stopper: StopCriterion | None = stop_cfg
