@@ -136,10 +136,9 @@ def render_house_views(house: House, n: int, img_size: int, seed: int) -> RoomVi
 
 
 def cache_dir() -> Path:
-    """Where rendered views are kept: `VLV_ROOT/.cache/vlv/rooms` (the working directory's `.vlv`
-    when VLV_ROOT is unset)."""
-    root = os.environ.get("VLV_ROOT") or os.path.join(os.getcwd(), ".vlv")
-    return Path(root) / ".cache" / "vlv" / "rooms"
+    """Where rendered views are kept: `<root>/.cache/vlv/rooms`, with the root of every run
+    (`conf/paths/default.yaml`: VLV_ROOT, else the working directory), beside the stage cache."""
+    return Path(os.environ.get("VLV_ROOT") or os.getcwd()) / ".cache" / "vlv" / "rooms"
 
 
 def render_split(world_seed: int, split: str, n_views: int, img_size: int, seed: int,
