@@ -5,7 +5,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help install test test-fast lint format run bench gpu-check clean
+.PHONY: help install test test-claims test-fast lint format run bench gpu-check clean
 
 help: ## show this help
 	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  \033[36m%-10s\033[0m %s\n", $$1, $$2}'
@@ -22,10 +22,13 @@ install: $(STAMP) ## create .venv and install vlv (editable) with the dev extra
 PYTEST_PAR := -n 2 --dist loadgroup --durations=25
 
 test: install ## run the whole test suite (tiny scale, includes slow end-to-end smoke runs), slowest printed
-	WANDB_MODE=offline $(BIN)/pytest -q $(PYTEST_PAR)
+	WANDB_MODE=offline $(BIN)/pytest -q -m "not claim" $(PYTEST_PAR)
+
+test-claims: install ## re-execute the experiments' claims at their own sizes (minutes each)
+	WANDB_MODE=offline $(BIN)/pytest -q -m claim $(PYTEST_PAR)
 
 test-fast: install ## run the tests not marked slow
-	WANDB_MODE=offline $(BIN)/pytest -q -m "not slow" $(PYTEST_PAR)
+	WANDB_MODE=offline $(BIN)/pytest -q -m "not slow and not claim" $(PYTEST_PAR)
 
 lint: install ## ruff check of src/ and tests/, the one-way import layers (lint-imports), mypy over src/vlv (pyproject.toml)
 	$(BIN)/ruff check src tests

@@ -43,8 +43,8 @@ def _check_nav_metrics(m: dict, n_episodes: int, modes: tuple[str, ...]) -> None
 BC_ROWS = ("bc_yt", "bc_syn", "bc_rl_yt", "bc_rl_syn")
 # Rows the reliability tests also run from a cold cache: their session-wide cold run is checked here
 COLD = ("detection_seeker", "vlv_yt")
-# The branching experiment sets its own sizes (not the scale's); its claim is checked at those sizes in
-# tests/test_learn_branching.py, so here it only has to run through.
+# The branching experiment sets its own sizes (not the scale's); its claim at those sizes is the committed
+# sweep that tests/test_learn_branching.py checks (`make test-claims` re-executes it): here it runs through.
 BRANCHING_SMOKE = ("model.steps=20", "model.batch_size=16", "branching.rollouts=2")
 
 

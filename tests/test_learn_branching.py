@@ -94,13 +94,42 @@ def test_branching_table_keeps_action_sources_apart():
     assert by[("mc", "true")][5] == "s0:0.10/0.90"
 
 
-@pytest.mark.slow
+SWEEP = Path(__file__).resolve().parents[1] / "results" / "branching" / "runs" / "sweep"
+
+
+def test_committed_sweep_is_the_default_config_and_holds_the_claim():
+    """results/branching/runs/sweep (`python -m vlv.train +sweep=branching seed=0,1,2`) is the claim at the
+    experiment's sizes: every key its nine runs recorded under `model` and `branching` has today's
+    default value (keys added since are not compared), and Q-learning reaches G_near in >= 80% of
+    rollouts at each seed, TD(0) and MC in <= 20%. Re-executing it is `make test-claims` (minutes)."""
+    runs = sorted(SWEEP.glob("*/metrics.json"))
+    assert len(runs) == 9, runs
+    seen = set()
+    for path in runs:
+        old = OmegaConf.to_container(OmegaConf.load(path.parent / "resolved_config.yaml"))
+        name, seed = old["model"]["name"], old["seed"]
+        cur = OmegaConf.to_container(compose_cfg(["+experiment=branching", f"model={name}", f"seed={seed}"]),
+                                     resolve=True)
+        for section in ("model", "branching"):
+            now = cur[section]
+            changed = {k: (v, now.get(k)) for k, v in old[section].items() if now.get(k) != v}
+            assert not changed, f"{path.parent}: {section} (recorded, now) {changed}: rerun the sweep"
+        m = json.loads(path.read_text())
+        if name == "dqn":
+            assert m["reach_near"] >= 0.8, (path, m["reach_near"])
+        else:
+            assert m["reach_near"] <= 0.2 and m["reach_far"] >= 0.8, (path, m["reach_near"], m["reach_far"])
+        seen.add((name, seed))
+    assert seen == {(n, s) for n in ("dqn", "td0", "mc") for s in (0, 1, 2)}
+
+
+@pytest.mark.claim
 def test_default_config_q_learning_reaches_near_goal_policy_evaluation_far(tmp_path):
-    """The claim in the default configuration (conf/experiment/branching.yaml at seed 0): Q-learning
-    reaches G_near in >= 80% of rollouts, TD(0) and MC in <= 20%. Faithful but smaller in two ways, to
-    save time: 10 rollouts instead of 20, and 500 steps for TD(0) and MC (policy evaluation ranks south
-    over north by ~0.1 at gamma 0.99 well before; Q-learning keeps the default 2000 x 256, the expensive
-    part). The whole file takes about 3.5 minutes on a shared 2-core machine."""
+    """The claim re-executed in the default configuration (conf/experiment/branching.yaml at seed 0):
+    Q-learning reaches G_near in >= 80% of rollouts, TD(0) and MC in <= 20%. Faithful but smaller in two
+    ways: 10 rollouts instead of 20, and 500 steps for TD(0) and MC (policy evaluation ranks south over
+    north by ~0.1 at gamma 0.99 well before); Q-learning keeps the default 2000 x 256, the expensive part
+    (about 6 minutes on one core). `make test-claims` runs it; `make test` checks the committed sweep."""
     cfg = compose_cfg(["+experiment=branching", "seed=0", "branching.rollouts=10"])
     assert cfg.model.gamma == 0.99 and cfg.branching.actions == "true"   # the paper's discount
     base = OmegaConf.to_container(cfg, resolve=True)
