@@ -23,6 +23,10 @@ CONF_DIR = str(Path(__file__).resolve().parents[1] / "conf")
 
 os.environ.setdefault("WANDB_MODE", "offline")
 os.environ.setdefault("WANDB_SILENT", "true")
+# Every process a test starts (`vlv.train` subprocesses, their evaluation and DataLoader workers) inherits
+# one OpenMP thread, as the tests themselves run (one_torch_thread): beside the other xdist worker, a
+# 2-thread training process on 2 cores ran about 8x slower (threads spinning for a descheduled partner).
+os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 register_resolvers()  # the sweeps list their rows through ${vlv_table:...}, as under vlv.train
 
