@@ -25,8 +25,8 @@ from vlv.data.datasets import PairDataset
 from vlv.data.store import FrameStore
 from vlv.labels.latent import assign_latents, load_latent, train_latent
 from vlv.labels.refinement import refinement
-from vlv.learn.branching import _opts, latent_label, make_videos
-from vlv.learn.branching_world import BranchingWorld
+from vlv.studies.branching.experiment import _opts, latent_label, make_videos
+from vlv.studies.branching.world import BranchingWorld
 from vlv.sim.classes import NUM_MOVE_ACTIONS
 
 KEYS = ("latents_used", "cond_entropy_bits", "action_entropy_bits", "best_map_accuracy", "actions_covered")

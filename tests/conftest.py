@@ -34,7 +34,7 @@ import torch._dynamo  # noqa: E402,F401
 # The files whose tests take longest (`make test` prints the slowest), slowest first: they start first,
 # so the two xdist workers of `make test` finish close together instead of one waiting on a long tail.
 SLOW_FIRST = ("test_reliability", "test_experiments_e2e", "test_learn_dqn", "test_rl_ppo",
-              "test_rl_experiments", "test_learn_branching", "test_tracking")
+              "test_rl_experiments", "test_studies_branching", "test_tracking")
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:

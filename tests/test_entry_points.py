@@ -6,7 +6,7 @@ the docs with no row here, a row whose module does not exist or cannot run as `p
 test is gone all fail `test_every_documented_command_exists_and_has_a_smoke_test`, so a newly documented
 command cannot go untested. The commands no other file runs are run here: every benchmark at its smallest
 sizes (`python -m vlv.bench all --quick`), and, on one `python -m vlv.train` run made from the session's
-cold vlv_yt cache, `vlv.compare` on its run folder, `vlv.nav.probe` on its learner and `vlv.data.show`.
+cold vlv_yt cache, `vlv.compare` on its run folder, `vlv.studies.probe` on its learner and `vlv.data.show`.
 """
 
 from __future__ import annotations
@@ -43,14 +43,15 @@ ENTRY_POINTS: dict[str, str] = {
     "vlv.data.show": f"{HERE}::test_data_show_builds_a_store_and_draws_its_pairs",
     "vlv.evaluate": "tests/test_eval_stage.py::test_calibrate_then_evaluate_then_reevaluate",
     "vlv.evaluate.rescore": "tests/test_eval_rescore.py::test_rescore_hand_worked",
-    "vlv.labels.reach": "tests/test_labels_reach.py::test_cli",
-    "vlv.labels.report": "tests/test_labels_rewards.py::test_labels_report_threshold_sweep_known_counts",
-    "vlv.nav.ceiling": "tests/test_nav_ceiling.py::test_cli_smoke",
-    "vlv.nav.probe": f"{HERE}::test_probe_cli_scores_the_runs_learner",
     # `Prefetch` runs `python -m vlv.pipeline.prefetch` in a second process
     "vlv.pipeline.prefetch": ("tests/test_pipeline_prefetch.py::"
                               "test_prefetched_detector_is_the_one_built_here"),
     "vlv.sim.show": "tests/test_sim_world.py::test_show_writes_map_and_views",
+    "vlv.studies.branching": "tests/test_studies_branching.py::test_cli_figure_draws_a_sweeps_value_maps",
+    "vlv.studies.ceiling": "tests/test_studies_ceiling.py::test_cli_smoke",
+    "vlv.studies.probe": f"{HERE}::test_probe_cli_scores_the_runs_learner",
+    "vlv.studies.reach": "tests/test_studies_reach.py::test_cli",
+    "vlv.studies.reward_report": "tests/test_studies_reward_report.py::test_threshold_sweep_known_counts",
 }
 # part of `python -m vlv.bench` -> the test that runs it
 BENCH_PARTS: dict[str, str] = {
@@ -211,9 +212,9 @@ def test_compare_cli_tables_a_pipeline_run(hydra_run: Path, tmp_path: Path, caps
 
 @pytest.mark.slow
 def test_probe_cli_scores_the_runs_learner(hydra_run: Path, capsys) -> None:
-    """`python -m vlv.nav.probe NAME=LEARNER_DIR`: one JSON line for chance and one for the learner, named
+    """`python -m vlv.studies.probe NAME=LEARNER_DIR`: one JSON line for chance and one for the learner, named
     EXPERIMENT_sSEED so it carries its experiment and seed, over the poses asked for."""
-    from vlv.nav.probe import main
+    from vlv.studies.probe import main
 
     learner = json.loads((hydra_run / "artifacts.json").read_text())["learner"]
     assert main([f"vlv_yt_s0={learner}", "--houses", "1", "--per-house", "4", "--img-size", "32"]) == 0

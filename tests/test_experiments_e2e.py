@@ -44,7 +44,7 @@ BC_ROWS = ("bc_yt", "bc_syn", "bc_rl_yt", "bc_rl_syn")
 # Rows the reliability tests also run from a cold cache: their session-wide cold run is checked here
 COLD = ("detection_seeker", "vlv_yt")
 # The branching experiment sets its own sizes (not the scale's); its claim is checked at those sizes in
-# tests/test_learn_branching.py, so here it only has to run through.
+# tests/test_studies_branching.py, so here it only has to run through.
 BRANCHING_SMOKE = ("model.steps=20", "model.batch_size=16", "branching.rollouts=2")
 
 

@@ -25,11 +25,11 @@ from vlv.labels.latent import (
 )
 from vlv.labels.pseudo import label_actions, pseudo_label
 from vlv.labels.refinement import refinement
-from vlv.learn.branching import interaction, make_videos
-from vlv.learn.branching_world import BranchingWorld
 from vlv.learn.dqn import DQNLearner
 from vlv.learn.policy_eval import TD0Learner
 from vlv.learn.value_fn import load_value_function
+from vlv.studies.branching.experiment import interaction, make_videos
+from vlv.studies.branching.world import BranchingWorld
 
 WARP = {"target_size": 7, "eps": 0.05, "restart_every": 100, "restart_ratio": 0.5, "lr": 1e-2}
 
@@ -201,7 +201,7 @@ def test_branching_with_latent_actions_runs_through(tmp_path: Path):
     """`branching.actions=latent` at smoke sizes: the latents label the videos, the Q-net has a head per
     latent used and the metrics carry their refinement of the true moves (the claim at the experiment's
     sizes: results/branching/runs/latent/, `+sweep=branching_latent seed=0,1,2`)."""
-    from vlv.learn.branching import run_branching
+    from vlv.studies.branching.experiment import run_branching
 
     cfg = {
         "model": {"_target_": "vlv.learn.dqn.DQNLearner", "name": "dqn", "arch": "small", "width": 4,

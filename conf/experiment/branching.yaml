@@ -1,7 +1,7 @@
 # @package _global_
 # "Is action pseudo-labeling necessary?": Q-learning (dqn) reaches G_near, TD(0) and MC follow the videos
 # to G_far. One learner per run: python -m vlv.train +experiment=branching model=td0
-# All three: python -m vlv.train +sweep=branching       (vlv.learn.branching.run_branching)
+# All three: python -m vlv.train +sweep=branching       (vlv.studies.branching.experiment.run_branching)
 # Pseudo-labelled actions: python -m vlv.train +sweep=branching_pseudo  (branching.actions=pseudo)
 # Latent actions from the videos alone (LAQ): python -m vlv.train +sweep=branching_latent  (branching.actions=latent)
 defaults:

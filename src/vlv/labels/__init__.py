@@ -3,8 +3,7 @@
 - `inverse`: `InverseModel`, `train_inverse`, `load_inverse`, `predict_actions`;
 - `detector` (+ `segnet`, `detector_data`): our detector `Detector`, `train_detector`, `load_detector`,
   `evaluate_detector`; `coco`: `CocoDetector` (Mask R-CNN with local COCO weights), `build_detector`;
-- `rewards`: `compute_rewards(source, store, detector)`; `pseudo`: `pseudo_label(...)`;
-- `reach`: what a tour store says about true rewards (`python -m vlv.labels.reach STORE`).
+- `rewards`: `compute_rewards(source, store, detector)`; `pseudo`: `pseudo_label(...)`.
 """
 
 from vlv.labels.coco import CocoDetector, build_detector

@@ -8,7 +8,7 @@
 save_last); calling it again on the same `out_dir` resumes from there and continues the global step.
 The final weights go to `<out_dir>/value.ckpt` (or `bc.ckpt`), written atomically. `snapshots`
 (`model.snapshots`) keeps a copy of the weights at chosen steps, `<out_dir>/snapshots/step_<N>.ckpt`,
-for learning curves: each loads like value.ckpt (`vlv.nav.probe`, `vlv.evaluate value_fn=...`).
+for learning curves: each loads like value.ckpt (`vlv.studies.probe`, `vlv.evaluate value_fn=...`).
 """
 
 from __future__ import annotations

@@ -46,7 +46,7 @@ def value_batch(value_fn: Any, rgbs: np.ndarray, c: int, poses: np.ndarray,
     the views k, k+3, k+6, k+9 (front/left/back/right) stacked on channels.
 
     Value functions that see more than RGB (`needs_frames`, the probe's ceiling measurements in
-    `vlv.nav.ceiling`) also get the views' depth (12, H, W) and segmentation (12, H, W), so they
+    `vlv.studies.ceiling`) also get the views' depth (12, H, W) and segmentation (12, H, W), so they
     must be passed here; every other value function ignores them."""
     imgs = torch.from_numpy(np.ascontiguousarray(rgbs)).permute(0, 3, 1, 2)  # (12, 3, H, W) uint8
     views = int(getattr(value_fn, "views", 1))

@@ -38,12 +38,12 @@ from vlv.labels.inverse import train_inverse
 from vlv.labels.latent import train_latent
 from vlv.labels.pretrain import TRUNK_NAME, pretrain_trunk, takes_trunk, trunk_layers, trunk_width
 from vlv.labels.pseudo import pseudo_label
-from vlv.learn.branching import run_branching
 from vlv.learn.stage import train_value_learner
 from vlv.pipeline.cache import cached_stage, learner_key_model, stage_info, without_defaults
 from vlv.pipeline.inputs import content_keyed, folder_listing, trainer_key
 from vlv.rl.ppo import train_ppo_stage
 from vlv.sim.splits import house_options, sim_key
+from vlv.studies.branching.experiment import run_branching
 from vlv.tracking import log_summary, stage_loggers
 
 log = logging.getLogger("vlv.pipeline")

@@ -1,6 +1,6 @@
 """Per-pixel maps of what a view sees, from the simulator: the room type of each pixel's surface.
 
-The ceiling measurements (`vlv.nav.ceiling`) ask whether a camera that knew which room every pixel
+The ceiling measurements (`vlv.studies.ceiling`) ask whether a camera that knew which room every pixel
 looks into could tell the way to a target. `room_type_map` answers that per pixel: it back-projects
 the depth image with the camera's intrinsics (square images, HFOV_DEG both ways, the camera at
 CAMERA_HEIGHT looking level along the pose's yaw, as `vlv.sim.scene.camera_vectors` with pitch 0),

@@ -8,7 +8,7 @@ target class, it renders the 12 views, scores them with the value function as th
 compares the best-scored view with the true best direction: the one whose point `probe_m` ahead
 has the smallest geodesic distance to the class.
 
-    python -m vlv.nav.probe base=.cache/vlv/learner/KEY true_rewards=.cache/vlv/learner/KEY2 oracle=oracle
+    python -m vlv.studies.probe base=.cache/vlv/learner/KEY true_rewards=.cache/vlv/learner/KEY2 oracle=oracle
 
 prints, per value function, the fraction of poses whose best view lies within 30 and 60 degrees of
 the true best direction (chance: 3/12 and 5/12), the mean angular error, the mean contrast (best
@@ -157,7 +157,7 @@ def render_probe_frames(
     worlds: Sequence[Any], poses: Sequence[ProbePose], progress: bool = True
 ) -> ProbeFrames:
     """The 12 node views of every probe with depth and segmentation, rendered once, for value
-    functions that see more than RGB (`needs_frames`, `vlv.nav.ceiling`)."""
+    functions that see more than RGB (`needs_frames`, `vlv.studies.ceiling`)."""
     rgbs, depths, segs, visible = [], [], [], []
     for p in tqdm(poses, desc="probe views", disable=not progress, leave=False):
         frames = [worlds[p.world].observe(Pose(p.x, p.y, a)) for a in YAWS]
@@ -268,7 +268,7 @@ def _load(spec: str) -> Any:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m vlv.nav.probe", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m vlv.studies.probe", description=__doc__.split("\n\n")[0])
     ap.add_argument("value_fns", nargs="+", metavar="NAME=CHECKPOINT",
                     help="value functions to probe: a learner folder or value.ckpt, or 'oracle'")
     ap.add_argument("--split", default="train", help="house split (default: train, as Table S6)")

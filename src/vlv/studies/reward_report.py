@@ -1,4 +1,4 @@
-"""How good the reward labels are: `python -m vlv.labels.report LABELS_DIR [--json OUT]`.
+"""How good the reward labels are: `python -m vlv.studies.reward_report LABELS_DIR [--json OUT]`.
 
 A labels stage over data with the simulator's ground truth (V_syn) records, for every detector reward
 rule (`vlv.labels.rewards.RULES`), each class's precision, recall and reward rate against the true
@@ -131,7 +131,7 @@ def sweep_markdown(rows: list[dict[str, Any]]) -> str:
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(prog="python -m vlv.labels.report", description=__doc__,
+    ap = argparse.ArgumentParser(prog="python -m vlv.studies.reward_report", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("labels_dir", type=Path, help="a labels stage directory (.cache/vlv/labels/<key>)")
     ap.add_argument("--json", type=Path, default=None, help="also write the table's values as JSON here")

@@ -1,4 +1,4 @@
-"""`vlv.labels.reach`: the tours' own reach statistics for true rewards, worked by hand on a 6-frame tour."""
+"""`vlv.studies.reach`: the tours' own reach statistics for true rewards, worked by hand on a 6-frame tour."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from vlv.data.store import FrameStore
-from vlv.labels.reach import main, reach_stats
+from vlv.studies.reach import main, reach_stats
 
 G = 0.9
 

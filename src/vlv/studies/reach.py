@@ -5,7 +5,7 @@ distance of c, and with what clipped discounted return? That return is exactly t
 Carlo learner (`model=mc`, `vlv.labels.rewards.mc_returns`) regresses, so it bounds what these
 tours can teach a learner with true rewards. It is split by whether c is in the frame's front view:
 
-    python -m vlv.labels.reach .cache/vlv/data_syn/KEY [--gamma 0.99]
+    python -m vlv.studies.reach .cache/vlv/data_syn/KEY [--gamma 0.99]
 
 prints one JSON object: `p_visible_given_near` (how often a true-reward frame shows its class), and,
 for `visible` and `hidden` frames in the band, their count, `p_reach` (the tour reaches c) and
@@ -58,7 +58,7 @@ def reach_stats(
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m vlv.labels.reach", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m vlv.studies.reach", description=__doc__.split("\n\n")[0])
     ap.add_argument("store", help="a frame store with simulator metadata (.cache/vlv/data_syn/KEY)")
     ap.add_argument("--gamma", type=float, default=0.99)
     args = ap.parse_args(argv)

@@ -9,7 +9,9 @@ import pytest
 import torch
 
 from vlv.nav.oracle_values import OracleValueFunction
-from vlv.nav.probe import (
+from vlv.sim.fixtures import two_room_house
+from vlv.sim.world import World
+from vlv.studies.probe import (
     best_direction,
     direction_probe,
     main,
@@ -18,8 +20,6 @@ from vlv.nav.probe import (
     rank_correlation,
     render_probes,
 )
-from vlv.sim.fixtures import two_room_house
-from vlv.sim.world import World
 
 TOILET = 4
 
@@ -124,7 +124,7 @@ def test_cli_prints_one_json_line_per_value_function(capsys) -> None:
 
 
 def test_probe_intervals_and_record_names(worlds) -> None:
-    from vlv.nav.probe import name_fields
+    from vlv.studies.probe import name_fields
 
     poses = probe_poses(worlds, per_world=16, seed=3)
     views, visible = render_probes(worlds, poses, progress=False)

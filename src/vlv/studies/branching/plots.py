@@ -10,7 +10,7 @@ from typing import Any, cast
 
 import numpy as np
 
-from vlv.learn.branching_world import BranchingWorld
+from vlv.studies.branching.world import BranchingWorld
 
 
 def plot_branching(world: BranchingWorld, results: Mapping[str, Mapping[str, Any]], path: str | Path) -> Path:

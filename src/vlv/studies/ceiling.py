@@ -1,17 +1,17 @@
 """The world's ceiling: how well could a value function that sees more than RGB point the way?
 
-Every learned value function is at chance on the direction probe's hidden targets (`vlv.nav.probe`,
+Every learned value function is at chance on the direction probe's hidden targets (`vlv.studies.probe`,
 `within_30_hidden`), the oracle near 0.9. This measures what lies between: value functions given
 privileged inputs, each scored by the same `direction_probe` on the same poses (15 E_train houses,
-24 poses each, probe seed 1, as `python -m vlv.nav.probe` by default):
+24 poses each, probe seed 1, as `python -m vlv.studies.probe` by default):
 
 - `rooms`: a CNN on the per-pixel room-type map of each view (`vlv.sim.room_maps`), regressed on
-  the oracle's gamma ** steps (gamma 0.99, `vlv.nav.ceiling_fit`);
+  the oracle's gamma ** steps (gamma 0.99, `vlv.studies.ceiling_fit`);
 - `seg`: the same CNN on the true segmentation (targets, context objects, structure);
 - `rgb`: the same CNN on the RGB image, the control: same architecture, same views, same targets,
   so a gap to `rooms` / `seg` is the input's, not the regressor's;
 - `room_graph`: no learning; head for the nearest room of a kind that usually holds the class
-  (`vlv.nav.room_graph`, the prior counted over the training houses).
+  (`vlv.studies.room_graph`, the prior counted over the training houses).
 
 The regressors train on views of houses disjoint from the probed ones (E_video by default), so
 the ceiling is what generalises to unseen houses; `--in-dist-views` adds the same regressors
@@ -19,7 +19,7 @@ trained on other poses of the probed split (`*_in_dist`). Nothing is tuned on th
 early stopping reads a held-out tenth of the training views. Reference lines: `chance` (3/12),
 `random` (random scores on these poses) and `oracle` (the true values, gamma 0.99).
 
-    python -m vlv.nav.ceiling --out results/small/ceiling/ceiling_seed0.jsonl
+    python -m vlv.studies.ceiling --out results/small/ceiling/ceiling_seed0.jsonl
 
 writes one JSON line per predictor: name, n, within_30 / _hidden / _visible with their 90% Wilson
 intervals (`*_ci`), the probe's other keys, and for trained ones the number of training views and
@@ -39,9 +39,12 @@ from typing import Any
 import numpy as np
 import torch
 
-from vlv.nav.ceiling_fit import CHANNELS, RegressorValueFunction, fit_regressor, render_view_set
 from vlv.nav.oracle_values import OracleValueFunction
-from vlv.nav.probe import (
+from vlv.sim.classes import ROOM_TYPES, TARGET_CLASSES
+from vlv.sim.splits import make_split
+from vlv.sim.world import World
+from vlv.studies.ceiling_fit import CHANNELS, RegressorValueFunction, fit_regressor, render_view_set
+from vlv.studies.probe import (
     CHANCE,
     MIN_POSES,
     ProbeFrames,
@@ -50,10 +53,7 @@ from vlv.nav.probe import (
     probe_poses,
     render_probe_frames,
 )
-from vlv.nav.room_graph import RoomGraphValueFunction, room_prior
-from vlv.sim.classes import ROOM_TYPES, TARGET_CLASSES
-from vlv.sim.splits import make_split
-from vlv.sim.world import World
+from vlv.studies.room_graph import RoomGraphValueFunction, room_prior
 
 KEYS = ("n", "within_30", "within_30_ci", "within_30_hidden", "within_30_hidden_ci", "within_30_visible",
         "within_30_visible_ci", "n_visible")
@@ -118,7 +118,7 @@ def fit_and_probe(split: str, houses: Sequence[Any], per_house: int, seed: int, 
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m vlv.nav.ceiling", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m vlv.studies.ceiling", description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=Path, default=None, help="also write the JSON lines to this file")
     ap.add_argument("--houses", type=int, default=15, help="first N houses of the probed split")
     ap.add_argument("--per-house", type=int, default=24, help="probe poses per house")

@@ -11,15 +11,15 @@ import pytest
 import torch
 
 from vlv.nav.agents import value_batch
-from vlv.nav.ceiling import main
-from vlv.nav.ceiling_fit import RegressorValueFunction, fit_regressor, render_view_set
-from vlv.nav.probe import YAWS, direction_probe, probe_poses, render_probe_frames, wilson_interval
-from vlv.nav.room_graph import RoomGraphValueFunction, candidate_kinds, room_prior
 from vlv.sim.agent import Pose
 from vlv.sim.classes import ROOM_TYPES, TARGET_CLASSES
 from vlv.sim.fixtures import two_room_house
 from vlv.sim.room_maps import NONE, back_project, room_type_map
 from vlv.sim.world import World
+from vlv.studies.ceiling import main
+from vlv.studies.ceiling_fit import RegressorValueFunction, fit_regressor, render_view_set
+from vlv.studies.probe import YAWS, direction_probe, probe_poses, render_probe_frames, wilson_interval
+from vlv.studies.room_graph import RoomGraphValueFunction, candidate_kinds, room_prior
 
 TOILET = TARGET_CLASSES.index("toilet")
 BED = TARGET_CLASSES.index("bed")

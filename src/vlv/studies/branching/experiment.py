@@ -31,13 +31,13 @@ from tqdm import tqdm
 from vlv.labels.inverse import build_inverse, predict_actions
 from vlv.labels.latent import assign_latents, build_latent, compact_codes, fit_latent
 from vlv.labels.refinement import refinement
-from vlv.learn.branching_plots import plot_branching, plot_sweep
-from vlv.learn.branching_world import EAST, HEADINGS, NORTH, SOUTH, BranchingWorld
 from vlv.learn.datamodule import VideoQuadruples, make_loader
 from vlv.learn.fit import build_learner, fit_learner
 from vlv.learn.value_fn import LEARNERS, load_value_function
 from vlv.paths import CONF_DIR
 from vlv.sim.classes import FORWARD, NUM_MOVE_ACTIONS
+from vlv.studies.branching.plots import plot_branching, plot_sweep
+from vlv.studies.branching.world import EAST, HEADINGS, NORTH, SOUTH, BranchingWorld
 
 KINDS = ("T1", "T2", "T3")
 ACTION_SOURCES = ("true", "pseudo", "latent")
@@ -354,7 +354,7 @@ def compare_branching(cfg: Mapping[str, Any], out_dir: str | Path,
 
 
 def main(argv: list[str] | None = None) -> dict[str, dict[str, Any]]:
-    """`python -m vlv.learn.branching [hydra overrides]`: dqn, td0 and mc side by side in one process.
+    """`python -m vlv.studies.branching [hydra overrides]`: dqn, td0 and mc side by side in one process.
 
     Composes `train.yaml` with `+experiment=branching` (plus the overrides) and writes the figure and
     metrics to `outputs/branching` (or `paths.output_dir`).
@@ -384,7 +384,3 @@ def main(argv: list[str] | None = None) -> dict[str, dict[str, Any]]:
                                 model_cfgs={n: c["model"] for n, c in cfgs.items()})
     print(json.dumps(metrics))
     return metrics
-
-
-if __name__ == "__main__":
-    main()

@@ -12,7 +12,8 @@ from omegaconf import OmegaConf
 from tests.conftest import compose_cfg
 from vlv.compare.collect import Run
 from vlv.compare.tables import branching_table
-from vlv.learn.branching import (
+from vlv.sim.classes import FORWARD, LEFT, RIGHT
+from vlv.studies.branching.experiment import (
     _opts,
     compare_branching,
     interaction,
@@ -24,8 +25,7 @@ from vlv.learn.branching import (
     video_counts,
     with_learner,
 )
-from vlv.learn.branching_world import EAST, BranchingWorld
-from vlv.sim.classes import FORWARD, LEFT, RIGHT
+from vlv.studies.branching.world import EAST, BranchingWorld
 
 
 def test_world_dynamics_and_views():
@@ -131,3 +131,20 @@ def test_compare_branching_writes_figure_and_metrics(tmp_path):
     assert (tmp_path / "branching.png").stat().st_size > 1000
     saved = json.loads((tmp_path / "branching_metrics.json").read_text())
     assert set(saved) == set(metrics) == {"dqn", "td0", "mc"} and saved["dqn"]["videos"]["T3"] == 1
+
+
+def test_cli_figure_draws_a_sweeps_value_maps(tmp_path):
+    """`python -m vlv.studies.branching figure SWEEP_DIR OUT SEED`: the value maps of the runs under a sweep
+    folder (here one hand-written run: a flat value map and one rollout), drawn without training."""
+    from vlv.studies.branching.experiment import main
+
+    world = BranchingWorld(far=6, image_size=14)
+    vm = [[0.5 if world.free[y, x] else None for x in range(world.w)] for y in range(world.h)]
+    run = tmp_path / "sweep" / "0"
+    run.mkdir(parents=True)
+    (run / "metrics.json").write_text(json.dumps({"learner": "dqn", "reach_near": 1.0, "reach_far": 0.0}))
+    path = [list(world.starts[0]), list(world.branch)]
+    (run / "branching_map.json").write_text(json.dumps({
+        "value_map": vm, "paths": [{"goal": "near", "path": path}], "far": 6, "image_size": 14, "seed": 0}))
+    assert main(["figure", str(tmp_path / "sweep"), str(tmp_path / "maps.png"), "0"]) == {}
+    assert (tmp_path / "maps.png").stat().st_size > 1000
