@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from vlv.learn import chain
+from tests import chain_mdp as chain
 from vlv.learn.bc import IGNORE, BCLearner, BCSequences, bc_segments, load_bc_policy
 from vlv.learn.datamodule import make_loader
 from vlv.learn.fit import build_learner, fit_learner

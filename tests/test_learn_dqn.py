@@ -7,7 +7,8 @@ import pytest
 import torch
 from torch.utils.data import TensorDataset
 
-from vlv.learn import chain, load_value_function
+from tests import chain_mdp as chain
+from vlv.learn import load_value_function
 from vlv.learn.datamodule import make_loader, nstep_parts, with_nstep, with_returns
 from vlv.learn.dqn import DQNLearner, double_dqn_target, vanilla_dqn_target
 from vlv.learn.fit import fit_learner

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 import torch
 
+from tests import chain_mdp as chain
 from vlv.labels.rewards import mc_returns
-from vlv.learn import chain, load_value_function
+from vlv.learn import load_value_function
 from vlv.learn.datamodule import VideoQuadruples, make_loader, with_returns
 from vlv.learn.fit import fit_learner
 from vlv.learn.policy_eval import MCLearner, TD0Learner

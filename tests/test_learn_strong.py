@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 import torch
 
-from vlv.learn import chain, load_value_function
+from tests import chain_mdp as chain
+from vlv.learn import load_value_function
 from vlv.learn.datamodule import VideoQuadruples, make_loader
 from vlv.learn.fit import build_learner, fit_learner
 from vlv.learn.strong import StrongLearner, expected_strong_value, joint_loader, strong_q_targets

@@ -8,7 +8,7 @@ import pytest
 import torch
 from torch.nn import functional as F
 
-from vlv.learn import chain
+from tests import chain_mdp as chain
 from vlv.learn.bc import BCSequences
 from vlv.learn.datamodule import make_loader
 from vlv.learn.fit import build_learner, fit_learner

@@ -1,4 +1,4 @@
-"""A chain MDP with image observations and known values: the learners' unit test bed (and a demo).
+"""A chain MDP with image observations and known values: the learners' unit test bed.
 
 States 0..N-1 in a row, the goal at N-1 (reward 1 on entering it). FORWARD moves right, LEFT moves
 left, RIGHT stays. Observation of state s: a 3 x 8 x 8 uint8 image with row s lit (one-hot-ish).
