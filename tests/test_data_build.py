@@ -8,9 +8,9 @@ from omegaconf import OmegaConf
 
 from tests.conftest import compose_cfg
 from vlv.data.build import KEYS, build_dataset, check_fresh_samples, dataset_config
+from vlv.data.sources.videofile import write_pattern_video
+from vlv.data.sources.videographer import room_order
 from vlv.data.store import FrameStore
-from vlv.data.videofile import write_pattern_video
-from vlv.data.videographer import room_order
 from vlv.sim.splits import make_split, split_seeds
 
 

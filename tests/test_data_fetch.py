@@ -1,4 +1,4 @@
-"""`vlv.data.fetch` against a local HTTP server on 127.0.0.1 that this test starts: good files,
+"""`vlv.data.sources.fetch` against a local HTTP server on 127.0.0.1 that this test starts: good files,
 a private (403) and a removed (404) video, a truncated download, a dead port; then resume."""
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from tests.ffmpeg_videos import h264_with_bframes_and_audio, vp9
-from vlv.data.fetch import fetch_urls, main, read_urls
+from vlv.data.sources.fetch import fetch_urls, main, read_urls
 from vlv.data.store import FrameStore
 
 

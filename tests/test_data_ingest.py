@@ -12,8 +12,8 @@ import pytest
 
 from vlv.data.filters import FilterConfig, FrameFilter, brightness, grey, load_person_detector, sharpness
 from vlv.data.ingest import find_videos, ingest_videos
+from vlv.data.sources.videofile import Mp4Writer, write_pattern_video
 from vlv.data.store import FrameStore, file_sha256
-from vlv.data.videofile import Mp4Writer, write_pattern_video
 
 NO_FILTERS = FilterConfig(dark_threshold=0, blur_threshold=0, duplicate_threshold=0)
 

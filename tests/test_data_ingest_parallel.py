@@ -16,8 +16,8 @@ import numpy as np
 
 from vlv.data.filters import FilterConfig
 from vlv.data.ingest import ingest_videos
+from vlv.data.sources.videofile import Mp4Writer, write_pattern_video
 from vlv.data.store import FrameStore
-from vlv.data.videofile import Mp4Writer, write_pattern_video
 
 REPO = Path(__file__).resolve().parents[1]
 NO_FILTERS = FilterConfig(dark_threshold=0, blur_threshold=0, duplicate_threshold=0)

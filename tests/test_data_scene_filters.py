@@ -20,11 +20,11 @@ from torchvision.models import resnet18
 from torchvision.models.detection import maskrcnn_resnet50_fpn
 
 from vlv.data.filters import FilterConfig, FrameFilter, coco_person_scorer
+from vlv.data.filters.maskrcnn import COCO_NUM_CLASSES, COCO_PERSON
+from vlv.data.filters.places365 import CATEGORIES, NUM_PLACES, OUTDOOR, SceneClassifier, places_input
 from vlv.data.ingest import filter_weights, ingest_videos
-from vlv.data.maskrcnn import COCO_NUM_CLASSES, COCO_PERSON
-from vlv.data.places365 import CATEGORIES, NUM_PLACES, OUTDOOR, SceneClassifier, places_input
+from vlv.data.sources.videofile import Mp4Writer
 from vlv.data.store import file_sha256
-from vlv.data.videofile import Mp4Writer
 
 OFF = {"dark_threshold": 0, "blur_threshold": 0, "duplicate_threshold": 0}
 

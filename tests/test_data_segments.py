@@ -17,8 +17,8 @@ import torch
 
 from vlv.data.datasets import PairDataset, QuadrupleDataset
 from vlv.data.ingest import ingest_videos, segment_name, video_name
+from vlv.data.sources.videofile import Mp4Writer
 from vlv.data.store import FrameStore, file_sha256
-from vlv.data.videofile import Mp4Writer
 
 FPS, SIZE = 10, 32
 

@@ -14,11 +14,11 @@ from torch.utils.data import DataLoader
 from vlv.data.datasets import PairDataset, QuadrupleDataset, TrajectoryDataset
 from vlv.data.filters import FilterConfig
 from vlv.data.ingest import ingest_videos
-from vlv.data.interaction import episode_lengths, generate_interaction
-from vlv.data.planner import run_tour
-from vlv.data.tours import generate_syn
-from vlv.data.videographer import room_order
-from vlv.data.walkthrough import generate_walkthrough
+from vlv.data.sources.interaction import episode_lengths, generate_interaction
+from vlv.data.sources.planner import run_tour
+from vlv.data.sources.tours import generate_syn
+from vlv.data.sources.videographer import room_order
+from vlv.data.sources.walkthrough import generate_walkthrough
 from vlv.sim.agent import Pose
 from vlv.sim.classes import FORWARD, NUM_CLASSES
 from vlv.sim.fixtures import two_room_house

@@ -37,10 +37,11 @@ ENTRY_POINTS: dict[str, str] = {
     "vlv.bench": f"{HERE}::test_bench_all_quick_prints_every_benchmarks_figures",
     "vlv.compare": f"{HERE}::test_compare_cli_tables_a_pipeline_run",
     "vlv.compare.paired": "tests/test_compare.py::test_paired_tool_matches_episodes_across_folders",
-    "vlv.data.fetch": "tests/test_data_fetch.py::test_fetch_records_every_failure_then_ingests_and_resumes",
     "vlv.data.ingest": ("tests/test_data_ingest_cli.py::"
                         "test_acceptance_folder_keeps_120_and_40_frames_and_skips_the_broken"),
     "vlv.data.show": f"{HERE}::test_data_show_builds_a_store_and_draws_its_pairs",
+    "vlv.data.sources.fetch": ("tests/test_data_fetch.py::"
+                               "test_fetch_records_every_failure_then_ingests_and_resumes"),
     "vlv.evaluate": "tests/test_eval_stage.py::test_calibrate_then_evaluate_then_reevaluate",
     "vlv.evaluate.rescore": "tests/test_eval_rescore.py::test_rescore_hand_worked",
     # `Prefetch` runs `python -m vlv.pipeline.prefetch` in a second process

@@ -17,8 +17,8 @@ from pathlib import Path
 import pytest
 
 from tests.test_data_fetch import FAST, server  # noqa: F401 - the local HTTP server fixture
+from vlv.data.sources.videofile import write_pattern_video
 from vlv.data.store import FrameStore
-from vlv.data.videofile import write_pattern_video
 
 REPO = Path(__file__).resolve().parents[1]
 ENV = {**os.environ, "PYTHONPATH": str(REPO / "src"), "PYTHONHASHSEED": "0"}
@@ -166,7 +166,7 @@ def test_full_disk_while_fetching_is_a_manifest_line_and_keeps_earlier_files(tmp
         import resource, signal, sys
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
         resource.setrlimit(resource.RLIMIT_FSIZE, ({(small + big) // 2}, resource.RLIM_INFINITY))
-        from vlv.data.fetch import fetch_urls
+        from vlv.data.sources.fetch import fetch_urls
         fetch_urls(sys.argv[1], sys.argv[2], {FAST!r}, progress=False)
     """)
     r = subprocess.run([sys.executable, "-c", script, str(urls), str(tmp_path / "out")], env=ENV,

@@ -11,7 +11,7 @@ import torch
 from omegaconf import OmegaConf
 from torchvision.models.detection import maskrcnn_resnet50_fpn
 
-from vlv.data.maskrcnn import COCO_NUM_CLASSES, load_maskrcnn, map_coco_output
+from vlv.data.filters.maskrcnn import COCO_NUM_CLASSES, load_maskrcnn, map_coco_output
 from vlv.labels.coco import CocoDetector, build_detector
 from vlv.sim.classes import NUM_CLASSES, class_index
 

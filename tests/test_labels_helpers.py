@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vlv.data.interaction import generate_interaction
+from vlv.data.sources.interaction import generate_interaction
 from vlv.data.store import FrameStore
 from vlv.sim.fixtures import two_room_house
 

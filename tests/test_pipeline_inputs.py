@@ -80,7 +80,7 @@ def test_model_and_detector_weights_are_keyed_by_sha256(tmp_path: Path):
 
 
 def _write_videos(folder: Path, seeds: list[int]) -> None:
-    from vlv.data.videofile import write_pattern_video
+    from vlv.data.sources.videofile import write_pattern_video
 
     for s in seeds:
         write_pattern_video(folder / f"tour{s}.mp4", seconds=4, fps=10, size=(64, 48), seed=s)

@@ -15,7 +15,7 @@ filters:
   analysis_size: 160
 person_detector: null        # 'package.module:function' returning a person score for an RGB frame
 # Optional keys, absent here so that default stage keys stay as they are (add them with +):
-#   +dataset.store_dir=DIR   learn from a store `python -m vlv.data.ingest` (or vlv.data.fetch) made
+#   +dataset.store_dir=DIR   learn from a store `python -m vlv.data.ingest` (or vlv.data.sources.fetch) made
 #   +dataset.codec=jpeg      compressed frame store (+dataset.quality=90); the default is raw uint8
 #   +dataset.workers=2       decoding processes (default 1; each file in its own worker, so a crash skips it)
 #   +dataset.filters.person_weights=PATH    drop frames with people: COCO Mask R-CNN state dict

@@ -38,12 +38,12 @@ from torch.utils.data import DataLoader
 from vlv.data.datasets import PairDataset, QuadrupleDataset
 from vlv.data.filters import FrameFilter
 from vlv.data.ingest import ingest_videos, sample_video
-from vlv.data.interaction import generate_interaction
 from vlv.data.parallel import loader_context
+from vlv.data.sources.interaction import generate_interaction
+from vlv.data.sources.tours import generate_syn
+from vlv.data.sources.videofile import write_pattern_video
+from vlv.data.sources.walkthrough import RENDER_EVERY, generate_walkthrough
 from vlv.data.store import FrameStore
-from vlv.data.tours import generate_syn
-from vlv.data.videofile import write_pattern_video
-from vlv.data.walkthrough import RENDER_EVERY, generate_walkthrough
 from vlv.sim.splits import make_split
 
 SMALL = {

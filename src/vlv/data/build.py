@@ -22,14 +22,14 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, cast
 
-from vlv.data import interaction, tours
 from vlv.data.filters import FilterConfig, load_person_detector
 from vlv.data.ingest import ingest_videos
-from vlv.data.interaction import generate_interaction
+from vlv.data.sources import interaction, tours
+from vlv.data.sources.interaction import generate_interaction
+from vlv.data.sources.tours import generate_syn
+from vlv.data.sources.videographer import Videographer
+from vlv.data.sources.walkthrough import generate_walkthrough
 from vlv.data.store import FrameStore, config_hash
-from vlv.data.tours import generate_syn
-from vlv.data.videographer import Videographer
-from vlv.data.walkthrough import generate_walkthrough
 from vlv.paths import CONF_DIR
 from vlv.sim.splits import house_options, sim_key
 

@@ -2,7 +2,7 @@
 
 Frames are uint8 arrays H x W x 3 on disk and in the simulator; a network takes a uint8 tensor B x 3 x H x W
 and converts it to float on its own device. Here, below every network that reads frames: the COCO Mask
-R-CNN of ingestion's people filter (`vlv.data.maskrcnn`) and the networks of `vlv.labels`.
+R-CNN of ingestion's people filter (`vlv.data.filters.maskrcnn`) and the networks of `vlv.labels`.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """D_coco: torchvision's Mask R-CNN (ResNet-50 FPN) with MS-COCO weights from a LOCAL file, as a detector.
 
-The model, its loading and the COCO -> our-class mapping are `vlv.data.maskrcnn` (ingestion's people
+The model, its loading and the COCO -> our-class mapping are `vlv.data.filters.maskrcnn` (ingestion's people
 filter uses them too); `CocoDetector` gives it the `detect` / `scores` API of our detector
 (`vlv.labels.detector.Detector`). `build_detector` and `load_detector_dir` rebuild either detector from
 a `detector` config or a detector-stage directory.
@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from vlv.data.maskrcnn import MaskRCNN
+from vlv.data.filters.maskrcnn import MaskRCNN
 from vlv.fileio import write_atomic
 from vlv.labels.detector import Detections, load_detector
 

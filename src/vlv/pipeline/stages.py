@@ -26,9 +26,9 @@ from omegaconf import DictConfig, OmegaConf
 from vlv.config import rebuild_stages
 from vlv.data.build import build_dataset, dataset_config, store_key
 from vlv.data.ingest import INGEST_LAYOUT, VIDEO_EXTENSIONS
+from vlv.data.sources.tours import META_VERSION
+from vlv.data.sources.walkthrough import VERSION as WALKTHROUGH_VERSION
 from vlv.data.store import FrameStore
-from vlv.data.tours import META_VERSION
-from vlv.data.walkthrough import VERSION as WALKTHROUGH_VERSION
 from vlv.evaluate.stage import calibrate_run, evaluate_run
 from vlv.fileio import write_atomic
 from vlv.labels.coco import load_detector_dir, save_detector_spec

@@ -14,7 +14,7 @@ from typing import Any
 from vlv.data.filters import DROP_REASONS
 from vlv.data.ingest.segments import remove_video_files, segment_entry
 from vlv.data.store import FrameStore, VideoInfo
-from vlv.data.store_layout import INDEX_NAME
+from vlv.data.store.layout import INDEX_NAME
 from vlv.fileio import atomic_write
 
 

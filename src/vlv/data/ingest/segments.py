@@ -15,8 +15,8 @@ import numpy as np
 
 from vlv.data.filters import FilterConfig, FrameFilter, PersonDetector
 from vlv.data.ingest.decode import SkipVideo, decodable_path, iter_samples
-from vlv.data.jpegshard import IDX_SUFFIX
 from vlv.data.store import VideoFileWriter, VideoInfo
+from vlv.data.store.jpegshard import IDX_SUFFIX
 from vlv.fileio import config_hash, file_sha256
 
 MIN_SEGMENT = 2  # frames in a stored segment: one transition at least

@@ -1,7 +1,7 @@
 """The videographer of the walkthrough videos: which rooms to show in which order, where to stand
 in each, and the continuous camera track (walking, turning, pausing, panning, jitter) between them.
 
-Pure geometry over a `House` and its `NavGrid`; `vlv.data.walkthrough` renders the track to mp4.
+Pure geometry over a `House` and its `NavGrid`; `vlv.data.sources.walkthrough` renders the track to mp4.
 """
 
 from __future__ import annotations

@@ -7,10 +7,10 @@ when (checks in this order, cheapest first)
   `blur_threshold`),
 - it nearly duplicates the previously kept frame (mean absolute grey difference of 32 x 32
   thumbnails below `duplicate_threshold`), e.g. while the videographer stands still,
-- it shows a person: the COCO Mask R-CNN (`vlv.data.maskrcnn`, weights from the local file
+- it shows a person: the COCO Mask R-CNN (`vlv.data.filters.maskrcnn`, weights from the local file
   `person_weights`, images resized to `person_min_size` px) or a configured person detector (any
   callable `rgb uint8 (H, W, 3) -> score`) scores a person at least `person_threshold`,
-- it is outdoors: the Places365 ResNet-18 (`vlv.data.places365`, weights from the local file
+- it is outdoors: the Places365 ResNet-18 (`vlv.data.filters.places365`, weights from the local file
   `outdoor_weights`) puts a softmax mass of at least `outdoor_threshold` on outdoor categories.
 
 With no weights and no detector (the default) the person and outdoor filters are off. A drop other
@@ -117,7 +117,7 @@ def coco_person_scorer(weights: str, min_size: int, mtime_ns: int) -> PersonDete
     (on the GPU when there is one)."""
     import torch  # lazy, as the two scorers' modules: ingestion workers load torch only for them
 
-    from vlv.data.maskrcnn import MaskRCNN
+    from vlv.data.filters.maskrcnn import MaskRCNN
 
     det = MaskRCNN(weights, min_size=min_size, max_size=max(1333, min_size), batch_size=1)
     if torch.cuda.is_available():
@@ -128,7 +128,7 @@ def coco_person_scorer(weights: str, min_size: int, mtime_ns: int) -> PersonDete
 @functools.lru_cache(maxsize=2)
 def places_outdoor_scorer(weights: str, mtime_ns: int) -> Callable[[np.ndarray], float]:
     """The Places365 outdoor mass of a frame, loaded once per process and weights file version."""
-    from vlv.data.places365 import SceneClassifier
+    from vlv.data.filters.places365 import SceneClassifier
 
     return SceneClassifier(weights).outdoor_mass
 

@@ -6,7 +6,7 @@ Layout of a store rooted at `<root>`::
     <root>/videos/<name>.frames.npy    uint8 (T, V, H, W, 3), one file per video (np.save)
     <root>/videos/<name>.meta.npz      per-frame ground truth where the source has it (np.savez)
 
-or, in a store created with `codec="jpeg"` (`vlv.data.jpegshard`), instead of the .frames.npy::
+or, in a store created with `codec="jpeg"` (`vlv.data.store.jpegshard`), instead of the .frames.npy::
 
     <root>/shards/<name>.tar           one JPEG per frame and view, WebDataset layout
     <root>/shards/<name>.tar.idx.npy   int64 (T, V, 2) byte offset and size of each JPEG in the tar
@@ -53,8 +53,8 @@ from typing import Any
 
 import numpy as np
 
-from vlv.data.jpegshard import DEFAULT_QUALITY, IDX_SUFFIX, FdCache, JpegFrames, load_offsets
-from vlv.data.store_layout import (
+from vlv.data.store.jpegshard import DEFAULT_QUALITY, IDX_SUFFIX, FdCache, JpegFrames, load_offsets
+from vlv.data.store.layout import (
     CODECS,
     FORMAT_VERSION,
     INDEX_NAME,
@@ -64,7 +64,7 @@ from vlv.data.store_layout import (
     VideoInfo,
     video_paths,
 )
-from vlv.data.store_writer import VideoFileWriter, write_video_files
+from vlv.data.store.writer import VideoFileWriter, write_video_files
 from vlv.fileio import array_sha256, atomic_write, config_hash, file_sha256, fsync_dir
 
 __all__ = [

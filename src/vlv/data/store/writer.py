@@ -16,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from vlv.data.jpegshard import DEFAULT_QUALITY, IDX_SUFFIX, encode_rgb
-from vlv.data.store_layout import (
+from vlv.data.store.jpegshard import DEFAULT_QUALITY, IDX_SUFFIX, encode_rgb
+from vlv.data.store.layout import (
     CODECS,
     INDEX_NAME,
     TRANSITION_KEYS,

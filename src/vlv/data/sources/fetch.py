@@ -1,4 +1,4 @@
-"""`python -m vlv.data.fetch URLS.txt OUT_DIR [key=value ...]`: video links -> files -> a frame store.
+"""`python -m vlv.data.sources.fetch URLS.txt OUT_DIR [key=value ...]`: video links -> files -> a frame store.
 
 Downloads each link of URLS.txt (one per line; blank lines and `#` comments ignored) with yt-dlp
 into `OUT_DIR/videos/`, then ingests that folder into `OUT_DIR/store` (`vlv.data.ingest`, the
@@ -198,7 +198,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from omegaconf import OmegaConf
 
-    ap = argparse.ArgumentParser(prog="python -m vlv.data.fetch", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m vlv.data.sources.fetch", description=__doc__.splitlines()[0])
     ap.add_argument("urls_file")
     ap.add_argument("out_dir")
     ap.add_argument("overrides", nargs="*", help="key=value: fetch options and the ingest options")

@@ -32,8 +32,8 @@ from typing import Any
 import numpy as np
 
 from vlv.data.parallel import house_params, run_jobs, source_houses
-from vlv.data.videofile import Mp4Writer
-from vlv.data.videographer import Videographer, camera_track
+from vlv.data.sources.videofile import Mp4Writer
+from vlv.data.sources.videographer import Videographer, camera_track
 from vlv.fileio import atomic_write, config_hash, file_sha256
 from vlv.sim.agent import Pose
 from vlv.sim.house import House
