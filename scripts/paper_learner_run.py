@@ -1,4 +1,4 @@
-"""A short scale=paper learner run: vlv_yt's learner stage (`vlv.learn.stage.train_value_learner`) with the
+"""A short scale=paper learner run: vlv_yt's learner stage (`vlv.learn.learner_stage.train_value_learner`) with the
 paper's sizes (224 px frames, `model.arch=paper`, batch 16) for `--steps` updates over a synthetic frame
 store with pseudo-label files (as `vlv.bench learn` writes them), then samples/s and the projected time of
 the paper's 300K updates. Meant for a GPU machine (`scripts/gpu_check.sh`); it runs on the CPU too, slowly.
@@ -18,7 +18,7 @@ import torch
 from hydra import compose, initialize_config_dir
 
 from vlv.bench.learn import _write_store
-from vlv.learn.stage import train_value_learner
+from vlv.learn.learner_stage import train_value_learner
 
 CONF = str(Path(__file__).resolve().parents[1] / "conf")
 PAPER_UPDATES = 300_000

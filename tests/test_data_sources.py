@@ -15,7 +15,7 @@ from vlv.data.datasets import PairDataset, QuadrupleDataset, TrajectoryDataset
 from vlv.data.filters import FilterConfig
 from vlv.data.ingest import ingest_videos
 from vlv.data.sources.interaction import episode_lengths, generate_interaction
-from vlv.data.sources.planner import run_tour
+from vlv.data.sources.tour_planner import run_tour
 from vlv.data.sources.tours import generate_syn
 from vlv.data.sources.videographer import room_order
 from vlv.data.sources.walkthrough import generate_walkthrough

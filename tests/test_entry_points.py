@@ -6,7 +6,8 @@ the docs with no row here, a row whose module does not exist or cannot run as `p
 test is gone all fail `test_every_documented_command_exists_and_has_a_smoke_test`, so a newly documented
 command cannot go untested. The commands no other file runs are run here: every benchmark at its smallest
 sizes (`python -m vlv.bench all --quick`), and, on one `python -m vlv.train` run made from the session's
-cold vlv_yt cache, `vlv.compare` on its run folder, `vlv.studies.probe` on its learner and `vlv.data.show`.
+cold vlv_yt cache, `vlv.compare` on its run folder, `vlv.studies.probe` on its learner and
+`vlv.data.pair_sheet`.
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ ENTRY_POINTS: dict[str, str] = {
     "vlv.compare.paired": "tests/test_compare.py::test_paired_tool_matches_episodes_across_folders",
     "vlv.data.ingest": ("tests/test_data_ingest_cli.py::"
                         "test_acceptance_folder_keeps_120_and_40_frames_and_skips_the_broken"),
-    "vlv.data.show": f"{HERE}::test_data_show_builds_a_store_and_draws_its_pairs",
+    "vlv.data.pair_sheet": f"{HERE}::test_pair_sheet_builds_a_store_and_draws_its_pairs",
     "vlv.data.sources.fetch": ("tests/test_data_fetch.py::"
                                "test_fetch_records_every_failure_then_ingests_and_resumes"),
     "vlv.evaluate": "tests/test_eval_stage.py::test_calibrate_then_evaluate_then_reevaluate",
@@ -228,10 +229,10 @@ def test_probe_cli_scores_the_runs_learner(hydra_run: Path, capsys) -> None:
 
 
 @pytest.mark.slow
-def test_data_show_builds_a_store_and_draws_its_pairs(hydra_run: Path, tmp_path: Path, capsys) -> None:
-    """`python -m vlv.data.show dataset=syn out=DIR` (at tiny sizes) builds V_syn under DIR and draws a
+def test_pair_sheet_builds_a_store_and_draws_its_pairs(hydra_run: Path, tmp_path: Path, capsys) -> None:
+    """`python -m vlv.data.pair_sheet dataset=syn out=DIR` (at tiny sizes) builds V_syn under DIR and draws a
     contact sheet of its pairs; `store=` draws the run's own frame store."""
-    from vlv.data.show import main
+    from vlv.data.pair_sheet import main
     from vlv.data.store import FrameStore
 
     png = main(["dataset=syn", f"out={tmp_path}", "scale=tiny", "scale.houses.video=1", "pairs=4"])

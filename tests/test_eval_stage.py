@@ -10,7 +10,7 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from vlv.evaluate.__main__ import main as cli_main
-from vlv.evaluate.stage import agent_factory, calibrate_run, evaluate_run
+from vlv.evaluate.eval_stages import agent_factory, calibrate_run, evaluate_run
 from vlv.nav.factory import load_value_fn
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
@@ -77,7 +77,7 @@ def test_cli_rejects_bad_arguments(tmp_path) -> None:
 
 def test_agent_seed_follows_the_run_seed_and_episodes_do_not(cfg) -> None:
     """Seed 0 keeps eval.seed; other run seeds change the agent's own random choices only."""
-    from vlv.evaluate.stage import AGENT_SEED_STRIDE, agent_factory, split_episodes
+    from vlv.evaluate.eval_stages import AGENT_SEED_STRIDE, agent_factory, split_episodes
 
     seeds = {}
     for s in (0, 2):

@@ -13,8 +13,8 @@ from tests.conftest import compose_cfg
 from vlv.data.datasets import QuadrupleDataset
 from vlv.learn import load_value_function
 from vlv.learn.features import FeatureQuadruples, store_features
+from vlv.learn.learner_stage import train_value_learner
 from vlv.learn.nets import QNet
-from vlv.learn.stage import train_value_learner
 from vlv.schema import plain
 
 

@@ -13,7 +13,7 @@ from vlv.labels.rewards import mc_returns
 from vlv.learn import load_value_function
 from vlv.learn.bc import load_bc_policy
 from vlv.learn.datamodule import with_returns
-from vlv.learn.stage import train_value_learner
+from vlv.learn.learner_stage import train_value_learner
 from vlv.schema import plain
 
 

@@ -102,8 +102,8 @@ def test_rl_rows_train_at_scale_tiny(name, tiny_cfg, tmp_path):
 
 def _evaluate_in_both_stop_modes(cfg, path: Path, tmp_path: Path) -> None:
     """The same evaluation loop as every method: the stop criterion (true detections here) at every step."""
+    from vlv.evaluate.eval_stages import split_episodes
     from vlv.evaluate.runner import evaluate
-    from vlv.evaluate.stage import split_episodes
     from vlv.rl.agent import PPOAgentFactory
 
     episodes, worlds = split_episodes(cfg, "test", 2, 0)

@@ -16,6 +16,7 @@
 - `datasets`: `PairDataset`, `TrajectoryDataset`, `QuadrupleDataset`; `parallel`: the worker processes
   of the sources and the data loaders; `tensors`: uint8 frames as the torch batches networks take.
 - `build`: `build_dataset(cfg_dataset, cfg_scale, cfg_sim, out_dir)`, what the pipeline calls.
+- `pair_sheet`: a contact sheet of a store's consecutive pairs (`python -m vlv.data.pair_sheet`).
 
 Names are imported lazily so that worker processes do not pay for torch.
 """

@@ -22,8 +22,8 @@ from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig, OmegaConf
 
 from vlv.config import validate
+from vlv.evaluate.eval_stages import STOP_FILE, agent_factory, evaluate_with, house_worlds, split_episodes
 from vlv.evaluate.results import retire_metrics
-from vlv.evaluate.stage import STOP_FILE, agent_factory, evaluate_with, house_worlds, split_episodes
 from vlv.nav.stopping import DEFAULT_D, load_thresholds
 from vlv.paths import CONF_DIR
 from vlv.sim.episodes import load_episodes

@@ -45,7 +45,7 @@ class ValueLearner(pl.LightningModule):
         def hparams(self) -> AttributeDict: ...
 
     learner_name = "base"
-    train_data = ""  # what vlv.learn.stage loads for it: each learner class names its own
+    train_data = ""  # what vlv.learn.learner_stage loads for it: each learner class names its own
     n_actions = NUM_MOVE_ACTIONS
     uses_target = True
 

@@ -29,7 +29,7 @@ from vlv.data.ingest import INGEST_LAYOUT, VIDEO_EXTENSIONS
 from vlv.data.sources.tours import META_VERSION
 from vlv.data.sources.walkthrough import VERSION as WALKTHROUGH_VERSION
 from vlv.data.store import FrameStore
-from vlv.evaluate.stage import calibrate_run, evaluate_run
+from vlv.evaluate.eval_stages import calibrate_run, evaluate_run
 from vlv.fileio import write_atomic
 from vlv.labels.coco import load_detector_dir, save_detector_spec
 from vlv.labels.detector import train_detector
@@ -38,7 +38,7 @@ from vlv.labels.inverse import train_inverse
 from vlv.labels.latent import train_latent
 from vlv.labels.pretrain import TRUNK_NAME, pretrain_trunk, takes_trunk, trunk_layers, trunk_width
 from vlv.labels.pseudo import pseudo_label
-from vlv.learn.stage import train_value_learner
+from vlv.learn.learner_stage import train_value_learner
 from vlv.pipeline.cache import cached_stage, learner_key_model, stage_info, without_defaults
 from vlv.pipeline.inputs import content_keyed, folder_listing, trainer_key
 from vlv.rl.ppo import train_ppo_stage

@@ -1,7 +1,7 @@
 """V_syn: synthetic egocentric tours of E_video houses (supplementary "Generation of V_syn").
 
 Each tour runs between a random pair of navigable points at least `min_geodesic` metres apart,
-following greedy shortest-path plans (`vlv.data.sources.planner`), with a random move action executed
+following greedy shortest-path plans (`vlv.data.sources.tour_planner`), with a random move action executed
 with probability `noise_prob` (0.2; 0 for the no-noise ablation) at each step and replanning
 after it. At every pose four views are rendered (front, left, back, right relative to the
 heading; view 0 = front) and the store keeps meta `action` (T-1,) int8, `random_action`,
@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from vlv.data.parallel import house_params, run_jobs, source_houses
-from vlv.data.sources.planner import run_tour
+from vlv.data.sources.tour_planner import run_tour
 from vlv.data.store import FrameStore, config_hash, write_video_files
 from vlv.sim.agent import Pose
 from vlv.sim.classes import NUM_CLASSES, NUM_MOVE_ACTIONS

@@ -1,4 +1,4 @@
-"""`python -m vlv.data.show dataset=<name> out=DIR [store=PATH] [pairs=12] [seed=0] [overrides...]`
+"""`python -m vlv.data.pair_sheet dataset=<name> out=DIR [store=PATH] [pairs=12] [seed=0] [overrides...]`
 
 Draws a contact sheet (`<out>/<dataset>_pairs.png`) of randomly sampled consecutive pairs
 (I_t, I_t+1) with the true action where the source has it (all views side by side for 4-view
