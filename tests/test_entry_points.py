@@ -6,7 +6,8 @@ the docs with no row here, a row whose module does not exist or cannot run as `p
 test is gone all fail `test_every_documented_command_exists_and_has_a_smoke_test`, so a newly documented
 command cannot go untested. The commands no other file runs are run here: every benchmark at its smallest
 sizes (`python -m vlv.bench all --quick`), and, on one `python -m vlv.train` run made from the session's
-cold vlv_yt cache, `vlv.compare` on its run folder, `vlv.nav.probe` on its learner and `vlv.data.show`.
+cold vlv_yt cache, `vlv.compare` on its run folder, `vlv.studies.probe` on its learner and
+`vlv.data.pair_sheet`.
 """
 
 from __future__ import annotations
@@ -37,20 +38,22 @@ ENTRY_POINTS: dict[str, str] = {
     "vlv.bench": f"{HERE}::test_bench_all_quick_prints_every_benchmarks_figures",
     "vlv.compare": f"{HERE}::test_compare_cli_tables_a_pipeline_run",
     "vlv.compare.paired": "tests/test_compare.py::test_paired_tool_matches_episodes_across_folders",
-    "vlv.data.fetch": "tests/test_data_fetch.py::test_fetch_records_every_failure_then_ingests_and_resumes",
     "vlv.data.ingest": ("tests/test_data_ingest_cli.py::"
                         "test_acceptance_folder_keeps_120_and_40_frames_and_skips_the_broken"),
-    "vlv.data.show": f"{HERE}::test_data_show_builds_a_store_and_draws_its_pairs",
+    "vlv.data.pair_sheet": f"{HERE}::test_pair_sheet_builds_a_store_and_draws_its_pairs",
+    "vlv.data.sources.fetch": ("tests/test_data_fetch.py::"
+                               "test_fetch_records_every_failure_then_ingests_and_resumes"),
     "vlv.evaluate": "tests/test_eval_stage.py::test_calibrate_then_evaluate_then_reevaluate",
     "vlv.evaluate.rescore": "tests/test_eval_rescore.py::test_rescore_hand_worked",
-    "vlv.labels.reach": "tests/test_labels_reach.py::test_cli",
-    "vlv.labels.report": "tests/test_labels_rewards.py::test_labels_report_threshold_sweep_known_counts",
-    "vlv.nav.ceiling": "tests/test_nav_ceiling.py::test_cli_smoke",
-    "vlv.nav.probe": f"{HERE}::test_probe_cli_scores_the_runs_learner",
     # `Prefetch` runs `python -m vlv.pipeline.prefetch` in a second process
     "vlv.pipeline.prefetch": ("tests/test_pipeline_prefetch.py::"
                               "test_prefetched_detector_is_the_one_built_here"),
     "vlv.sim.show": "tests/test_sim_world.py::test_show_writes_map_and_views",
+    "vlv.studies.branching": "tests/test_studies_branching.py::test_cli_figure_draws_a_sweeps_value_maps",
+    "vlv.studies.ceiling": "tests/test_studies_ceiling.py::test_cli_smoke",
+    "vlv.studies.probe": f"{HERE}::test_probe_cli_scores_the_runs_learner",
+    "vlv.studies.reach": "tests/test_studies_reach.py::test_cli",
+    "vlv.studies.reward_report": "tests/test_studies_reward_report.py::test_threshold_sweep_known_counts",
 }
 # part of `python -m vlv.bench` -> the test that runs it
 BENCH_PARTS: dict[str, str] = {
@@ -211,9 +214,9 @@ def test_compare_cli_tables_a_pipeline_run(hydra_run: Path, tmp_path: Path, caps
 
 @pytest.mark.slow
 def test_probe_cli_scores_the_runs_learner(hydra_run: Path, capsys) -> None:
-    """`python -m vlv.nav.probe NAME=LEARNER_DIR`: one JSON line for chance and one for the learner, named
+    """`python -m vlv.studies.probe NAME=LEARNER_DIR`: one JSON line for chance and one for the learner, named
     EXPERIMENT_sSEED so it carries its experiment and seed, over the poses asked for."""
-    from vlv.nav.probe import main
+    from vlv.studies.probe import main
 
     learner = json.loads((hydra_run / "artifacts.json").read_text())["learner"]
     assert main([f"vlv_yt_s0={learner}", "--houses", "1", "--per-house", "4", "--img-size", "32"]) == 0
@@ -226,10 +229,10 @@ def test_probe_cli_scores_the_runs_learner(hydra_run: Path, capsys) -> None:
 
 
 @pytest.mark.slow
-def test_data_show_builds_a_store_and_draws_its_pairs(hydra_run: Path, tmp_path: Path, capsys) -> None:
-    """`python -m vlv.data.show dataset=syn out=DIR` (at tiny sizes) builds V_syn under DIR and draws a
+def test_pair_sheet_builds_a_store_and_draws_its_pairs(hydra_run: Path, tmp_path: Path, capsys) -> None:
+    """`python -m vlv.data.pair_sheet dataset=syn out=DIR` (at tiny sizes) builds V_syn under DIR and draws a
     contact sheet of its pairs; `store=` draws the run's own frame store."""
-    from vlv.data.show import main
+    from vlv.data.pair_sheet import main
     from vlv.data.store import FrameStore
 
     png = main(["dataset=syn", f"out={tmp_path}", "scale=tiny", "scale.houses.video=1", "pairs=4"])
