@@ -46,6 +46,7 @@ from vlv.sim.house import House
 from vlv.sim.room_maps import NONE, back_project, room_type_map
 from vlv.sim.splits import SPLITS, make_split
 from vlv.sim.world import MIN_VISIBLE_PIXELS, World
+from vlv.studies.best_epoch import fit_best_epoch
 
 NUM_TYPES = len(ROOM_TYPES)
 CATEGORIES = (*TARGET_CLASSES, *CONTEXT_CLASSES)       # segmentation ids 1..20
@@ -226,33 +227,14 @@ def fit_classifier(views: RoomViews, inputs: str, epochs: int, batch: int = 128,
                       else FeatureClassifier(x_all.shape[1]))
     val = np.arange(len(views)) % 10 == 9
     tr_idx, va_idx = np.flatnonzero(~val), np.flatnonzero(val)
-    opt = torch.optim.AdamW(net.parameters(), lr=lr, weight_decay=1e-4)
-    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=epochs)
-    rng = np.random.default_rng(seed)
-    best: tuple[float, int, dict[str, torch.Tensor]] = (-1.0, -1, {})
-    history = []
-    t0 = time.process_time()
-    for ep in tqdm(range(epochs), desc=f"fit {inputs}", disable=not progress, leave=False):
-        net.train()
-        order = rng.permutation(tr_idx)
-        for i in range(0, len(order), batch):
-            b = torch.from_numpy(order[i:i + batch])
-            if len(b) < 2:
-                continue
-            loss = F.cross_entropy(net(x_all[b]), y_all[b])   # (B, 8) logits vs (B,) types
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-        sched.step()
-        acc = float((predict(net, x_all[va_idx]) == views.label[va_idx]).mean())
-        history.append(round(acc, 4))
-        if acc > best[0]:
-            best = (acc, ep, {k: v.detach().clone() for k, v in net.state_dict().items()})
-    net.load_state_dict(best[2])
-    net.eval()
+    fit = fit_best_epoch(
+        net, lambda b: F.cross_entropy(net(x_all[b]), y_all[b]),   # (B, 8) logits vs (B,) types
+        lambda: float((predict(net, x_all[va_idx]) == views.label[va_idx]).mean()),
+        tr_idx, maximize=True, epochs=epochs, batch=batch, lr=lr, seed=seed, desc=f"fit {inputs}",
+        progress=progress)
     return net, {"train_views": int(len(tr_idx)), "val_views": int(len(va_idx)), "epochs": epochs,
-                 "best_epoch": best[1], "val_top1": round(best[0], 4), "val_history": history,
-                 "fit_cpu_s": round(time.process_time() - t0, 1)}
+                 "best_epoch": fit.epoch, "val_top1": round(fit.score, 4),
+                 "val_history": [round(v, 4) for v in fit.history], "fit_cpu_s": round(fit.cpu_s, 1)}
 
 
 def confusion(true: np.ndarray, pred: np.ndarray) -> np.ndarray:

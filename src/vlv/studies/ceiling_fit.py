@@ -15,7 +15,6 @@ Early stopping reads a validation set of every 10th training view, never the pro
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -32,6 +31,7 @@ from vlv.sim.house import House
 from vlv.sim.optimal import actions_to_success
 from vlv.sim.room_maps import NUM_ROOM_LABELS, room_type_map
 from vlv.sim.world import World
+from vlv.studies.best_epoch import fit_best_epoch
 
 GAMMA = 0.99
 NUM_SEG = SEG_CONTEXT_OFFSET + len(CONTEXT_CLASSES)   # 21 segmentation ids
@@ -132,36 +132,15 @@ def fit_regressor(views: ViewSet, inputs: str, epochs: int = 12, batch: int = 64
     tr_idx, va_idx = np.flatnonzero(~val), np.flatnonzero(val)
     net = ViewRegressor(CHANNELS[inputs])
     net(encode(inputs, x_all[:2]))          # materialise the lazy layer before the optimiser sees it
-    opt = torch.optim.AdamW(net.parameters(), lr=lr, weight_decay=1e-4)
-    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=epochs)
-    rng = np.random.default_rng(seed)
-    best: tuple[float, int, dict[str, torch.Tensor]] = (math.inf, -1, {})
-    history = []
-    t0 = time.process_time()
-    for ep in tqdm(range(epochs), desc=f"fit {inputs}", disable=not progress, leave=False):
-        net.train()
-        order = rng.permutation(tr_idx)
-        for i in range(0, len(order), batch):
-            b = torch.from_numpy(order[i:i + batch])
-            if len(b) < 2:
-                continue
-            loss = _loss(net, inputs, x_all[b], y_all[b], m_all[b])
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-        sched.step()
-        net.eval()
-        with torch.no_grad():
-            vb = torch.from_numpy(va_idx)
-            vloss = float(_loss(net, inputs, x_all[vb], y_all[vb], m_all[vb]))
-        history.append(round(vloss, 6))
-        if vloss < best[0]:
-            best = (vloss, ep, {k: v.detach().clone() for k, v in net.state_dict().items()})
-    net.load_state_dict(best[2])
-    net.eval()
+    vb = torch.from_numpy(va_idx)
+    fit = fit_best_epoch(
+        net, lambda b: _loss(net, inputs, x_all[b], y_all[b], m_all[b]),
+        lambda: float(_loss(net, inputs, x_all[vb], y_all[vb], m_all[vb])),
+        tr_idx, maximize=False, epochs=epochs, batch=batch, lr=lr, seed=seed, desc=f"fit {inputs}",
+        progress=progress)
     info = {"train_views": int(len(tr_idx)), "val_views": int(len(va_idx)), "epochs": epochs,
-            "best_epoch": best[1], "val_mse": round(best[0], 6), "val_history": history,
-            "fit_cpu_s": round(time.process_time() - t0, 1)}
+            "best_epoch": fit.epoch, "val_mse": round(fit.score, 6),
+            "val_history": [round(v, 6) for v in fit.history], "fit_cpu_s": round(fit.cpu_s, 1)}
     return net, info
 
 
