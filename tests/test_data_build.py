@@ -124,7 +124,7 @@ def test_yt_refuses_a_sampling_interval_that_would_read_repeated_walkthrough_fra
     with pytest.raises(ValueError, match=r"sample_every_s=1.0.*render_every=45"):
         build_dataset(cfg.dataset, cfg.scale, cfg.sim, tmp_path / "yt")
     assert not any(tmp_path.iterdir())
-    ok = compose_cfg(["dataset=yt", "scale=tiny", "+scale.walkthrough.render_every=10"])
+    ok = compose_cfg(["dataset=yt", "scale=tiny", "scale.walkthrough.render_every=10"])
     check_fresh_samples(dataset_config("walkthrough", ok.scale), 1.0)   # 30 frames, a multiple of 10: fine
 
 

@@ -155,6 +155,6 @@ def _walkthrough_key(overrides: list[str], monkeypatch) -> str:
 
 def test_walkthrough_key_follows_the_resolved_render_interval_wherever_it_is_set(monkeypatch):
     default = _walkthrough_key([], monkeypatch)
-    assert _walkthrough_key(["+scale.walkthrough.render_every=45"], monkeypatch) == default  # spelt out
+    assert _walkthrough_key(["scale.walkthrough.render_every=45"], monkeypatch) == default  # spelt out
     # every 9th frame, the default until 7e6c830: the key of the corpus the committed scale=small runs used
-    assert _walkthrough_key(["+scale.walkthrough.render_every=9"], monkeypatch) == "14e0080c02b1a4d9"
+    assert _walkthrough_key(["scale.walkthrough.render_every=9"], monkeypatch) == "14e0080c02b1a4d9"

@@ -36,7 +36,11 @@ def test_a_misspelt_key_in_an_experiment_file_fails_at_compose(tmp_path: Path):
     with pytest.raises(ConfigCompositionException):
         compose_cfg(["+experiment=typo", bad])
     for name, body in (("navtypo", "nav:\n  l4: 1.0\n"), ("evaltypo", "eval:\n  episodez: 10\n"),
-                       ("simtypo", "sim:\n  world_sed: 3\n"), ("pretraintypo", "pretrain:\n  stepz: 3\n")):
+                       ("simtypo", "sim:\n  world_sed: 3\n"), ("pretraintypo", "pretrain:\n  stepz: 3\n"),
+                       ("datasettypo", "dataset:\n  sample_every: 2.0\n"),
+                       ("rewardtypo", "reward:\n  quantil: 0.2\n"),
+                       ("scaletypo", "scale:\n  learner: {stepz: 10}\n"),
+                       ("ablationtypo", "ablation:\n  true_action: true\n")):
         path = _experiment(tmp_path, name, body)
         with pytest.raises(ConfigCompositionException):
             compose_cfg([f"+experiment={name}", path])
@@ -49,6 +53,10 @@ def test_a_misspelt_key_or_wrong_type_on_the_command_line_fails_at_compose():
         compose_cfg(["nav.k=many"])
     with pytest.raises(ConfigCompositionException, match="detector.width"):
         compose_cfg(["detector.width=wide"])
+    for key in ("dataset.sample_every_s=often", "reward.quantile=most", "scale.houses.video=many",
+                "dataset.filters.blur_threshold=sharp", "ablation.true_actions=maybe"):
+        with pytest.raises(ConfigCompositionException, match=key.split("=")[0]):
+            compose_cfg([key])
 
 
 def test_a_key_no_file_sets_is_reported_by_validate():

@@ -13,8 +13,8 @@ restart_every: 100        # steps between restarts of the least useful code (in 
 restart_ratio: 0.5        # ... when its use is below this times the largest summed error of a code
 init_noise: 1.0           # noise on the warps' logits at the start (they start near the copy)
 lr: 1.0e-2                # Adam
-steps: ${oc.select:scale.latent.steps,${scale.inverse.steps}}   # a scale may set scale.latent; else psi's budget
-batch: ${oc.select:scale.latent.batch,${scale.inverse.batch}}
+steps: ${scale.latent.steps}   # sizes: the scale's
+batch: ${scale.latent.batch}
 view: 0                   # the front view
 num_workers: 0
 eval_pairs: 4000          # pairs of the store the stage measures code use (and, on V_syn, the refinement) on

@@ -1,5 +1,8 @@
 # Interaction data in E_train (paper, "Action Grounding"): a robot executing random actions, with the
 # true action of every transition; trains the inverse model psi. Sizes come from `scale`.
+defaults:
+  - /schema/dataset/interaction@_here_   # typed keys (vlv.schema): a misspelt key fails at compose
+  - _self_
 name: interaction
 split: train
 n_houses: ${scale.houses.train}

@@ -1,6 +1,9 @@
 # V_syn (supplementary "Generation of V_syn"): shortest-path tours between random pairs of points in
 # E_video houses, a random action with probability `noise_prob` at each step (then replanning),
 # 4 views per step (front, left, back, right), with true actions, poses and distances.
+defaults:
+  - /schema/dataset/syn@_here_   # typed keys (vlv.schema): a misspelt key fails at compose
+  - _self_
 name: syn
 split: video
 n_houses: ${scale.houses.video}

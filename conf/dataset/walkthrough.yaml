@@ -1,6 +1,9 @@
 # Walkthrough corpus: E_video houses filmed like a person with a phone, written as .mp4 files (the
 # YouTube stand-in that dataset=yt ingests). The true camera path goes to <name>.traj.json sidecars,
 # for analysis only.
+defaults:
+  - /schema/dataset/walkthrough@_here_   # typed keys (vlv.schema): a misspelt key fails at compose
+  - _self_
 name: walkthrough
 split: video
 n_houses: ${scale.houses.video}
@@ -9,11 +12,10 @@ seconds: ${scale.walkthrough.seconds}      # length of each video
 fps: 30                                    # container frame rate
 # a new image every `render_every` frames, repeated in between: rendering is the cost, and 45 renders
 # just the frames ingestion samples (one per 1.5 s at 30 fps; a divisor of 45 works too, other values
-# are refused; the runs in results/ up to 4bc49d2 rendered every 9). With the frame size, a scale file
-# may set them as scale.walkthrough.{render_every,width,height}
-render_every: ${oc.select:scale.walkthrough.render_every,45}
-width: ${oc.select:scale.walkthrough.width,160}
-height: ${oc.select:scale.walkthrough.height,120}
+# are refused; the runs in results/ up to 4bc49d2 rendered every 9). Sizes, so the scale sets them.
+render_every: ${scale.walkthrough.render_every}
+width: ${scale.walkthrough.width}
+height: ${scale.walkthrough.height}
 seed: 0
 workers: 2
 videographer:

@@ -2,6 +2,9 @@
 # `sample_every_s` seconds, centre-cropped and resized to scale.image_size, filtered. Each run of
 # consecutive kept samples (>= 2 frames) is stored as its own video (<file>-s000, -s001, ...), so no
 # transition spans a dropped frame (a dropped near-duplicate does not end a run).
+defaults:
+  - /schema/dataset/yt@_here_   # typed keys (vlv.schema): a misspelt key fails at compose
+  - _self_
 name: yt
 video_dir: null              # null = the walkthrough corpus (conf/dataset/walkthrough.yaml), built on demand
 sample_every_s: 1.5          # paper: one frame every 1.5 s

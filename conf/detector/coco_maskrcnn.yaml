@@ -13,4 +13,4 @@ score_threshold: 0.05     # detections kept by the ROI heads
 detections_per_img: 100
 mask_threshold: 0.5
 stop_score: 0.75          # tau_c of the stopping rule (supplementary S1), read by vlv.nav
-eval_images: ${oc.select:scale.detector.eval_images,200}   # held-out E_test renders for evaluate_detector
+eval_images: ${scale.detector.eval_images}   # held-out E_test renders for evaluate_detector

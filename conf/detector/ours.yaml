@@ -26,6 +26,6 @@ score_topk: 0.01          # fraction of pixels averaged for an image's class sco
 mask_threshold: 0.5       # pixel probability for instance masks
 min_area: 0.003           # smallest instance, as a fraction of the image
 stop_score: 0.75          # tau_c of the stopping rule (supplementary S1), read by vlv.nav
-eval_images: ${oc.select:scale.detector.eval_images,200}   # held-out E_test renders for evaluate_detector
+eval_images: ${scale.detector.eval_images}   # held-out E_test renders for evaluate_detector
 renderer: ${sim.renderer}
 seed: ${seed}

@@ -1,5 +1,5 @@
 # @package _global_
-# Beyond the paper (issue 45): LAQ on V_yt (Chang, Gupta and Gupta, ICLR 2022). K latent actions learnt from
+# Beyond the paper: LAQ on V_yt (Chang, Gupta and Gupta, ICLR 2022). K latent actions learnt from
 # the videos alone replace psi's labels (no interaction, no inverse model), Double DQN over the latents,
 # f(I, c) = max over them, the VLV navigation policy. K as a sweep:
 #   python -m vlv.train -m +experiment=laq_yt actions.k=3,8,32

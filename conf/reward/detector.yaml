@@ -1,5 +1,8 @@
 # Goal labels from the detector. The paper: "frames with detections with score in the top 10% are
 # labeled as +1": per class, r^c = 1 on the top `quantile` of the frames the detector fires on.
+defaults:
+  - /schema/reward/detector@_here_   # typed keys (vlv.schema): a misspelt key fails at compose
+  - _self_
 source: detector
 rule: top_detections      # top_detections (the paper's) | fixed (per-class `thresholds`) | top_frames
 quantile: 0.10            # the top fraction of detections (top_frames: of all frames)

@@ -1,4 +1,7 @@
 # The paper's sizes (supplementary S3-S4), for a GPU.
+defaults:
+  - /schema/scale/scale@_here_   # typed keys (vlv.schema): a misspelt key fails at compose
+  - _self_
 name: paper
 image_size: 224
 houses: {train: 15, test: 5, video: 85, external: 30}
@@ -8,6 +11,7 @@ walkthrough: {videos: 85, seconds: 600, width: 320, height: 240, render_every: 3
 # the learners' networks (Q-network, BC): paper = ResNet-18 minus layer4, conv 64, FC 512-256-15
 net: {arch: paper}
 inverse: {steps: 20000, batch: 64, trunk_layers: 4, width: 64}   # the full ResNet-18
+latent: {steps: 20000, batch: 64}      # latent actions (actions=latent): psi's budget
 detector: {images: 20000, steps: 20000, batch: 16, eval_images: 1000}
 pretrain: {images: 20000, steps: 20000, batch: 32, eval_images: 1000}   # trunk pretraining (pretrain=seg)
 learner: {steps: 300000, batch: 16}

@@ -1,5 +1,5 @@
 """Typed schemas of the config groups: model, nav, detector, logger (the groups that build objects),
-eval, sim, inverse, actions and pretrain.
+eval, sim, inverse, actions, pretrain, dataset, reward, ablation and scale.
 
 Each `conf/<group>/<name>.yaml` starts from one of these (`defaults: [/schema/<group>/<kind>@_here_]`),
 so Hydra checks it at compose time: a key the schema lacks (a typo in a YAML file or an experiment)
@@ -334,6 +334,219 @@ class SegPretrainSchema:
     seed: int = MISSING
 
 
+@dataclass
+class InteractionDatasetSchema:
+    """dataset=interaction: random-action robot data in E_train with true actions (trains psi)."""
+
+    name: str = MISSING
+    split: str = MISSING
+    n_houses: int = MISSING
+    n_frames: int = MISSING
+    action_probs: list[float] = MISSING
+    episode_len: list[int] = MISSING
+    seed: int = MISSING
+    workers: int = MISSING
+
+
+@dataclass
+class SynDatasetSchema:
+    """dataset=syn: V_syn, noisy shortest-path tours of E_video with true actions (vlv.data.sources.tours)."""
+
+    name: str = MISSING
+    split: str = MISSING
+    n_houses: int = MISSING
+    tours_per_house: int = MISSING
+    noise_prob: float = MISSING
+    min_geodesic: float = MISSING
+    max_geodesic: float = MISSING
+    visible_fraction: float = MISSING
+    seed: int = MISSING
+    workers: int = MISSING
+
+
+@dataclass
+class VideographerSchema:
+    """How the walkthrough's camera moves (vlv.data.sources.videographer); [lo, hi] pairs are ranges."""
+
+    speed: list[float] = MISSING
+    height: list[float] = MISSING
+    hfov: list[float] = MISSING
+    pitch_deg: list[float] = MISSING
+    pitch_jitter_deg: float = MISSING
+    roll_jitter_deg: float = MISSING
+    bob_m: float = MISSING
+    turn_rate_deg: float = MISSING
+    pan_rate_deg: list[float] = MISSING
+    pan_deg: list[float] = MISSING
+    pause_s: list[float] = MISSING
+    pause_prob: float = MISSING
+
+
+@dataclass
+class WalkthroughDatasetSchema:
+    """dataset=walkthrough: E_video filmed like a phone walkthrough, written as .mp4 (the V_yt stand-in)."""
+
+    name: str = MISSING
+    split: str = MISSING
+    n_houses: int = MISSING
+    videos: int = MISSING
+    seconds: int = MISSING       # whole seconds
+    fps: int = MISSING
+    render_every: int = MISSING
+    width: int = MISSING
+    height: int = MISSING
+    seed: int = MISSING
+    workers: int = MISSING
+    videographer: VideographerSchema = MISSING
+
+
+@dataclass
+class FramesFilterSchema:
+    """The frame filters of ingestion (vlv.data.filters); optional weights files are added with `+`."""
+
+    dark_threshold: float = MISSING
+    blur_threshold: float = MISSING
+    duplicate_threshold: float = MISSING
+    person_threshold: float = MISSING
+    analysis_size: int = MISSING
+
+
+@dataclass
+class YtDatasetSchema:
+    """dataset=yt: a folder of videos ingested into a frame store (vlv.data.ingest). The optional keys
+    (store_dir, codec, quality, workers, filters.*_weights) are absent unless added with `+`, so that
+    a default run's stage keys hold only what it sets."""
+
+    name: str = MISSING
+    video_dir: str | None = MISSING
+    sample_every_s: float = MISSING
+    extensions: list[str] = MISSING
+    min_frames: int = MISSING
+    filters: FramesFilterSchema = MISSING
+    person_detector: str | None = MISSING
+
+
+@dataclass
+class DetectorRewardSchema:
+    """reward=detector (and all_detections): goal labels from the detector's scores (vlv.labels.rewards)."""
+
+    source: str = MISSING
+    rule: str = MISSING
+    quantile: float = MISSING
+    fires_at: float = MISSING
+    thresholds: list[float] = MISSING
+    views: list[int] = MISSING
+
+
+@dataclass
+class TrueDetectionsRewardSchema:
+    """reward=true_detections: r^c = 1 where the simulator sees class c (V_syn only)."""
+
+    source: str = MISSING
+
+
+@dataclass
+class TrueRewardsRewardSchema:
+    """reward=true_rewards: r^c = 1 within `success_distance` of an instance of c (V_syn only)."""
+
+    source: str = MISSING
+    success_distance: float = MISSING
+
+
+@dataclass
+class AblationSchema:
+    """The `ablation` block of conf/ablation/*.yaml. A Table S6 row gives its label and place (order);
+    `none` is no row, so those two are null there."""
+
+    name: str = MISSING
+    true_actions: bool = MISSING
+    label: str | None = None
+    order: float | None = None
+
+
+@dataclass
+class HousesSchema:
+    train: int = MISSING
+    test: int = MISSING
+    video: int = MISSING
+    external: int = MISSING
+
+
+@dataclass
+class StepsBatchSchema:
+    steps: int = MISSING
+    batch: int = MISSING
+
+
+@dataclass
+class ScaleInverseSchema(StepsBatchSchema):
+    """psi's budget; trunk_layers and width are the paper scale's (the YAML of `inverse` reads them with
+    `oc.select`, so a scale without them keeps conf/inverse/default.yaml's)."""
+
+    trunk_layers: int | None = MISSING
+    width: int | None = MISSING
+
+
+@dataclass
+class ScaleImagesSchema(StepsBatchSchema):
+    images: int = MISSING
+    eval_images: int = MISSING
+
+
+@dataclass
+class ScaleWalkthroughSchema:
+    videos: int = MISSING
+    seconds: int = MISSING       # whole seconds
+    render_every: int = MISSING
+    width: int = MISSING
+    height: int = MISSING
+
+
+@dataclass
+class ScaleNetSchema:
+    arch: str = MISSING
+
+
+@dataclass
+class ScalePPOSchema:
+    rgb_arch: str = MISSING
+    rgb_width: int = MISSING
+    cnn_dim: int = MISSING
+    hidden: int = MISSING
+    n_envs: int = MISSING
+    rollout: int = MISSING
+
+
+@dataclass
+class ScaleRLSchema:
+    frames: int | None = MISSING
+    paper_up_to: int | None = MISSING
+
+
+@dataclass
+class ScaleSchema:
+    """Sizes only (conf/scale/{tiny,small,paper}.yaml): houses, frames, steps, batches; never the method."""
+
+    name: str = MISSING
+    image_size: int = MISSING
+    houses: HousesSchema = MISSING
+    interaction_frames: int = MISSING
+    tours_per_house: int = MISSING
+    walkthrough: ScaleWalkthroughSchema = MISSING
+    net: ScaleNetSchema = MISSING
+    inverse: ScaleInverseSchema = MISSING
+    latent: StepsBatchSchema | None = MISSING
+    detector: ScaleImagesSchema = MISSING
+    pretrain: ScaleImagesSchema = MISSING
+    learner: StepsBatchSchema = MISSING
+    bc: StepsBatchSchema = MISSING
+    ppo: ScalePPOSchema = MISSING
+    rl: ScaleRLSchema = MISSING
+    test_episodes: int = MISSING
+    calib_episodes: int = MISSING
+    max_steps: int = MISSING
+
+
 SCHEMAS: dict[str, dict[str, type]] = {
     "model": {"value_learner": ValueLearnerSchema, "dqn": DQNSchema, "strong_vlv": StrongVLVSchema,
               "bc": BCSchema, "none": NoModelSchema, "ppo": PPOSchema},
@@ -345,6 +558,12 @@ SCHEMAS: dict[str, dict[str, type]] = {
     "inverse": {"inverse": InverseSchema},
     "actions": {"inverse": InverseActionsSchema, "latent": LatentActionsSchema},
     "pretrain": {"none": NoPretrainSchema, "seg": SegPretrainSchema},
+    "dataset": {"interaction": InteractionDatasetSchema, "syn": SynDatasetSchema,
+                "walkthrough": WalkthroughDatasetSchema, "yt": YtDatasetSchema},
+    "reward": {"detector": DetectorRewardSchema, "true_detections": TrueDetectionsRewardSchema,
+               "true_rewards": TrueRewardsRewardSchema},
+    "ablation": {"ablation": AblationSchema},
+    "scale": {"scale": ScaleSchema},
 }
 
 

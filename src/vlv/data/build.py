@@ -137,7 +137,9 @@ def dataset_config(name: str, cfg_scale: Any) -> dict[str, Any]:
     if not path.is_file():
         raise FileNotFoundError(f"dataset config {path} missing (unknown dataset {name!r}?)")
     merged = OmegaConf.merge({"scale": _plain(cfg_scale)}, {"dataset": OmegaConf.load(path)})
-    return dict(OmegaConf.to_container(merged.dataset, resolve=True))  # type: ignore[arg-type]
+    ds: dict[str, Any] = dict(OmegaConf.to_container(merged.dataset, resolve=True))  # type: ignore[arg-type]
+    ds.pop("defaults", None)  # the schema line (vlv.schema), not a dataset key
+    return ds
 
 
 def build_dataset(

@@ -41,7 +41,7 @@ def cli_config(overrides: list[str]) -> dict[str, Any]:
     conf = CONF_DIR / "dataset" / "yt.yaml"
     base = cast(dict[str, Any], OmegaConf.to_container(OmegaConf.load(conf))) if conf.is_file() else {}
     assert isinstance(base, dict)
-    for k in ("name", "video_dir", "split"):
+    for k in ("defaults", "name", "video_dir", "split"):  # defaults: the schema line (vlv.schema)
         base.pop(k, None)
     merged: dict[str, Any] = {**base, **CLI_DEFAULTS}
     cfg = OmegaConf.merge(merged, OmegaConf.from_dotlist(overrides))
