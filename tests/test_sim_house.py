@@ -14,6 +14,7 @@ from collections import deque
 import cv2
 import numpy as np
 import pytest
+from omegaconf import OmegaConf
 
 from tests.sim_geometry import corners, in_wall
 from vlv.sim.classes import AGENT_RADIUS, SUCCESS_DISTANCE, TARGET_CLASSES
@@ -210,6 +211,23 @@ def test_split_seeds() -> None:
             assert not ext & set(split_seeds(world, other)), (world, other)
     hs = make_split(0, "test", 2, progress=False)
     assert [h.seed for h in hs] == seeds["test"][:2] and hs[0] == generate_house(seeds["test"][0])
+
+
+def test_sim_config_reads_every_sim_key_and_gives_the_split() -> None:
+    from tests.conftest import compose_cfg
+    from vlv.sim.sim_config import SimConfig
+
+    cfg = compose_cfg(["scale=tiny", "sim.style=v2", "sim.rooms=[4,6]", "sim.world_seed=3"])
+    sim = SimConfig.of(cfg.sim)
+    assert (sim.world_seed, sim.image_size, sim.rooms, sim.style) == (3, 32, (4, 6), "v2")
+    assert sim.house_options() == {"n_rooms": (4, 6), "one_finish": 0.0, "style": "v2"}
+    [h] = sim.split("test", 1, progress=False)
+    assert h == make_split(3, "test", 1, progress=False, n_rooms=(4, 6), style="v2")[0]
+    plain = {k: v for k, v in OmegaConf.to_container(cfg.sim, resolve=True).items() if k != "style"}
+    with pytest.raises(KeyError, match="style"):
+        SimConfig.of(plain)
+    with pytest.raises(ValueError, match="sim.splits"):
+        SimConfig.of(compose_cfg(["scale=tiny", "sim.splits.test=9"]).sim)
 
 
 def test_bad_arguments_raise_named_errors() -> None:

@@ -11,4 +11,5 @@ one_finish: 0.0           # probability a house has one floor and one wall finis
                           # (walls and floors then alias across rooms; layouts and furniture stay)
 style: v1                 # v1: the houses of every committed result | v2: the same houses plus the
                           # room-typical fixtures, lamps and clutter of vlv.sim.decor
-splits: {train: 15, test: 5, video: 85}   # house counts per split (scale decides how many are used)
+splits: {train: 15, test: 5, video: 85}   # the paper's house counts, fixed (every house seed derives from
+                                          # them; vlv.sim.sim_config refuses others); scale.houses uses fewer

@@ -31,7 +31,8 @@ from vlv.data.sources.videographer import Videographer
 from vlv.data.sources.walkthrough import generate_walkthrough
 from vlv.data.store import FrameStore, config_hash
 from vlv.paths import CONF_DIR
-from vlv.sim.splits import house_options, sim_key
+from vlv.sim.sim_config import SimConfig
+from vlv.sim.splits import sim_key
 
 KEYS: dict[str, set[str]] = {
     "interaction": {
@@ -157,10 +158,9 @@ def build_dataset(
         raise ValueError(f"unknown dataset name {name!r}; expected one of {sorted(KEYS)}")
     _check(name, ds)
     image_size = int(_need(scale, "image_size", "scale"))
-    world_seed = int(_need(sim, "world_seed", "sim"))
-    renderer = str(_need(sim, "renderer", "sim"))
-    grid_res = float(_need(sim, "grid_resolution", "sim"))
-    common = {"renderer": renderer, "grid_resolution": grid_res, **house_options(sim)}
+    world = SimConfig.of(sim)
+    world_seed = world.world_seed
+    common = {"renderer": world.renderer, "grid_resolution": world.grid_resolution, **world.house_options()}
     if name != "yt":  # the generators' processes (yt's decoding workers are an optional key, OPTIONAL)
         common["workers"] = int(_need(ds, "workers", name))
     codec, quality = ds.get("codec"), ds.get("quality")

@@ -23,7 +23,7 @@ from vlv.rl.agent import PPOAgentFactory
 from vlv.schema import plain
 from vlv.sim.classes import class_index
 from vlv.sim.episodes import sample_episodes
-from vlv.sim.splits import house_options, make_split
+from vlv.sim.sim_config import SimConfig
 
 log = logging.getLogger("vlv.evaluate")
 STOP_FILE = "stop.json"
@@ -33,7 +33,7 @@ AGENT_SEED_STRIDE = 1000  # agent seed = eval.seed + stride * run seed (seed 0 k
 def split_houses(cfg: DictConfig, split: str) -> list[Any]:
     """The houses of `split` this scale uses."""
     n = int(plain(cfg, f"scale.houses.{split}"))
-    return make_split(int(cfg.sim.world_seed), split, n, **house_options(plain(cfg, "sim")))
+    return SimConfig.of(cfg.sim).split(split, n)
 
 
 def split_episodes(cfg: DictConfig, split: str, n: int, seed: int) -> tuple[list[Any], HouseWorlds]:
@@ -47,13 +47,9 @@ def split_episodes(cfg: DictConfig, split: str, n: int, seed: int) -> tuple[list
 
 def house_worlds(cfg: DictConfig, houses: list[Any]) -> HouseWorlds:
     """The World factory of a run's sim settings over `houses` (others are generated on demand)."""
-    return HouseWorlds(
-        int(cfg.scale.image_size),
-        str(plain(cfg, "sim.renderer")),
-        float(plain(cfg, "sim.grid_resolution")),
-        {h.seed: h for h in houses},
-        **house_options(plain(cfg, "sim")),
-    )
+    sim = SimConfig.of(cfg.sim)
+    return HouseWorlds(sim.image_size, sim.renderer, sim.grid_resolution, {h.seed: h for h in houses},
+                       **sim.house_options())
 
 
 def evaluate_with(cfg: DictConfig, factory: Any, episodes: list[Any], worlds: HouseWorlds, out: Path,

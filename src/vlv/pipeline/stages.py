@@ -42,7 +42,8 @@ from vlv.learn.learner_stage import train_value_learner
 from vlv.pipeline.cache import cached_stage, learner_key_model, stage_info, without_defaults
 from vlv.pipeline.inputs import content_keyed, folder_listing, trainer_key
 from vlv.rl.ppo import train_ppo_stage
-from vlv.sim.splits import house_options, sim_key
+from vlv.sim.sim_config import SimConfig
+from vlv.sim.splits import sim_key
 from vlv.studies.branching.experiment import run_branching
 from vlv.tracking import log_summary, stage_loggers
 
@@ -90,6 +91,7 @@ class Pipeline:
         self.cfg = cfg
         self.run_dir = Path(run_dir)
         self.cache_dir = Path(cfg.paths.cache_dir).resolve()
+        self.sim = SimConfig.of(cfg.sim)
         self._paths: dict[str, Path] = {}
         self._stages: dict[str, Callable[[], Path]] = {name: getattr(self, f"_{name}") for name in STAGES}
 
@@ -119,10 +121,6 @@ class Pipeline:
 
     def world(self) -> dict[str, Any]:
         return {"sim": sim_key(_c(self.cfg, "sim")), "image_size": _c(self.cfg, "scale.image_size")}
-
-    def house_options(self) -> dict[str, Any]:
-        """The generator options of `sim` (rooms per house, one finish) as keyword arguments."""
-        return house_options(_c(self.cfg, "sim"))
 
     def loggers(self, stage: str) -> list[Any]:
         return stage_loggers(self.cfg, self.run_dir, stage)
@@ -235,7 +233,7 @@ class Pipeline:
         def build(out: Path) -> None:
             if trains:
                 train_detector(
-                    int(self.cfg.sim.world_seed),
+                    self.sim.world_seed,
                     int(dcfg["houses"]),
                     int(dcfg["images"]),
                     int(self.cfg.scale.image_size),
@@ -243,15 +241,15 @@ class Pipeline:
                     out,
                     self.trainer_cfg(),
                     logger=self.loggers("detector"),
-                    **self.house_options(),
+                    **self.sim.house_options(),
                 )
             save_detector_spec(dcfg, out)
             report = evaluate_detector(
                 load_detector_dir(out),
-                int(self.cfg.sim.world_seed),
+                self.sim.world_seed,
                 int(dcfg["eval_images"]),
                 image_size=int(self.cfg.scale.image_size),
-                **self.house_options(),
+                **self.sim.house_options(),
             )
             write_atomic(out / "detector_eval.json", json.dumps(report, indent=2, default=float))
             log.info("detector on E_test: %s", {k: v for k, v in report.items() if not isinstance(v, dict)})
@@ -269,9 +267,9 @@ class Pipeline:
         deps = self.trained({**self.world(), "pretrain": key, "width": width, "layers": layers})
 
         def build(out: Path) -> None:
-            pretrain_trunk(int(self.cfg.sim.world_seed), int(pcfg["houses"]), int(self.cfg.scale.image_size),
+            pretrain_trunk(self.sim.world_seed, int(pcfg["houses"]), int(self.cfg.scale.image_size),
                            width, pcfg, out, self.trainer_cfg(), logger=self.loggers("pretrain"),
-                           layers=layers, **self.house_options())
+                           layers=layers, **self.sim.house_options())
 
         return self.cached("pretrain", deps, build)
 

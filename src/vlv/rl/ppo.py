@@ -31,7 +31,8 @@ from vlv.rl.bc_init import init_from_bc
 from vlv.rl.envs import make_vec_env, split_houses
 from vlv.rl.policy import policy_kwargs
 from vlv.schema import plain
-from vlv.sim.splits import house_options, split_seeds
+from vlv.sim.sim_config import SimConfig
+from vlv.sim.splits import split_seeds
 from vlv.threads import capped_threads
 
 log = logging.getLogger("vlv.rl")
@@ -237,7 +238,7 @@ def stage_house_seeds(cfg: DictConfig) -> list[int]:
         if split not in ENV_SPLITS:
             raise ValueError(f"model.env_splits holds {split!r}; expected some of {ENV_SPLITS}")
         n = int(plain(cfg, f"scale.houses.{split}"))
-        seeds += list(split_seeds(int(cfg.sim.world_seed), split))[:n]
+        seeds += list(split_seeds(SimConfig.of(cfg.sim).world_seed, split))[:n]
     if not seeds:
         raise ValueError("model.env_splits selects no houses")
     return seeds
@@ -245,7 +246,7 @@ def stage_house_seeds(cfg: DictConfig) -> list[int]:
 
 def stage_env_kwargs(cfg: DictConfig) -> list[Mapping[str, Any]]:
     """`ObjectNavEnv` arguments per env process from the run config (houses dealt round-robin)."""
-    m = plain(cfg, "model")
+    m, sim = plain(cfg, "model"), SimConfig.of(cfg.sim)
     n_envs = int(m["n_envs"])
     base = {
         "img_size": int(cfg.scale.image_size),
@@ -254,9 +255,9 @@ def stage_env_kwargs(cfg: DictConfig) -> list[Mapping[str, Any]]:
         "success_reward": float(m["success_reward"]),
         "slack": float(m["slack"]),
         "allow_stop": bool(m["allow_stop"]),
-        "renderer": str(plain(cfg, "sim.renderer")),
-        "grid_resolution": float(plain(cfg, "sim.grid_resolution")),
-        **house_options(plain(cfg, "sim")),
+        "renderer": sim.renderer,
+        "grid_resolution": sim.grid_resolution,
+        **sim.house_options(),
     }
     return [{**base, "house_seeds": hs} for hs in split_houses(stage_house_seeds(cfg), n_envs)]
 

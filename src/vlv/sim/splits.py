@@ -14,9 +14,6 @@ below 2**31 so that they suit any seeding API.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from typing import Any
-
 import numpy as np
 from tqdm import tqdm
 
@@ -34,14 +31,6 @@ def sim_key(sim: dict | None) -> dict | None:
         return sim
     return {k: v for k, v in sim.items()
             if not (k == "one_finish" and not v or k == "style" and v == "v1")}
-
-
-def house_options(sim: Mapping[str, Any] | None) -> dict[str, Any]:
-    """`generate_house`'s options from a plain `sim` config: `n_rooms` (`sim.rooms`), `one_finish` and
-    `style`, as keyword arguments for `make_split`, the data sources, the renders and the envs."""
-    sim = sim or {}
-    return {"n_rooms": tuple(sim.get("rooms") or (5, 12)), "one_finish": float(sim.get("one_finish") or 0.0),
-            "style": str(sim.get("style") or "v1")}
 
 
 def _check_split(world_seed: int, split: str) -> None:
