@@ -1,0 +1,2 @@
+- +experiment=laq_yt
+- seed=2
