@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import multiprocessing as mp
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -216,8 +217,10 @@ def _result(run: Path) -> dict:
 
 @pytest.mark.slow
 @pytest.mark.timeout(600)
-def test_sigkill_during_evaluation_then_rerun_gives_the_uninterrupted_result(tmp_path: Path):
+def test_sigkill_during_evaluation_then_rerun_gives_the_uninterrupted_result(tmp_path: Path,
+                                                                           cold_vlv_yt: Path):
     root = tmp_path / "root"
+    shutil.copytree(cold_vlv_yt / ".cache", root / ".cache")  # the tiny detector: a hit, not a training
     cmd, env = _train_cmd(root, tmp_path / "whole")
     done = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=500)
     assert done.returncode == 0, done.stderr[-3000:]

@@ -38,7 +38,12 @@ def regression_loss(pred: torch.Tensor, target: torch.Tensor, kind: str) -> torc
 
 
 class ValueLearner(pl.LightningModule):
-    """Base of the value learners. `learner_name` is written into checkpoints (`load_value_function`)."""
+    """Base of the value learners. `learner_name` is written into checkpoints (`load_value_function`).
+
+    The keyword defaults are for use from Python (tests, notebooks); a run builds the learner from its
+    `model` config with every key given (`vlv.learn.fit.build_learner`, conf/model/*.yaml), so the values
+    a run uses live there only (e.g. `channels_last: true` in dqn.yaml against False here).
+    """
 
     if TYPE_CHECKING:  # save_hyperparameters() fills an AttributeDict (Lightning types any mapping)
         @property
