@@ -136,3 +136,24 @@ def test_probe_intervals_and_record_names(worlds) -> None:
     assert name_fields("vlv_yt_s2") == {"experiment": "vlv_yt", "seed": 2}
     assert name_fields("vlv_syn_ablation_base_s0") == {"experiment": "vlv_syn_ablation_base", "seed": 0}
     assert name_fields("oracle") == {}
+
+
+def test_cli_reads_the_sim_of_a_run_folder(tmp_path, capsys) -> None:
+    """`--run DIR` probes the houses and image size the run used: the same lines as the flags that spell
+    them out; a flag beside --run is refused."""
+    from omegaconf import OmegaConf
+
+    from tests.conftest import compose_cfg
+
+    run = tmp_path / "run"
+    run.mkdir()
+    cfg = compose_cfg(["scale=tiny", "sim.world_seed=2"])
+    OmegaConf.save(cfg, run / "resolved_config.yaml", resolve=True)
+    common = ["oracle=oracle", "--houses", "1", "--per-house", "4"]
+    assert main([*common, "--run", str(run)]) == 0
+    from_run = capsys.readouterr().out
+    assert main([*common, "--world-seed", "2", "--img-size", "32"]) == 0
+    assert capsys.readouterr().out == from_run
+    with pytest.raises(SystemExit):
+        main([*common, "--run", str(run), "--style", "v2"])
+    assert "--run gives the sim settings" in capsys.readouterr().err

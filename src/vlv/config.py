@@ -2,12 +2,15 @@
 
 Hydra already rejects unknown groups, options and keys (configs are struct). This module rejects bad
 *values* (a negative size, an unknown class name, a probability above 1) with a message naming the key,
-so a sweep fails at its start, not an hour in.
+so a sweep fails at its start, not an hour in. `compose_default` and `load_run_config` give the commands
+that act on a run (vlv.evaluate, vlv.studies.probe) the config it ran with, rather than flags that
+re-declare it.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
@@ -178,3 +181,31 @@ def rebuild_stages(cfg: DictConfig, known: Sequence[str]) -> list[str]:
         raise ConfigError(f"rebuild={names!r} is invalid: unknown stage(s) {unknown}; "
                           f"expected some of {list(known)}")
     return list(names)
+
+
+def compose_default(overrides: Sequence[str] = ()) -> DictConfig:
+    """`conf/train.yaml` composed with `overrides`, as `vlv.train` would."""
+    from hydra import compose, initialize_config_dir
+
+    from vlv.paths import CONF_DIR
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return compose("train", overrides=list(overrides))
+
+
+def load_run_config(run: str | Path) -> DictConfig:
+    """The config a run folder ran with (`resolved_config.yaml`, which vlv.train writes, else Hydra's
+    `.hydra/config.yaml`), laid over today's defaults for its model and nav, so a run written before a
+    key existed still has every key (and the `_target_`s) a command builds from."""
+    run = Path(run)
+    path = run / "resolved_config.yaml"
+    if not path.is_file():
+        path = run / ".hydra" / "config.yaml"
+    if not path.is_file():
+        raise FileNotFoundError(f"run config not found: {path} (nor resolved_config.yaml beside it)")
+    run_cfg = OmegaConf.load(path)
+    base = compose_default([f"model={OmegaConf.select(run_cfg, 'model.name', default='none')}",
+                            f"nav={OmegaConf.select(run_cfg, 'nav.name', default='vlv')}"])
+    merged = OmegaConf.merge(OmegaConf.to_container(base), run_cfg)
+    assert isinstance(merged, DictConfig)
+    return merged

@@ -16,12 +16,11 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
-from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig, OmegaConf
 
-from vlv.config import validate
+from vlv.config import compose_default, load_run_config, validate
 from vlv.evaluate.eval_stages import STOP_FILE, agent_factory, evaluate_with, house_worlds, split_episodes
 from vlv.evaluate.results import retire_metrics
 from vlv.nav.stopping import DEFAULT_D, load_thresholds
@@ -46,12 +45,6 @@ def parse_args(argv: list[str]) -> tuple[dict[str, str], list[str]]:
     return special, dotted
 
 
-def _composed(overrides: list[str]) -> DictConfig:
-    """`conf/train.yaml` composed with `overrides`, as `vlv.train` would."""
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return compose("train", overrides=overrides)
-
-
 def load_config(args: dict[str, str], dotted: list[str]) -> tuple[DictConfig, dict[str, str]]:
     """The run's resolved config with nav / stop / dotted overrides, and its artifact paths.
 
@@ -60,29 +53,21 @@ def load_config(args: dict[str, str], dotted: list[str]) -> tuple[DictConfig, di
     artifacts: dict[str, str] = {}
     if "run_dir" in args:
         run = Path(args["run_dir"])
-        path = run / "resolved_config.yaml"
-        if not path.is_file():
-            path = run / ".hydra" / "config.yaml"
-        if not path.is_file():
-            raise FileNotFoundError(f"run config not found: {path} (nor resolved_config.yaml beside it)")
-        run_cfg = OmegaConf.load(path)
-        base = _composed([f"model={OmegaConf.select(run_cfg, 'model.name', default='none')}",
-                          f"nav={OmegaConf.select(run_cfg, 'nav.name', default='vlv')}"])
-        cfg = OmegaConf.merge(OmegaConf.to_container(base), run_cfg)
+        cfg = load_run_config(run)
         if (run / "artifacts.json").is_file():
             artifacts = json.loads((run / "artifacts.json").read_text())
     else:
-        cfg = _composed([])
+        cfg = compose_default([])
     if "nav" in args:
         if not (CONF_DIR / "nav" / f"{args['nav']}.yaml").is_file():
             raise FileNotFoundError(f"unknown nav config {args['nav']!r}: no {args['nav']}.yaml in "
                                     f"{CONF_DIR / 'nav'}")
-        cfg.nav = _composed([f"nav={args['nav']}"]).nav
+        cfg.nav = compose_default([f"nav={args['nav']}"]).nav
     if "stop" in args:
-        cfg = OmegaConf.merge(cfg, {"eval": {"stop": args["stop"]}})
+        cfg = cast(DictConfig, OmegaConf.merge(cfg, {"eval": {"stop": args["stop"]}}))
     if dotted:
-        cfg = OmegaConf.merge(cfg, OmegaConf.from_dotlist(dotted))
-    return cfg, artifacts  # type: ignore[return-value]
+        cfg = cast(DictConfig, OmegaConf.merge(cfg, OmegaConf.from_dotlist(dotted)))
+    return cfg, artifacts
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:

@@ -42,8 +42,10 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
+from omegaconf import OmegaConf
 from tqdm.auto import tqdm
 
+from vlv.config import compose_default, load_run_config
 from vlv.learn.value_fn import load_value_function
 from vlv.nav.agents import value_batch
 from vlv.nav.high_level import NUM_VIEWS
@@ -51,7 +53,7 @@ from vlv.nav.oracle_values import OracleValueFunction
 from vlv.sim.agent import Pose
 from vlv.sim.classes import NUM_CLASSES
 from vlv.sim.decor import STYLES
-from vlv.sim.splits import make_split
+from vlv.sim.sim_config import SimConfig
 from vlv.sim.world import World
 
 YAWS = tuple(2 * math.pi * k / NUM_VIEWS for k in range(NUM_VIEWS))  # the node scan: view k at 30k degrees
@@ -275,11 +277,24 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--houses", type=int, default=15, help="first N houses of the split")
     ap.add_argument("--per-house", type=int, default=24, help="probe poses per house (n >= 300 at 15 houses)")
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--world-seed", type=int, default=0)
-    ap.add_argument("--one-finish", type=float, default=0.0, help="sim.one_finish of the runs probed")
-    ap.add_argument("--style", default="v1", choices=STYLES, help="sim.style of the runs probed")
-    ap.add_argument("--img-size", type=int, default=64)
+    ap.add_argument("--run", help="a run folder: the houses and image size are the ones it ran with "
+                    "(its sim config), in place of the four options below")
+    ap.add_argument("--world-seed", type=int, help="sim.world_seed of the runs probed (default 0)")
+    ap.add_argument("--one-finish", type=float, help="sim.one_finish of the runs probed (default 0)")
+    ap.add_argument("--style", choices=STYLES, help="sim.style of the runs probed (default v1)")
+    ap.add_argument("--img-size", type=int, help="px (default 64)")
     args = ap.parse_args(argv)
+    flags = {"world_seed": args.world_seed, "one_finish": args.one_finish, "style": args.style,
+             "image_size": args.img_size}
+    if args.run:
+        given = [k for k, v in flags.items() if v is not None]
+        if given:
+            ap.error(f"--run gives the sim settings; drop {given}")
+        sim = SimConfig.of(load_run_config(args.run).sim)
+    else:  # a default run's sim, with the options given
+        base = compose_default(["scale=small"]).sim
+        sim = SimConfig.of({**OmegaConf.to_container(base, resolve=True),  # type: ignore[dict-item]
+                            **{k: v for k, v in flags.items() if v is not None}})
     specs = []
     for item in args.value_fns:
         name, sep, path = item.partition("=")
@@ -288,8 +303,7 @@ def main(argv: list[str] | None = None) -> int:
         specs.append((name, path))
     value_fns = [(name, _load(path)) for name, path in specs]  # fail on a bad path before rendering
 
-    worlds = [World(h, args.img_size) for h in make_split(args.world_seed, args.split, args.houses,
-                                                              one_finish=args.one_finish, style=args.style)]
+    worlds = [World(h, sim.image_size) for h in sim.split(args.split, args.houses)]
     try:
         poses = probe_poses(worlds, args.per_house, args.seed)
         if len(poses) < MIN_POSES:
