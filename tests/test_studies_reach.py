@@ -40,8 +40,18 @@ def test_reach_needs_simulator_metadata(tmp_path) -> None:
         reach_stats(_store(tmp_path, with_meta=False))
 
 
-def test_cli(tmp_path, capsys) -> None:
+def test_cli_takes_the_discount_of_a_run(tmp_path, capsys) -> None:
+    from omegaconf import OmegaConf
+
+    from tests.conftest import compose_cfg
+
     st = _store(tmp_path)
-    assert main([str(st.root), "--gamma", str(G)]) == 0
+    run = tmp_path / "run"
+    run.mkdir()
+    cfg = compose_cfg(["scale=tiny", f"model.gamma={G}"])
+    OmegaConf.save(cfg, run / "resolved_config.yaml", resolve=True)
+    assert main([str(st.root), "--run", str(run)]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["visible"]["mc_return"] == pytest.approx((G + 1.0) / 2) and out["gamma"] == G
+    assert main([str(st.root)]) == 0                                        # the default run's discount
+    assert json.loads(capsys.readouterr().out)["gamma"] == compose_cfg([]).model.gamma

@@ -5,7 +5,7 @@ distance of c, and with what clipped discounted return? That return is exactly t
 Carlo learner (`model=mc`, `vlv.labels.rewards.mc_returns`) regresses, so it bounds what these
 tours can teach a learner with true rewards. It is split by whether c is in the frame's front view:
 
-    python -m vlv.studies.reach .cache/vlv/data_syn/KEY [--gamma 0.99]
+    python -m vlv.studies.reach .cache/vlv/data_syn/KEY [--run RUN_DIR]
 
 prints one JSON object: `p_visible_given_near` (how often a true-reward frame shows its class), and,
 for `visible` and `hidden` frames in the band, their count, `p_reach` (the tour reaches c) and
@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from vlv.config import compose_default, load_run_config
 from vlv.data.store import FrameStore
 from vlv.labels.rewards import mc_returns
 from vlv.sim.classes import NUM_CLASSES, SUCCESS_DISTANCE
@@ -60,9 +61,12 @@ def reach_stats(
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m vlv.studies.reach", description=__doc__.split("\n\n")[0])
     ap.add_argument("store", help="a frame store with simulator metadata (.cache/vlv/data_syn/KEY)")
-    ap.add_argument("--gamma", type=float, default=0.99)
+    ap.add_argument("--run", help="a run folder: the discount is its model.gamma (default: the default "
+                    "run's, conf/model/dqn.yaml)")
     args = ap.parse_args(argv)
-    print(json.dumps({"store": args.store, **reach_stats(FrameStore(args.store), args.gamma)}, indent=1))
+    cfg = load_run_config(args.run) if args.run else compose_default()
+    gamma = float(cfg.model.gamma)
+    print(json.dumps({"store": args.store, **reach_stats(FrameStore(args.store), gamma)}, indent=1))
     return 0
 
 
