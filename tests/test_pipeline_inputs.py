@@ -12,7 +12,7 @@ import torch
 from tests.conftest import compose_cfg
 from vlv.pipeline.cache import stage_info, stage_key
 from vlv.pipeline.inputs import cached_sha256, folder_listing, trainer_key, weights_key
-from vlv.pipeline.stages import PIPELINE_VERSION, Pipeline
+from vlv.pipeline.stages import Pipeline, stage_version
 
 
 def test_weights_key_follows_the_bytes_not_the_path(tmp_path: Path):
@@ -147,7 +147,7 @@ def test_a_ppo_policy_loads_after_its_start_weights_moved(tmp_path: Path):
 def _walkthrough_key(overrides: list[str], monkeypatch) -> str:
     """The walkthrough stage's key for a composed vlv_yt run, computed without building anything."""
     def key_only(self, stage, deps, build):
-        return Path(stage_key({"version": PIPELINE_VERSION, **deps}))
+        return Path(stage_key({"version": stage_version(stage), **deps}))
 
     monkeypatch.setattr(Pipeline, "cached", key_only)
     return str(Pipeline(compose_cfg(["+experiment=vlv_yt", *overrides]), "/nonexistent")._walkthrough())
@@ -158,3 +158,25 @@ def test_walkthrough_key_follows_the_resolved_render_interval_wherever_it_is_set
     assert _walkthrough_key(["scale.walkthrough.render_every=45"], monkeypatch) == default  # spelt out
     # every 9th frame, the default until 7e6c830: the key of the corpus the committed scale=small runs used
     assert _walkthrough_key(["scale.walkthrough.render_every=9"], monkeypatch) == "14e0080c02b1a4d9"
+
+
+def test_a_stage_version_bump_changes_that_stage_key_only(monkeypatch):
+    from vlv.pipeline import stages
+
+    def keys() -> dict[str, str]:
+        seen: dict[str, str] = {}
+
+        def key_only(self, stage, deps, build):
+            seen[stage] = stage_key({"version": stages.stage_version(stage), **deps})
+            return Path("/nonexistent") / stage
+
+        monkeypatch.setattr(Pipeline, "cached", key_only)
+        p = Pipeline(compose_cfg(["+experiment=vlv_yt", "scale=tiny"]), "/nonexistent")
+        p._walkthrough(), p._interaction(), p._detector()
+        return seen
+
+    before = keys()
+    monkeypatch.setitem(stages.STAGE_VERSIONS, "walkthrough", stages.STAGE_VERSIONS["walkthrough"] + 1)
+    after = keys()
+    assert after["walkthrough"] != before["walkthrough"]
+    assert after["interaction"] == before["interaction"] and after["detector"] == before["detector"]

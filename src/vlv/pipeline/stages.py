@@ -49,14 +49,22 @@ from vlv.tracking import log_summary, stage_loggers
 
 log = logging.getLogger("vlv.pipeline")
 
-# Bump when an artifact's format changes, so old caches are not reused.
-PIPELINE_VERSION = 1
 # PPO artifacts since their sha256 is recorded (vlv.rl.agent.load_ppo refuses older ones): in the key, so
 # an older cached policy is rebuilt once rather than refused.
 PPO_FORMAT = 2
 # The stage names `stages` (and `prefetch`) may list, in data-flow order.
 STAGES = ("interaction", "walkthrough", "data", "inverse", "latent", "detector", "pretrain", "labels",
           "learner", "calibrate", "evaluate", "branching")
+# Each cached stage's version, in its key: bump a stage's number when what it writes changes, and that
+# stage rebuilds, with every stage whose key holds its output, and no other. All were 1 when versions
+# became per stage, so the keys of earlier caches and committed results stayed as they were.
+STAGE_VERSIONS: dict[str, int] = {"interaction": 1, "walkthrough": 1, "data": 1, "inverse": 1, "latent": 1,
+                                  "detector": 1, "pretrain": 1, "labels": 1, "learner": 1, "calibrate": 1}
+
+
+def stage_version(stage: str) -> int:
+    """The version of a cached stage (`data_<source>` is the `data` stage's)."""
+    return STAGE_VERSIONS[stage.split("_")[0]]
 
 
 def latent_actions(cfg: DictConfig) -> bool:
@@ -116,7 +124,7 @@ class Pipeline:
         if stage.split("_")[0] in rebuild_stages(self.cfg, STAGES):  # data_<source>: the `data` stage
             started = self.run_dir / "resolved_config.yaml"
             since = started.stat().st_mtime if started.is_file() else time.time()
-        return cached_stage(self.cache_dir, stage, {"version": PIPELINE_VERSION, **deps}, build, log.info,
+        return cached_stage(self.cache_dir, stage, {"version": stage_version(stage), **deps}, build, log.info,
                             rebuild_before=since, warn=log.warning)
 
     def world(self) -> dict[str, Any]:
