@@ -149,7 +149,7 @@ def test_trainer_scales_out_through_config():
     assert (cfg.trainer.devices, cfg.trainer.strategy, cfg.trainer.accelerator) == (4, "ddp", "auto")
 
 
-def test_one_finish_enters_the_world_key_only_when_set(tmp_path: Path):
+def test_one_finish_and_style_enter_the_world_key(tmp_path: Path):
     from vlv.data.store import config_hash
     from vlv.pipeline.stages import Pipeline
 
@@ -160,9 +160,10 @@ def test_one_finish_enters_the_world_key_only_when_set(tmp_path: Path):
         return Pipeline(cfg, tmp_path).world()
 
     plain, one = world(), world("sim.one_finish=1.0")
-    assert "one_finish" not in plain["sim"] and one["sim"]["one_finish"] == 1.0   # default: key as before
-    assert {k: v for k, v in one["sim"].items() if k != "one_finish"} == plain["sim"]
+    assert plain["sim"]["one_finish"] == 0.0 and one["sim"]["one_finish"] == 1.0
+    assert {k: v for k, v in one["sim"].items() if k != "one_finish"} == {
+        k: v for k, v in plain["sim"].items() if k != "one_finish"}
     assert config_hash(plain) != config_hash(one)
     v2 = world("sim.style=v2")
-    assert "style" not in plain["sim"] and v2["sim"]["style"] == "v2"          # v1: key as before
-    assert {k: v for k, v in v2["sim"].items() if k != "style"} == plain["sim"]
+    assert plain["sim"]["style"] == "v1" and v2["sim"]["style"] == "v2"
+    assert config_hash(plain) != config_hash(v2)

@@ -109,18 +109,6 @@ def test_snapshots_keep_the_weights_of_the_steps_asked_for(tmp_path):
                     logger=False, snapshots=[0])
 
 
-def test_no_snapshots_leave_the_learner_cache_key_as_it_was():
-    from vlv.pipeline.cache import learner_key_model, stage_key
-
-    model = {"name": "dqn", "lr": 1e-4, "steps": 4000}
-    assert stage_key(learner_key_model({**model, "snapshots": []})) == stage_key(model)
-    assert stage_key(learner_key_model({**model, "snapshots": [2000]})) != stage_key(model)
-    assert stage_key(learner_key_model({**model, "return_bound": False})) == stage_key(model)
-    assert stage_key(learner_key_model({**model, "return_bound": True})) != stage_key(model)
-    assert stage_key(learner_key_model({**model, "n_step": 1})) == stage_key(model)
-    assert stage_key(learner_key_model({**model, "n_step": 5})) != stage_key(model)
-
-
 def _chain_q(tmp_path, gamma: float, return_bound: bool = False, n_step: int = 1, **sync) -> np.ndarray:
     """Q(s, a, goal) of the N-1 non-goal chain states after 250 steps on 60 behaviour videos."""
     torch.manual_seed(0)

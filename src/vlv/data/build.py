@@ -32,7 +32,6 @@ from vlv.data.sources.walkthrough import generate_walkthrough
 from vlv.data.store import FrameStore, config_hash
 from vlv.paths import CONF_DIR
 from vlv.sim.sim_config import SimConfig
-from vlv.sim.splits import sim_key
 
 KEYS: dict[str, set[str]] = {
     "interaction": {
@@ -223,7 +222,7 @@ def build_dataset(
     if src is None:
         wt = dataset_config("walkthrough", scale)
         check_fresh_samples(wt, float(_need(ds, "sample_every_s", name)))
-        key = config_hash({"walkthrough": wt, "sim": sim_key(sim)})[:12]
+        key = config_hash({"walkthrough": wt, "sim": sim})[:12]
         # a walkthrough builds a folder of videos (a Path), not a FrameStore
         src = cast(Path, build_dataset(wt, scale, sim, Path(out_dir).resolve().parent / f"walkthrough_{key}"))
     return ingest_videos(

@@ -355,19 +355,3 @@ def seed_build(key: str) -> int:
 def stage_info(path: Path) -> dict[str, Any]:
     """The marker of a completed artifact (its stage, key, dependencies and build time)."""
     return json.loads((Path(path) / MARKER).read_text())
-
-
-def without_defaults(cfg: dict[str, Any], defaults: dict[str, Any]) -> dict[str, Any]:
-    """`cfg` as a cache key sees it: the options listed in `defaults` are left out while they hold the
-    value that behaves as before they existed, so the keys of earlier caches stay valid."""
-    return {k: v for k, v in cfg.items() if not (k in defaults and v == defaults[k])}
-
-
-# learner options whose default is the behaviour from before they existed
-LEARNER_OPTION_DEFAULTS = {"snapshots": [], "return_bound": False, "n_step": 1, "fusion": "early",
-                           "compile": False, "trunk": "finetune"}
-
-
-def learner_key_model(model: dict[str, Any]) -> dict[str, Any]:
-    """The model config as the learner's cache key sees it (`without_defaults`)."""
-    return without_defaults(model, LEARNER_OPTION_DEFAULTS)

@@ -124,12 +124,6 @@ def folder_listing(
     return sorted(out)
 
 
-# The trainer settings a plain CPU run resolves to; a key records the settings only when they differ,
-# so artifacts built on CPU before the settings were keyed stay valid.
-_CPU_TRAINER = {"accelerator": "cpu", "devices": 1, "strategy": "auto", "precision": "32-true"}
-RESULT_TRAINER_KEYS = tuple(_CPU_TRAINER)
-
-
 def _resolved_accelerator(value: Any) -> str:
     if str(value) != "auto":
         return str(value)
@@ -148,12 +142,12 @@ def _resolved_precision(value: Any) -> str:
     return {"32": "32-true", "16": "16-mixed", "bf16": "bf16-mixed", "64": "64-true"}.get(v, v)
 
 
-def trainer_key(trainer: dict[str, Any] | None) -> dict[str, Any] | None:
+def trainer_key(trainer: dict[str, Any]) -> dict[str, Any]:
     """The trainer settings that change a trained artifact (accelerator, devices, strategy, precision),
-    with `auto` resolved for this machine; None when they are those of a plain CPU run."""
-    t = dict(trainer or {})
-    acc = _resolved_accelerator(t.get("accelerator", "auto"))
-    devices = t.get("devices", "auto")
+    with `auto` resolved for this machine (conf/trainer/default.yaml gives every one)."""
+    t = dict(trainer)
+    acc = _resolved_accelerator(t["accelerator"])
+    devices = t["devices"]
     if acc == "cpu" and str(devices) in ("auto", "1", "-1"):
         devices = 1  # one CPU process whichever way it is asked for
     elif str(devices) in ("auto", "-1"):
@@ -162,7 +156,5 @@ def trainer_key(trainer: dict[str, Any] | None) -> dict[str, Any] | None:
         devices = torch.cuda.device_count() if acc == "gpu" else 1
     elif isinstance(devices, str) and devices.isdigit():
         devices = int(devices)
-    key = {"accelerator": acc, "devices": devices if isinstance(devices, (int, list)) else str(devices),
-           "strategy": str(t.get("strategy", "auto")),
-           "precision": _resolved_precision(t.get("precision", "32-true"))}
-    return None if key == _CPU_TRAINER else key
+    return {"accelerator": acc, "devices": devices if isinstance(devices, (int, list)) else str(devices),
+            "strategy": str(t["strategy"]), "precision": _resolved_precision(t["precision"])}

@@ -39,11 +39,10 @@ from vlv.labels.latent import train_latent
 from vlv.labels.pretrain import TRUNK_NAME, pretrain_trunk, takes_trunk, trunk_layers, trunk_width
 from vlv.labels.pseudo import pseudo_label
 from vlv.learn.learner_stage import train_value_learner
-from vlv.pipeline.cache import cached_stage, learner_key_model, stage_info, without_defaults
+from vlv.pipeline.cache import cached_stage, stage_info
 from vlv.pipeline.inputs import content_keyed, folder_listing, trainer_key
 from vlv.rl.ppo import train_ppo_stage
 from vlv.sim.sim_config import SimConfig
-from vlv.sim.splits import sim_key
 from vlv.studies.branching.experiment import run_branching
 from vlv.tracking import log_summary, stage_loggers
 
@@ -128,7 +127,7 @@ class Pipeline:
                             rebuild_before=since, warn=log.warning)
 
     def world(self) -> dict[str, Any]:
-        return {"sim": sim_key(_c(self.cfg, "sim")), "image_size": _c(self.cfg, "scale.image_size")}
+        return {"sim": _c(self.cfg, "sim"), "image_size": _c(self.cfg, "scale.image_size")}
 
     def loggers(self, stage: str) -> list[Any]:
         return stage_loggers(self.cfg, self.run_dir, stage)
@@ -138,9 +137,8 @@ class Pipeline:
 
     def trained(self, deps: dict[str, Any]) -> dict[str, Any]:
         """`deps` of a stage the Lightning trainer builds, with the trainer settings that change its
-        result (absent for a plain CPU run, whose keys predate them)."""
-        t = trainer_key(self.trainer_cfg())
-        return {**deps, "trainer": t} if t is not None else deps
+        result."""
+        return {**deps, "trainer": trainer_key(self.trainer_cfg())}
 
     def by_content(self, key: str) -> Any:
         """The config subtree at `key` for a stage key: weights files named by sha256, not by path."""
@@ -171,12 +169,7 @@ class Pipeline:
         ds = self.dataset_cfg("walkthrough")
         deps = {
             **self.world(),
-            "dataset": ds,
-            "houses": _c(self.cfg, "scale.houses.video"),
-            # the keys `dataset` reads from the scale (`oc.select`) count once, there, resolved: a value names
-            # the same corpus wherever it is set (render_every=9: the corpora of the old default)
-            "walkthrough": {k: v for k, v in _c(self.cfg, "scale.walkthrough").items()
-                            if k not in ("render_every", "width", "height")},
+            "dataset": ds,   # resolved: its houses, videos, length, frame size, render interval
             "render_version": WALKTHROUGH_VERSION,
         }
         return self.cached("walkthrough", deps, lambda out: self._build_source(ds, out))
@@ -214,8 +207,7 @@ class Pipeline:
 
     def _inverse(self) -> Path:
         icfg = _c(self.cfg, "inverse")
-        key = without_defaults(self.by_content("inverse"), {"channels_last": False})
-        deps = self.trained({"interaction": self.key("interaction"), "inverse": key})
+        deps = self.trained({"interaction": self.key("interaction"), "inverse": self.by_content("inverse")})
         store = self.get("interaction")
 
         def build(out: Path) -> None:
@@ -271,8 +263,7 @@ class Pipeline:
         pcfg = _c(self.cfg, "pretrain")
         model = _c(self.cfg, "model") or {}
         width, layers = trunk_width(model), trunk_layers(model)
-        key = without_defaults(pcfg, {"room_types": False})
-        deps = self.trained({**self.world(), "pretrain": key, "width": width, "layers": layers})
+        deps = self.trained({**self.world(), "pretrain": pcfg, "width": width, "layers": layers})
 
         def build(out: Path) -> None:
             pretrain_trunk(self.sim.world_seed, int(pcfg["houses"]), int(self.cfg.scale.image_size),
@@ -359,7 +350,7 @@ class Pipeline:
             raise ValueError("model=none has no learner stage; remove 'learner' from `stages`")
         if name == "ppo":
             return self._ppo(model)
-        deps: dict[str, Any] = self.trained({"model": learner_key_model(self.by_content("model")),
+        deps: dict[str, Any] = self.trained({"model": self.by_content("model"),
                                              "seed": int(self.cfg.seed), "data": self.key("data")})
         cfg = self.pretrained_cfg(deps)
         if name != "strong":

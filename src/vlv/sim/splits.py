@@ -24,15 +24,6 @@ SPLITS: dict[str, int] = {"train": 15, "test": 5, "video": 85, "external": 30}
 _CODES = {"external": 0, "train": 1, "test": 2, "video": 3}
 
 
-def sim_key(sim: dict | None) -> dict | None:
-    """The `sim` config as it enters cache keys: `one_finish: 0` and `style: v1` (the defaults) are left
-    out, so the keys of worlds made before those options are unchanged."""
-    if not sim:
-        return sim
-    return {k: v for k, v in sim.items()
-            if not (k == "one_finish" and not v or k == "style" and v == "v1")}
-
-
 def _check_split(world_seed: int, split: str) -> None:
     if isinstance(world_seed, bool) or not isinstance(world_seed, (int, np.integer)) or world_seed < 0:
         raise ValueError(f"world_seed must be a non-negative integer, got {world_seed!r}")
