@@ -64,9 +64,8 @@ def test_no_config_is_read_with_a_literal_fallback_in_the_package():
 
 # Hydra's own keys, read by `hydra.utils.instantiate`
 HYDRA_KEYS = {"_target_", "_partial_", "_recursive_", "_convert_"}
-# Known unread, kept because removing it changes every detector's stage key (a rebuild of each detector):
-# tau_c of the stop rule is `eval.tau` (vlv.nav.stopping), which `detector.stop_score` only repeats.
-KNOWN_UNREAD = {"detector.stop_score"}
+# Keys known to be read by nothing (none now; a key listed here must say why it stays)
+KNOWN_UNREAD: set[str] = set()
 
 
 def code_names(src: Path = SRC) -> set[str]:

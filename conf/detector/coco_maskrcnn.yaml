@@ -12,5 +12,4 @@ batch_size: 4
 score_threshold: 0.05     # detections kept by the ROI heads
 detections_per_img: 100
 mask_threshold: 0.5
-stop_score: 0.75          # unread: the stop rule's tau_c is eval.tau; kept since it is in every detector's stage key
 eval_images: ${scale.detector.eval_images}   # held-out E_test renders for evaluate_detector

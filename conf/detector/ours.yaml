@@ -25,7 +25,6 @@ look_at_prob: 0.7         # fraction of training views aimed at a target instanc
 score_topk: 0.01          # fraction of pixels averaged for an image's class score
 mask_threshold: 0.5       # pixel probability for instance masks
 min_area: 0.003           # smallest instance, as a fraction of the image
-stop_score: 0.75          # unread: the stop rule's tau_c is eval.tau; kept since it is in every detector's stage key
 eval_images: ${scale.detector.eval_images}   # held-out E_test renders for evaluate_detector
 renderer: ${sim.renderer}
 seed: ${seed}

@@ -179,7 +179,6 @@ class OursDetectorSchema:
     score_topk: float = MISSING
     mask_threshold: float = MISSING
     min_area: float = MISSING
-    stop_score: float = MISSING
     eval_images: int = MISSING
     renderer: str = MISSING
     seed: int = MISSING
@@ -198,7 +197,6 @@ class CocoDetectorSchema:
     score_threshold: float = MISSING
     detections_per_img: int = MISSING
     mask_threshold: float = MISSING
-    stop_score: float = MISSING
     eval_images: int = MISSING
 
 
