@@ -1,0 +1,3 @@
+- +experiment=laq_yt
+- seed=0
+- actions.k=32
