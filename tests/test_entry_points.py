@@ -52,7 +52,7 @@ ENTRY_POINTS: dict[str, str] = {
     "vlv.studies.branching": "tests/test_studies_branching.py::test_cli_figure_draws_a_sweeps_value_maps",
     "vlv.studies.ceiling": "tests/test_studies_ceiling.py::test_cli_smoke",
     "vlv.studies.probe": f"{HERE}::test_probe_cli_scores_the_runs_learner",
-    "vlv.studies.reach": "tests/test_studies_reach.py::test_cli",
+    "vlv.studies.reach": "tests/test_studies_reach.py::test_cli_takes_the_discount_of_a_run",
     "vlv.studies.reward_report": "tests/test_studies_reward_report.py::test_threshold_sweep_known_counts",
 }
 # part of `python -m vlv.bench` -> the test that runs it
