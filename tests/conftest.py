@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
 from hydra.utils import instantiate
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from vlv.compare.rows import register_resolvers
 from vlv.data.store import FrameStore
@@ -84,6 +84,14 @@ def compose_cfg(overrides: list[str], config_name: str = "train") -> DictConfig:
     """The composed (unresolved) config for the given command-line overrides."""
     with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
         return compose(config_name=config_name, overrides=overrides)
+
+
+def saved_run(folder: Path, overrides: list[str]) -> Path:
+    """`folder` as a run folder holding only the resolved config of `overrides` (`resolved_config.yaml`, as
+    vlv.train writes it): what the commands that read a run's config need."""
+    folder.mkdir(parents=True)
+    OmegaConf.save(compose_cfg(overrides), folder / "resolved_config.yaml", resolve=True)
+    return folder
 
 
 def nav(**changes: float) -> NavParams:

@@ -141,14 +141,9 @@ def test_probe_intervals_and_record_names(worlds) -> None:
 def test_cli_reads_the_sim_of_a_run_folder(tmp_path, capsys) -> None:
     """`--run DIR` probes the houses and image size the run used: the same lines as the flags that spell
     them out; a flag beside --run is refused."""
-    from omegaconf import OmegaConf
+    from tests.conftest import saved_run
 
-    from tests.conftest import compose_cfg
-
-    run = tmp_path / "run"
-    run.mkdir()
-    cfg = compose_cfg(["scale=tiny", "sim.world_seed=2"])
-    OmegaConf.save(cfg, run / "resolved_config.yaml", resolve=True)
+    run = saved_run(tmp_path / "run", ["scale=tiny", "sim.world_seed=2"])
     common = ["oracle=oracle", "--houses", "1", "--per-house", "4"]
     assert main([*common, "--run", str(run)]) == 0
     from_run = capsys.readouterr().out

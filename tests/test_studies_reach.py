@@ -41,15 +41,10 @@ def test_reach_needs_simulator_metadata(tmp_path) -> None:
 
 
 def test_cli_takes_the_discount_of_a_run(tmp_path, capsys) -> None:
-    from omegaconf import OmegaConf
-
-    from tests.conftest import compose_cfg
+    from tests.conftest import compose_cfg, saved_run
 
     st = _store(tmp_path)
-    run = tmp_path / "run"
-    run.mkdir()
-    cfg = compose_cfg(["scale=tiny", f"model.gamma={G}"])
-    OmegaConf.save(cfg, run / "resolved_config.yaml", resolve=True)
+    run = saved_run(tmp_path / "run", ["scale=tiny", f"model.gamma={G}"])
     assert main([str(st.root), "--run", str(run)]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["visible"]["mc_return"] == pytest.approx((G + 1.0) / 2) and out["gamma"] == G

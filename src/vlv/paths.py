@@ -11,10 +11,23 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any
 
 from omegaconf import OmegaConf
 
 CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
+
+
+def conf_file(group: str, name: str) -> dict[str, Any]:
+    """`conf/<group>/<name>.yaml` as a plain dict (interpolations unresolved), less its `defaults` list (the
+    schema line, vlv.schema): the keys of one option, for code that reads a group's file outside a compose."""
+    path = CONF_DIR / group / f"{name}.yaml"
+    if not path.is_file():
+        raise FileNotFoundError(f"config file {path} missing (unknown {group} {name!r}?)")
+    data = OmegaConf.to_container(OmegaConf.load(path))
+    if not isinstance(data, dict):
+        raise ValueError(f"config file {path} is not a mapping")
+    return {str(k): v for k, v in data.items() if k != "defaults"}
 
 
 def new_dir(base: str) -> str:

@@ -30,7 +30,7 @@ from vlv.data.sources.tours import generate_syn
 from vlv.data.sources.videographer import Videographer
 from vlv.data.sources.walkthrough import generate_walkthrough
 from vlv.data.store import FrameStore, config_hash
-from vlv.paths import CONF_DIR
+from vlv.paths import conf_file
 from vlv.sim.sim_config import SimConfig
 
 KEYS: dict[str, set[str]] = {
@@ -133,13 +133,8 @@ def dataset_config(name: str, cfg_scale: Any) -> dict[str, Any]:
     """
     from omegaconf import OmegaConf
 
-    path = CONF_DIR / "dataset" / f"{name}.yaml"
-    if not path.is_file():
-        raise FileNotFoundError(f"dataset config {path} missing (unknown dataset {name!r}?)")
-    merged = OmegaConf.merge({"scale": _plain(cfg_scale)}, {"dataset": OmegaConf.load(path)})
-    ds: dict[str, Any] = dict(OmegaConf.to_container(merged.dataset, resolve=True))  # type: ignore[arg-type]
-    ds.pop("defaults", None)  # the schema line (vlv.schema), not a dataset key
-    return ds
+    merged = OmegaConf.merge({"scale": _plain(cfg_scale)}, {"dataset": conf_file("dataset", name)})
+    return dict(OmegaConf.to_container(merged.dataset, resolve=True))  # type: ignore[arg-type]
 
 
 def build_dataset(

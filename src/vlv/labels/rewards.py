@@ -20,7 +20,7 @@ The true sources need the simulator's ground truth; a store without it (real vid
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
 from tqdm.auto import tqdm
@@ -206,14 +206,11 @@ def reward_settings(source: str | Mapping[str, Any]) -> dict[str, Any]:
 
 def reward_yaml(source: str) -> dict[str, Any]:
     """`conf/reward/<source>.yaml` (the file of each reward source) as a plain dict."""
-    from omegaconf import OmegaConf
-
-    from vlv.paths import CONF_DIR
+    from vlv.paths import conf_file
 
     if source not in SOURCES:
         raise ValueError(f"unknown reward source {source!r}; choose one of {SOURCES}")
-    data = OmegaConf.to_container(OmegaConf.load(CONF_DIR / "reward" / f"{source}.yaml"))
-    return {k: v for k, v in cast(dict[str, Any], data).items() if k != "defaults"}
+    return conf_file("reward", source)
 
 
 

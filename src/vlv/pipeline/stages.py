@@ -61,9 +61,14 @@ STAGE_VERSIONS: dict[str, int] = {"interaction": 1, "walkthrough": 1, "data": 1,
                                   "detector": 1, "pretrain": 1, "labels": 1, "learner": 1, "calibrate": 1}
 
 
+def stage_name(stage: str) -> str:
+    """The `STAGES` name of a cached stage (`data_<source>` is the `data` stage)."""
+    return stage.split("_")[0]
+
+
 def stage_version(stage: str) -> int:
-    """The version of a cached stage (`data_<source>` is the `data` stage's)."""
-    return STAGE_VERSIONS[stage.split("_")[0]]
+    """The version of a cached stage."""
+    return STAGE_VERSIONS[stage_name(stage)]
 
 
 def latent_actions(cfg: DictConfig) -> bool:
@@ -120,7 +125,7 @@ class Pipeline:
         """`cached_stage` of `stage`; one listed in `rebuild` is built afresh if it was completed before
         this run started (when vlv.train wrote the run's resolved config, which its prefetch shares)."""
         since = None
-        if stage.split("_")[0] in rebuild_stages(self.cfg, STAGES):  # data_<source>: the `data` stage
+        if stage_name(stage) in rebuild_stages(self.cfg, STAGES):
             started = self.run_dir / "resolved_config.yaml"
             since = started.stat().st_mtime if started.is_file() else time.time()
         return cached_stage(self.cache_dir, stage, {"version": stage_version(stage), **deps}, build, log.info,

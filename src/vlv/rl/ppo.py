@@ -232,13 +232,13 @@ def train_ppo(
 def stage_house_seeds(cfg: DictConfig) -> list[int]:
     """House seeds of the model's training environments: the first `scale.houses.<split>` houses of
     each split in `model.env_splits` (E_train, or E_train + E_video)."""
-    splits = list(plain(cfg, "model.env_splits"))
+    splits, world_seed = list(plain(cfg, "model.env_splits")), SimConfig.of(cfg.sim).world_seed
     seeds: list[int] = []
     for split in splits:
         if split not in ENV_SPLITS:
             raise ValueError(f"model.env_splits holds {split!r}; expected some of {ENV_SPLITS}")
         n = int(plain(cfg, f"scale.houses.{split}"))
-        seeds += list(split_seeds(SimConfig.of(cfg.sim).world_seed, split))[:n]
+        seeds += list(split_seeds(world_seed, split))[:n]
     if not seeds:
         raise ValueError("model.env_splits selects no houses")
     return seeds

@@ -292,7 +292,7 @@ def main(argv: list[str] | None = None) -> int:
             ap.error(f"--run gives the sim settings; drop {given}")
         sim = SimConfig.of(load_run_config(args.run).sim)
     else:  # a default run's sim, with the options given
-        base = compose_default(["scale=small"]).sim
+        base = compose_default().sim
         sim = SimConfig.of({**OmegaConf.to_container(base, resolve=True),  # type: ignore[dict-item]
                             **{k: v for k, v in flags.items() if v is not None}})
     specs = []

@@ -11,7 +11,7 @@ import sys
 import time
 import warnings
 from pathlib import Path
-from typing import Any, cast
+from typing import Any
 
 from omegaconf import OmegaConf
 
@@ -19,7 +19,7 @@ from vlv.data.filters import FilterConfig, load_person_detector
 from vlv.data.ingest import ingest_videos
 from vlv.data.ingest.jobs import submit_ingest
 from vlv.data.store import FrameStore
-from vlv.paths import CONF_DIR
+from vlv.paths import conf_file
 
 CLI_DEFAULTS: dict[str, Any] = {
     "image_size": 64,  # scale=small; 224 is the paper's
@@ -38,10 +38,8 @@ CLI_DEFAULTS: dict[str, Any] = {
 def cli_config(overrides: list[str]) -> dict[str, Any]:
     """`conf/dataset/yt.yaml` (less `name`/`video_dir`) plus CLI_DEFAULTS, with `key=value` overrides
     (OmegaConf dotlist syntax: `filters.blur_threshold=0`, `extensions=[mp4,mkv]`)."""
-    conf = CONF_DIR / "dataset" / "yt.yaml"
-    base = cast(dict[str, Any], OmegaConf.to_container(OmegaConf.load(conf))) if conf.is_file() else {}
-    assert isinstance(base, dict)
-    for k in ("defaults", "name", "video_dir", "split"):  # defaults: the schema line (vlv.schema)
+    base = conf_file("dataset", "yt")
+    for k in ("name", "video_dir", "split"):
         base.pop(k, None)
     merged: dict[str, Any] = {**base, **CLI_DEFAULTS}
     cfg = OmegaConf.merge(merged, OmegaConf.from_dotlist(overrides))
