@@ -2,7 +2,7 @@
 # Every group below is sweepable: python -m vlv.train -m +experiment=vlv_syn ablation=base,pano360
 defaults:
   - sim: default          # world generator and renderer
-  - scale: small          # sizes only (tiny | small | paper); never the method
+  - scale: small          # sizes (tiny | small | medium | paper), and the trunk mode they afford
   - paths: default        # cache, outputs
   - dataset: yt           # which videos the value function learns from
   - inverse: default      # the inverse model psi that pseudo-labels actions

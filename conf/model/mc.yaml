@@ -18,7 +18,7 @@ loss: mse                 # mse (paper) | huber
 channels_last: true       # NHWC layout: 1.47x samples/s on the 2-core CPU (vlv.bench learn), faster on a GPU too
 compile: false            # true: torch.compile the nets for training (~20-80 s to compile; vlv.bench learn)
 pretrained_path: null     # local ResNet-18 state dict (torch.load, weights_only); null: random init
-trunk: finetune           # finetune (the paper: end to end) | frozen (the trunk fixed, its features computed once per frame)
+trunk: ${scale.learner.trunk}   # finetune (the paper: end to end) | frozen (the trunk fixed, features computed once per frame); the scale picks
 ckpt_every: 500           # steps between checkpoints/last.ckpt (resume continues the step count)
 snapshots: []             # steps at which to keep the weights too: <learner>/snapshots/step_N.ckpt
 num_workers: 2            # DataLoader workers over the frame store

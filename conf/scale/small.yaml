@@ -14,7 +14,7 @@ inverse: {steps: 800, batch: 64, trunk_layers: 3, width: 32}   # ~93% held-out a
 latent: {steps: 800, batch: 64}        # latent actions (actions=latent): psi's budget
 detector: {images: 3000, steps: 1500, batch: 32, eval_images: 300}
 pretrain: {images: 10000, steps: 8000, batch: 32, eval_images: 300}    # trunk pretraining (pretrain=seg): 7-8 min on idle cores
-learner: {steps: 4000, batch: 32}
+learner: {steps: 4000, batch: 32, trunk: finetune}
 bc: {steps: 1200, batch: 16}       # BC batches are 21-frame sequences (~10x the frames of a DQN batch): ~9 min here
 ppo: {rgb_arch: small, rgb_width: 16, cnn_dim: 128, hidden: 128, n_envs: 2, rollout: 128}   # end-to-end RL's encoders, LSTM, env processes, rollout length
 rl: {frames: 50000, paper_up_to: 100000}   # RL frames: the row's paper_frames when <= paper_up_to (null: always), else frames

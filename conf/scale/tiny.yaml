@@ -14,7 +14,7 @@ inverse: {steps: 20, batch: 32, trunk_layers: 3, width: 32}
 latent: {steps: 20, batch: 32}
 detector: {images: 48, steps: 20, batch: 16, eval_images: 16}
 pretrain: {images: 48, steps: 20, batch: 16, eval_images: 16}
-learner: {steps: 20, batch: 16}
+learner: {steps: 20, batch: 16, trunk: finetune}
 bc: {steps: 20, batch: 8}
 ppo: {rgb_arch: small, rgb_width: 8, cnn_dim: 32, hidden: 32, n_envs: 1, rollout: 32}   # end-to-end RL's encoders, LSTM, env processes, rollout length
 rl: {frames: 64, paper_up_to: 0}   # RL frames: the row's paper_frames when <= paper_up_to (null: always), else frames

@@ -492,6 +492,14 @@ class ScaleImagesSchema(StepsBatchSchema):
 
 
 @dataclass
+class ScaleLearnerSchema(StepsBatchSchema):
+    """The value learners' budget, and the trunk mode it affords (finetune, or frozen: the trunk's features
+    computed once per frame, so 100K+ updates fit a CPU); conf/model files read it as `model.trunk`."""
+
+    trunk: str = MISSING
+
+
+@dataclass
 class ScaleWalkthroughSchema:
     videos: int = MISSING
     seconds: int = MISSING       # whole seconds
@@ -523,7 +531,8 @@ class ScaleRLSchema:
 
 @dataclass
 class ScaleSchema:
-    """Sizes only (conf/scale/{tiny,small,paper}.yaml): houses, frames, steps, batches; never the method."""
+    """Sizes (conf/scale/{tiny,small,medium,paper}.yaml): houses, frames, steps, batches, and the learners'
+    trunk mode the budget affords (`learner.trunk`); never the method otherwise."""
 
     name: str = MISSING
     image_size: int = MISSING
@@ -536,7 +545,7 @@ class ScaleSchema:
     latent: StepsBatchSchema | None = MISSING
     detector: ScaleImagesSchema = MISSING
     pretrain: ScaleImagesSchema = MISSING
-    learner: StepsBatchSchema = MISSING
+    learner: ScaleLearnerSchema = MISSING
     bc: StepsBatchSchema = MISSING
     ppo: ScalePPOSchema = MISSING
     rl: ScaleRLSchema = MISSING

@@ -48,7 +48,7 @@ def _timed(fn: Callable[[], int], seconds: float, warmup: int = 1) -> float:
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     ap = argparse.ArgumentParser(prog="python -m vlv.bench labels", description=__doc__.splitlines()[0])
-    ap.add_argument("--scale", default="small", help="tiny | small | paper (sizes and batch sizes)")
+    ap.add_argument("--scale", default="small", help="tiny | small | medium | paper (sizes and batch sizes)")
     ap.add_argument("--threads", type=int, default=torch.get_num_threads(), help="torch intra-op threads")
     ap.add_argument("--seconds", type=float, default=8.0, help="measuring time per figure")
     args = ap.parse_args(argv)
