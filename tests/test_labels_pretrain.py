@@ -57,8 +57,8 @@ def _pipeline(tiny_cfg, tmp_path: Path, *overrides: str) -> Pipeline:
 
 def test_pretrain_none_leaves_the_learner_config_alone(tiny_cfg, tmp_path: Path):
     p = _pipeline(tiny_cfg, tmp_path, "pretrain=none")
-    deps: dict = {}
-    assert p.pretrained_cfg(deps) is p.cfg and deps == {}
+    assert not p.trunk_pretrained() and p.pretrained_cfg() is p.cfg
+    assert "pretrain" not in p.stage("learner").deps(p)
     with pytest.raises(ValueError, match="needs pretrain=seg"):
         p.get("pretrain")
 
@@ -67,17 +67,14 @@ def test_pretrain_none_leaves_the_learner_config_alone(tiny_cfg, tmp_path: Path)
 def test_pretrain_seg_points_the_learner_at_the_stage_trunk(tiny_cfg, tmp_path: Path):
     p = _pipeline(tiny_cfg, tmp_path, "pretrain=seg", "scale.pretrain.images=8", "scale.pretrain.steps=2",
                   "scale.pretrain.eval_images=0", "trainer.enable_progress_bar=false")
-    deps: dict = {}
-    cfg = p.pretrained_cfg(deps)
-    assert deps["pretrain"] == p.key("pretrain")
+    cfg = p.pretrained_cfg()
+    assert p.stage("learner").deps(p)["pretrain"] == p.key("pretrain")
     assert Path(cfg.model.pretrained_path) == p.get("pretrain") / TRUNK_NAME
     assert p.cfg.model.pretrained_path is None  # the run's own config is not changed
     # a different pretraining recipe is a different stage, so a different learner key
     q = _pipeline(tiny_cfg, tmp_path, "pretrain=seg", "scale.pretrain.images=8", "scale.pretrain.steps=3",
                   "scale.pretrain.eval_images=0", "trainer.enable_progress_bar=false")
-    d2: dict = {}
-    q.pretrained_cfg(d2)
-    assert d2["pretrain"] != deps["pretrain"]
+    assert q.key("pretrain") != p.key("pretrain") and q.key("learner") != p.key("learner")
 
 
 def test_pretrain_and_a_weights_file_are_refused_and_rl_takes_it_with_a_resnet(tiny_cfg, tmp_path: Path):
@@ -85,18 +82,17 @@ def test_pretrain_and_a_weights_file_are_refused_and_rl_takes_it_with_a_resnet(t
     a trunk pretrained at its own depth (all 4 stages); a depth-only row has no trunk to start."""
     p = _pipeline(tiny_cfg, tmp_path, "pretrain=seg", "model.pretrained_path=/x/resnet18.pth")
     with pytest.raises(ValueError, match="both set"):
-        p.pretrained_cfg({})
+        p.key("learner")
     depth = tiny_cfg("+experiment=rl_depth_3cnn_dense", "pretrain=seg")
     OmegaConf.resolve(depth)
     q = Pipeline(depth, tmp_path / "rl")
-    deps: dict = {}
-    assert q.pretrained_cfg(deps) is q.cfg and deps == {}
+    assert q.pretrained_cfg() is q.cfg and "pretrain" not in q.stage("learner").deps(q)
     rgb = tiny_cfg("+experiment=rl_rgb_resnet_dense", "pretrain=seg", "scale.pretrain.images=8",
                    "scale.pretrain.steps=2", "scale.pretrain.eval_images=0",
                    "trainer.enable_progress_bar=false")
     OmegaConf.resolve(rgb)
     r = Pipeline(rgb, tmp_path / "rl2")
-    cfg = r.pretrained_cfg(deps)
-    assert deps["pretrain"] == r.key("pretrain")
+    cfg = r.pretrained_cfg()
+    assert r.stage("learner").deps(r)["pretrain"] == r.key("pretrain")
     state = torch.load(cfg.model.pretrained_path, map_location="cpu", weights_only=True)
     assert any(k.startswith("layer4.") for k in state)   # rgb_layers: 4, the whole conv part

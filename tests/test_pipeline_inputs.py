@@ -10,9 +10,9 @@ import pytest
 import torch
 
 from tests.conftest import compose_cfg
-from vlv.pipeline.cache import stage_info, stage_key
+from vlv.pipeline.cache import stage_info
 from vlv.pipeline.inputs import cached_sha256, folder_listing, trainer_key, weights_key
-from vlv.pipeline.stages import Pipeline, stage_version
+from vlv.pipeline.stages import Pipeline
 
 
 def test_weights_key_follows_the_bytes_not_the_path(tmp_path: Path):
@@ -145,38 +145,39 @@ def test_a_ppo_policy_loads_after_its_start_weights_moved(tmp_path: Path):
     assert all(torch.equal(again[k], weights[k]) for k in weights)
 
 
-def _walkthrough_key(overrides: list[str], monkeypatch) -> str:
-    """The walkthrough stage's key for a composed vlv_yt run, computed without building anything."""
-    def key_only(self, stage, deps, build):
-        return Path(stage_key({"version": stage_version(stage), **deps}))
-
-    monkeypatch.setattr(Pipeline, "cached", key_only)
-    return str(Pipeline(compose_cfg(["+experiment=vlv_yt", *overrides]), "/nonexistent")._walkthrough())
+def _walkthrough_key(overrides: list[str]) -> str:
+    """The walkthrough stage's key for a composed vlv_yt run: known from the config, nothing is built."""
+    return Pipeline(compose_cfg(["+experiment=vlv_yt", *overrides]), "/nonexistent").key("walkthrough")
 
 
-def test_walkthrough_key_follows_the_resolved_render_interval(monkeypatch):
-    default = _walkthrough_key([], monkeypatch)
-    assert _walkthrough_key(["scale.walkthrough.render_every=45"], monkeypatch) == default  # spelt out
-    assert _walkthrough_key(["scale.walkthrough.render_every=9"], monkeypatch) != default
+def test_walkthrough_key_follows_the_resolved_render_interval():
+    default = _walkthrough_key([])
+    assert _walkthrough_key(["scale.walkthrough.render_every=45"]) == default  # spelt out
+    assert _walkthrough_key(["scale.walkthrough.render_every=9"]) != default
 
 
-def test_a_stage_version_bump_changes_that_stage_key_only(monkeypatch):
+def test_a_stage_version_bump_changes_its_key_and_its_dependants_only(monkeypatch):
     from vlv.pipeline import stages
 
     def keys() -> dict[str, str]:
-        seen: dict[str, str] = {}
-
-        def key_only(self, stage, deps, build):
-            seen[stage] = stage_key({"version": stages.stage_version(stage), **deps})
-            return Path("/nonexistent") / stage
-
-        monkeypatch.setattr(Pipeline, "cached", key_only)
         p = Pipeline(compose_cfg(["+experiment=vlv_yt", "scale=tiny"]), "/nonexistent")
-        p._walkthrough(), p._interaction(), p._detector()
-        return seen
+        return {s: p.key(s) for s in ("walkthrough", "interaction", "detector", "data", "inverse", "learner")}
 
     before = keys()
     monkeypatch.setitem(stages.STAGE_VERSIONS, "walkthrough", stages.STAGE_VERSIONS["walkthrough"] + 1)
     after = keys()
-    assert after["walkthrough"] != before["walkthrough"]
-    assert after["interaction"] == before["interaction"] and after["detector"] == before["detector"]
+    # the walkthrough and what reads it (data, then labels and the learner) change; nothing else does
+    assert all(after[s] != before[s] for s in ("walkthrough", "data", "learner"))
+    assert all(after[s] == before[s] for s in ("interaction", "detector", "inverse"))
+
+
+def test_a_key_is_the_one_its_build_records(tmp_path: Path):
+    """`Pipeline.key`, computed from the config alone before anything exists, is the key `get` files each
+    built artifact under; a stage's needs (the walkthrough, for V_yt's data) are built before it."""
+    cfg = compose_cfg(["+experiment=vlv_yt", "scale=tiny", f"paths.cache_dir={tmp_path / 'cache'}"])
+    p = Pipeline(cfg, tmp_path / "run")
+    keys = {s: p.key(s) for s in ("walkthrough", "data")}
+    data = p.get("data")
+    assert list(p.artifact_paths()) == ["walkthrough", "data"]
+    for stage, path in (("walkthrough", p.get("walkthrough")), ("data", data)):
+        assert path.name == keys[stage] == stage_info(path)["key"]
