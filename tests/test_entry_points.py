@@ -48,6 +48,7 @@ ENTRY_POINTS: dict[str, str] = {
     # `Prefetch` runs `python -m vlv.pipeline.prefetch` in a second process
     "vlv.pipeline.prefetch": ("tests/test_pipeline_prefetch.py::"
                               "test_prefetched_detector_is_the_one_built_here"),
+    "vlv.pipeline.plan": "tests/test_pipeline_inputs.py::test_plan_cli_lists_what_a_run_would_build",
     "vlv.sim.show": "tests/test_sim_world.py::test_show_writes_map_and_views",
     "vlv.studies.branching": "tests/test_studies_branching.py::test_cli_figure_draws_a_sweeps_value_maps",
     "vlv.studies.ceiling": "tests/test_studies_ceiling.py::test_cli_smoke",

@@ -177,7 +177,25 @@ def test_a_key_is_the_one_its_build_records(tmp_path: Path):
     cfg = compose_cfg(["+experiment=vlv_yt", "scale=tiny", f"paths.cache_dir={tmp_path / 'cache'}"])
     p = Pipeline(cfg, tmp_path / "run")
     keys = {s: p.key(s) for s in ("walkthrough", "data")}
+    assert [(r["stage"], r["built"]) for r in p.plan(["labels"])] == [
+        ("walkthrough", False), ("data", False), ("interaction", False), ("inverse", False),
+        ("detector", False), ("labels", False)]   # upstream first, nothing built by planning
     data = p.get("data")
+    assert [r["built"] for r in p.plan(["data"])] == [True, True]
     assert list(p.artifact_paths()) == ["walkthrough", "data"]
     for stage, path in (("walkthrough", p.get("walkthrough")), ("data", data)):
         assert path.name == keys[stage] == stage_info(path)["key"]
+
+
+def test_plan_cli_lists_what_a_run_would_build(tmp_path: Path, capsys):
+    """`python -m vlv.pipeline.plan`: the stages upstream first, nothing built."""
+    from vlv.pipeline.plan import main
+
+    main(["+experiment=strong_sup", "scale=tiny", f"paths.cache_dir={tmp_path}"])
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].split() == ["stage", "built", "artifact"]
+    rows = [line.split() for line in lines[1:]]
+    assert [r[0] for r in rows] == ["data", "detector", "pretrain", "learner", "calibrate", "evaluate"]
+    assert all(r[1] == "no" and r[2].startswith(str(tmp_path)) for r in rows[:-1]) and rows[-1][1] == "-"
+    with pytest.raises(ValueError, match="model.gamma"):   # a bad value fails as vlv.train's would
+        main(["+experiment=vlv_yt", "scale=tiny", "model.gamma=1.5"])

@@ -28,7 +28,7 @@ from vlv.config import rebuild_stages
 from vlv.data.build import build_dataset, dataset_config
 from vlv.labels.pretrain import TRUNK_NAME, takes_trunk
 from vlv.pipeline import evaluation, label_stages, learner_stages, source_stages
-from vlv.pipeline.cache import cached_stage, stage_key
+from vlv.pipeline.cache import cached_stage, is_complete, stage_key
 from vlv.pipeline.inputs import content_keyed, trainer_key
 from vlv.pipeline.stage import Run, Stage, latent_actions, replaced, resolved, uses_pretrain
 from vlv.sim.sim_config import SimConfig
@@ -77,7 +77,7 @@ class Pipeline:
     """Resolves and runs the stages of one run: `key(stage)` from the config, `get(stage)` the artifact
     directory (its needs first, then the cache or a build). The stage objects read the run through it."""
 
-    def __init__(self, cfg: DictConfig, run_dir: Path):
+    def __init__(self, cfg: DictConfig, run_dir: str | Path):
         self.cfg = cfg
         self.run_dir = Path(run_dir)
         self.cache_dir = Path(cfg.paths.cache_dir).resolve()
@@ -111,6 +111,37 @@ class Pipeline:
                     self.get(need)
                 self._paths[name] = self.cached(stage.cache_name(self), deps, partial(stage.build, self))
         return self._paths[name]
+
+    def plan(self, names: list[str]) -> list[dict[str, Any]]:
+        """The stages `names` need, upstream first, each with its cache folder and `built`: True, False, or
+        "partial" (a build that stopped, which `get` resumes); None for the uncached stages. Nothing is
+        built: what `get` would find and what it would build."""
+        order: list[str] = []
+
+        def visit(name: str) -> None:
+            if name in order:
+                return
+            stage = self.stage(name)
+            if stage.cached:
+                stage.deps(self)   # a run that cannot have the stage fails here, as in `get`
+                for need in stage.needs(self):
+                    visit(need)
+            order.append(name)
+
+        for name in names:
+            visit(name)
+        rows: list[dict[str, Any]] = []
+        for name in order:
+            stage = self.stage(name)
+            if not stage.cached:
+                rows.append({"stage": name, "path": str(self.run_dir), "built": None})
+                continue
+            path = self.cache_dir / stage.cache_name(self) / self.key(name)
+            built: bool | str = is_complete(path)
+            if not built and path.with_name(path.name + ".partial").exists():
+                built = "partial"
+            rows.append({"stage": name, "path": str(path), "built": built})
+        return rows
 
     def artifact_paths(self) -> dict[str, str]:
         return {k: str(v) for k, v in self._paths.items()}
