@@ -122,6 +122,24 @@ def test_every_documented_command_exists_and_has_a_smoke_test() -> None:
         assert any(n in text for n in names), f"{name}: {path} never names the module ({names})"
 
 
+# Commands whose command line is Hydra's (overrides, and Hydra's --help); every other one takes argparse flags
+# for its own options, with trailing key=value config overrides where it composes a run's config.
+HYDRA_COMMANDS = {"vlv.train", "vlv.studies.branching"}
+
+
+def test_every_other_command_takes_flags_and_answers_help_with_its_usage(capsys) -> None:
+    for name in sorted(set(ENTRY_POINTS) - HYDRA_COMMANDS):
+        spec = importlib.util.find_spec(name)
+        assert spec is not None
+        module = importlib.import_module(f"{name}.__main__" if spec.submodule_search_locations else name)
+        try:
+            module.main(["--help"])
+        except SystemExit as stop:
+            assert stop.code in (0, None), name
+        out = capsys.readouterr().out
+        assert out.startswith(f"usage: python -m {name} "), f"{name} --help: {out[:120]!r}"
+
+
 def test_bench_rejects_arguments_for_all_and_unknown_names(capsys) -> None:
     from vlv.bench.__main__ import main
 
@@ -231,18 +249,18 @@ def test_probe_cli_scores_the_runs_learner(hydra_run: Path, capsys) -> None:
 
 @pytest.mark.slow
 def test_pair_sheet_builds_a_store_and_draws_its_pairs(hydra_run: Path, tmp_path: Path, capsys) -> None:
-    """`python -m vlv.data.pair_sheet dataset=syn out=DIR` (at tiny sizes) builds V_syn under DIR and draws a
-    contact sheet of its pairs; `store=` draws the run's own frame store."""
+    """`python -m vlv.data.pair_sheet --out DIR dataset=syn` (at tiny sizes) builds V_syn under DIR and draws
+    a contact sheet of its pairs; `--store` draws the run's own frame store."""
     from vlv.data.pair_sheet import main
     from vlv.data.store import FrameStore
 
-    png = main(["dataset=syn", f"out={tmp_path}", "scale=tiny", "scale.houses.video=1", "pairs=4"])
+    png = main(["--out", str(tmp_path), "--pairs", "4", "dataset=syn", "scale=tiny", "scale.houses.video=1"])
     assert png == tmp_path / "syn_pairs.png" and png.stat().st_size > 5000
     built = FrameStore(tmp_path / "store_syn")
     assert built.source == "syn" and built.views == 4 and len(built.videos) == 2  # 1 house x 2 tours
     store = json.loads((hydra_run / "artifacts.json").read_text())["data"]
-    png = main([f"store={store}", f"out={tmp_path / 'run'}", "pairs=2"])
+    png = main(["--store", store, "--out", str(tmp_path / "run"), "--pairs", "2"])
     assert png.parent == tmp_path / "run" and png.stat().st_size > 2000
     assert capsys.readouterr().out.split() == [str(tmp_path / "syn_pairs.png"), str(png)]
-    with pytest.raises(SystemExit, match="missing out=DIR"):
+    with pytest.raises(SystemExit):   # argparse: "the following arguments are required: --out"
         main(["dataset=syn"])

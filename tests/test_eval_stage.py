@@ -55,7 +55,8 @@ def test_calibrate_then_evaluate_then_reevaluate(cfg, tmp_path) -> None:
     (run / ".hydra" / "config.yaml").write_text(OmegaConf.to_yaml(cfg))
     (run / "artifacts.json").write_text(json.dumps({"calibrate": str(calib)}))
     out = tmp_path / "reeval"
-    again = cli_main([f"run_dir={run}", "nav=topological_exploration", "stop=oracle", f"out={out}"])
+    again = cli_main(["--run", str(run), "--nav", "topological_exploration", "--stop", "oracle",
+                      "--out", str(out)])
     assert (out / "metrics.json").is_file()
     assert again["summary"]["policy_stop"]["spl"] is None
     assert again["meta"]["nav"]["l1"] == 0.0 and again["meta"]["nav"]["l3"] == 1.0
@@ -68,11 +69,13 @@ def test_cli_rejects_bad_arguments(tmp_path) -> None:
     with pytest.raises(ValueError, match="key=value"):
         cli_main(["nonsense"])
     with pytest.raises(FileNotFoundError, match="run config not found"):
-        cli_main([f"run_dir={tmp_path}"])
+        cli_main(["--run", str(tmp_path)])
     with pytest.raises(FileNotFoundError, match="unknown nav config"):
-        cli_main(["nav=nope", "eval.episodes=1"])
+        cli_main(["--nav", "nope", "eval.episodes=1"])
     with pytest.raises(ValueError, match=r"eval\.step_policy"):  # vlv.config's typed checks, as in vlv.train
         cli_main(["eval.step_policy=argmax", "eval.episodes=1"])
+    with pytest.raises(ValueError, match="run_dir=x.*no key"):   # the old key=value flag names the mismatch
+        cli_main(["run_dir=x", "eval.episodes=1"])
 
 
 def test_agent_seed_follows_the_run_seed_and_episodes_do_not(cfg) -> None:

@@ -245,14 +245,14 @@ def test_bad_arguments() -> None:
 def test_show_writes_map_and_views(tmp_path) -> None:
     from vlv.sim import show
 
-    show.main(["fixture=1", f"out={tmp_path}", "size=48"])
+    show.main(["--fixture", "--out", str(tmp_path), "--size", "48"])
     names = sorted(p.name for p in tmp_path.iterdir())
     assert names == ["house_0_0_map.png", "house_0_0_views.png"]
     assert all((tmp_path / n).stat().st_size > 5000 for n in names)
-    with pytest.raises(ValueError, match="colour"):
-        show.parse_args(["colour=red"])
+    with pytest.raises(SystemExit):   # argparse names the unknown flag on stderr
+        show.parse_args(["--colour", "red"])
     with pytest.raises(ValueError, match="size"):
-        show.main(["fixture=1", f"out={tmp_path}", "size=-3"])
+        show.main(["--fixture", "--out", str(tmp_path), "--size", "-3"])
 
 
 def test_egl_renderer_agrees_with_tiny_or_fails_clearly() -> None:

@@ -33,7 +33,7 @@ QUICK: dict[str, list[str]] = {
 def main(argv: list[str] | None = None) -> None:
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or argv[0] in ("-h", "--help"):
-        print(__doc__)
+        print(f"usage: {__doc__.split('`')[1]}\n\n{__doc__.split(': run one (or all).', 1)[1].strip()}")
         return
     name, rest = argv[0], argv[1:]
     quick = "--quick" in rest[:1]

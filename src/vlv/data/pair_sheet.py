@@ -1,13 +1,14 @@
-"""`python -m vlv.data.pair_sheet dataset=<name> out=DIR [store=PATH] [pairs=12] [seed=0] [overrides...]`
+"""`python -m vlv.data.pair_sheet --out DIR [--store PATH] [--pairs 12] [--seed 0] [dataset=NAME ...]`
 
 Draws a contact sheet (`<out>/<dataset>_pairs.png`) of randomly sampled consecutive pairs
 (I_t, I_t+1) with the true action where the source has it (all views side by side for 4-view
-stores). Without `store=`, the dataset is built first under `<out>/store_<name>` from the project
-config (`dataset=<name>` and any further Hydra overrides, e.g. `scale=tiny`).
+stores). Without `--store`, the dataset is built first under `<out>/store_<name>` from the project
+config (the trailing overrides, as vlv.train's: `dataset=syn scale=tiny`).
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
 from pathlib import Path
 
@@ -59,36 +60,27 @@ def contact_sheet(store: FrameStore, out_png: str | Path, pairs: int = 12, seed:
 
 
 def main(argv: list[str] | None = None) -> Path:
-    args = list(sys.argv[1:] if argv is None else argv)
-    opts: dict[str, str] = {}
-    overrides: list[str] = []
-    for a in args:
-        if "=" not in a:
-            raise SystemExit(f"expected key=value arguments, got {a!r}\n{__doc__}")
-        k, v = a.split("=", 1)
-        if k in ("out", "store", "pairs", "seed"):
-            opts[k] = v
-        else:
-            overrides.append(a)
-    if "out" not in opts:
-        raise SystemExit(f"missing out=DIR\n{__doc__}")
-    out = Path(opts["out"])
-    if "store" in opts:
-        store = FrameStore(opts["store"])
+    ap = argparse.ArgumentParser(prog="python -m vlv.data.pair_sheet", description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, required=True, help="output folder")
+    ap.add_argument("--store", help="draw this frame store instead of building the dataset")
+    ap.add_argument("--pairs", type=int, default=12)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("overrides", nargs="*", metavar="key=value", help="overrides: dataset=syn scale=tiny")
+    args = ap.parse_args(list(sys.argv[1:] if argv is None else argv))
+    if args.store:
+        store = FrameStore(args.store)
         name = store.source
     else:
         from hydra import compose, initialize_config_dir
 
         with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-            cfg = compose(config_name="train", overrides=overrides)
+            cfg = compose(config_name="train", overrides=args.overrides)
         name = str(cfg.dataset.name)
-        built = build_dataset(cfg.dataset, cfg.scale, cfg.sim, out / f"store_{name}")
+        built = build_dataset(cfg.dataset, cfg.scale, cfg.sim, args.out / f"store_{name}")
         if not isinstance(built, FrameStore):
             raise SystemExit(f"dataset {name!r} is a video folder ({built}); show dataset=yt ingests it")
         store = built
-    png = contact_sheet(
-        store, out / f"{name}_pairs.png", int(opts.get("pairs", 12)), int(opts.get("seed", 0))
-    )
+    png = contact_sheet(store, args.out / f"{name}_pairs.png", args.pairs, args.seed)
     print(png)
     return png
 

@@ -1,18 +1,18 @@
 """Re-evaluate a trained run with other navigation weights or stop settings.
 
-    python -m vlv.evaluate run_dir=outputs/2026-01-01/12-00-00 nav=detection_seeker stop=oracle
-    python -m vlv.evaluate run_dir=RUN value_fn=oracle detector=true   # the perfect value function
-    python -m vlv.evaluate value_fn=PATH detector=PATH episodes=EPISODES.json [out=DIR]
+    python -m vlv.evaluate --run outputs/2026-01-01/12-00-00 --nav detection_seeker --stop oracle
+    python -m vlv.evaluate --run RUN --value-fn oracle --detector true   # the perfect value function
+    python -m vlv.evaluate --value-fn PATH --detector PATH --episodes EPISODES.json [--out DIR]
+    python -m vlv.evaluate --run RUN eval.workers=1 nav.l2=1              # config overrides follow
 
-Arguments are key=value: run_dir (reads RUN/resolved_config.yaml, else RUN/.hydra/config.yaml,
-and RUN/artifacts.json), nav (a conf/nav/ name), stop (oracle | policy | both), value_fn
-(checkpoint, "oracle" or "none"), detector (checkpoint or "true"), thresholds (stop.json),
-episodes (an episodes JSON file), out (default: RUN/reeval/<nav>_<stop>/), and any dotted
-config key (eval.workers=1).
+`--run` reads RUN/resolved_config.yaml (else RUN/.hydra/config.yaml) and RUN/artifacts.json. The
+trailing `key=value` arguments override keys of that config (or of the default one without `--run`),
+as on vlv.train's command line. `python -m vlv.evaluate --help` lists every flag.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 from pathlib import Path
@@ -27,22 +27,32 @@ from vlv.nav.stopping import DEFAULT_D, load_thresholds
 from vlv.paths import CONF_DIR
 from vlv.sim.episodes import load_episodes
 
-SPECIAL = ("run_dir", "nav", "stop", "value_fn", "detector", "thresholds", "episodes", "out")
+
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="python -m vlv.evaluate", description=__doc__.splitlines()[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter,
+                                 epilog="\n".join(__doc__.splitlines()[1:]))
+    ap.add_argument("--run", help="a run folder: its config and artifacts (learner, detector, calibration)")
+    ap.add_argument("--nav", help="a conf/nav name (navigation weights)")
+    ap.add_argument("--stop", choices=("oracle", "policy", "both"))
+    ap.add_argument("--value-fn", help='a value checkpoint, "oracle" (true distances) or "none"')
+    ap.add_argument("--detector", help='a detector checkpoint or "true" (true detections)')
+    ap.add_argument("--thresholds", help="a stop.json (default: the run's calibration)")
+    ap.add_argument("--episodes", help="an episodes JSON file (default: the config's eval split)")
+    ap.add_argument("--out", help="output folder (default: RUN/reeval/<nav>_<stop>/)")
+    ap.add_argument("overrides", nargs="*", metavar="key=value", help="config overrides (eval.workers=1)")
+    return ap
 
 
 def parse_args(argv: list[str]) -> tuple[dict[str, str], list[str]]:
-    """Split key=value arguments into the special ones and dotted config overrides."""
-    special: dict[str, str] = {}
-    dotted: list[str] = []
-    for arg in argv:
-        if "=" not in arg:
-            raise ValueError(f"argument {arg!r} is not key=value (see python -m vlv.evaluate --help)")
-        key, value = arg.split("=", 1)
-        if key in SPECIAL:
-            special[key] = value
-        else:
-            dotted.append(arg)
-    return special, dotted
+    """The flags that were given (as {"run_dir", "nav", "stop", "value_fn", ...}) and the overrides."""
+    ns = parser().parse_args(argv)
+    bad = [o for o in ns.overrides if "=" not in o]
+    if bad:
+        raise ValueError(f"argument(s) {bad} are not key=value overrides (see python -m vlv.evaluate --help)")
+    given = {k: v for k, v in vars(ns).items() if k != "overrides" and v is not None}
+    flags = {"run_dir" if k == "run" else k: v for k, v in given.items()}
+    return flags, list(ns.overrides)
 
 
 def load_config(args: dict[str, str], dotted: list[str]) -> tuple[DictConfig, dict[str, str]]:
@@ -66,16 +76,17 @@ def load_config(args: dict[str, str], dotted: list[str]) -> tuple[DictConfig, di
     if "stop" in args:
         cfg = cast(DictConfig, OmegaConf.merge(cfg, {"eval": {"stop": args["stop"]}}))
     if dotted:
-        cfg = cast(DictConfig, OmegaConf.merge(cfg, OmegaConf.from_dotlist(dotted)))
+        absent = object()
+        unknown = [o for o in dotted if not o.startswith("+")
+                   and OmegaConf.select(cfg, o.split("=", 1)[0], default=absent) is absent]
+        if unknown:
+            raise ValueError(f"override(s) {unknown} name no key of the run's config (add a new key with +)")
+        cfg = cast(DictConfig, OmegaConf.merge(cfg, OmegaConf.from_dotlist([o.lstrip("+") for o in dotted])))
     return cfg, artifacts
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    if any(a in ("-h", "--help") for a in argv):
-        print(__doc__)
-        return {}
-    args, dotted = parse_args(argv)
+    args, dotted = parse_args(list(sys.argv[1:] if argv is None else argv))
     cfg, artifacts = load_config(args, dotted)
     validate(cfg)  # the same typed value checks as vlv.train, before anything is loaded
     learner = artifacts.get("learner")
@@ -85,7 +96,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     )
     if "value_fn" in args:
         if not hasattr(factory, "value_fn"):
-            raise ValueError(f"value_fn= applies to the hierarchical agent, not to model={cfg.model.name}")
+            raise ValueError(f"--value-fn applies to the hierarchical agent, not to model={cfg.model.name}")
         factory.value_fn = None if args["value_fn"] == "none" else args["value_fn"]
     if "detector" in args:
         factory.detector = args["detector"]

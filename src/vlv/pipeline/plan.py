@@ -9,6 +9,7 @@ would build, stage by stage, upstream first; nothing is built. Overrides are `vl
 
 from __future__ import annotations
 
+import argparse
 import sys
 from collections.abc import Sequence
 
@@ -28,11 +29,12 @@ def plan_lines(overrides: Sequence[str]) -> list[str]:
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    args = list(sys.argv[1:] if argv is None else argv)
-    if any(a in ("-h", "--help") for a in args):
-        print(__doc__)
-        return
-    print("\n".join(plan_lines(args)))
+    ap = argparse.ArgumentParser(prog="python -m vlv.pipeline.plan", description=__doc__.splitlines()[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter,
+                                 epilog="\n".join(__doc__.splitlines()[1:]))
+    ap.add_argument("overrides", nargs="*", metavar="key=value", help="vlv.train's overrides")
+    args = ap.parse_args(list(sys.argv[1:] if argv is None else argv))
+    print("\n".join(plan_lines(args.overrides)))
 
 
 if __name__ == "__main__":

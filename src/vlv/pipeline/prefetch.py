@@ -95,7 +95,8 @@ class Prefetch:
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description="Build pipeline stages of a resolved run config (vlv.train's "
+    ap = argparse.ArgumentParser(prog="python -m vlv.pipeline.prefetch",
+                                 description="Build pipeline stages of a resolved run config (vlv.train's "
                                              "`prefetch`).")
     ap.add_argument("config", help="the run's resolved config (YAML)")
     ap.add_argument("run_dir", help="the run directory (stage loggers write under it)")

@@ -1,15 +1,16 @@
-"""Look at houses: `python -m vlv.sim.show split=test n=5 out=DIR [world_seed=0 size=128]`.
+"""Look at houses: `python -m vlv.sim.show --split test --n 5 --out DIR [--world-seed 0 --size 128]`.
 
 For each house writes `house_<k>_<seed>_map.png` (top-down map: sim-gen's
 `vlv.sim.topdown.save_topdown` when present, else a minimal drawing here) and
 `house_<k>_<seed>_views.png`, a contact sheet of RGB, depth and segmentation frames from one pose
 per room (up to 8 rooms), each facing the direction that shows the most kinds of furniture.
-`seeds=3,8` draws those house seeds instead of a split, `fixture=1` the hand-made test house,
-`one_finish=1` the same houses with one floor and one wall finish throughout (`sim.one_finish`).
+`--seeds 3,8` draws those house seeds instead of a split, `--fixture` the hand-made test house,
+`--one-finish 1` the same houses with one floor and one wall finish throughout (`sim.one_finish`).
 """
 
 from __future__ import annotations
 
+import argparse
 import math
 import sys
 from pathlib import Path
@@ -31,23 +32,24 @@ from vlv.sim.splits import split_seeds  # noqa: E402
 from vlv.sim.topdown import save_topdown  # noqa: E402
 from vlv.sim.world import World  # noqa: E402
 
-DEFAULTS = {"split": "test", "n": "5", "out": "show", "world_seed": "0", "size": "128", "fixture": "0",
-            "seeds": "", "one_finish": "0"}
 MAX_VIEWS = 8
 _N_SEG = SEG_CONTEXT_OFFSET + len(CONTEXT_CLASSES)
 
 
-def parse_args(argv: list[str]) -> dict[str, str]:
-    """key=value arguments over DEFAULTS; ValueError naming an unknown key or a malformed argument."""
-    args = dict(DEFAULTS)
-    for a in argv:
-        if "=" not in a:
-            raise ValueError(f"expected key=value, got {a!r} (keys: {sorted(DEFAULTS)})")
-        k, v = a.split("=", 1)
-        if k not in DEFAULTS:
-            raise ValueError(f"unknown argument {k!r}; expected one of {sorted(DEFAULTS)}")
-        args[k] = v
-    return args
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(prog="python -m vlv.sim.show", description=__doc__.splitlines()[0])
+    ap.add_argument("--split", default="test", help="train | test | video | external")
+    ap.add_argument("--n", type=int, default=5, help="the first n houses of the split")
+    ap.add_argument("--out", type=Path, default=Path("show"), help="output folder")
+    ap.add_argument("--world-seed", type=int, default=0)
+    ap.add_argument("--size", type=int, default=128, help="view size in pixels")
+    ap.add_argument("--fixture", action="store_true", help="the hand-made two-room test house")
+    ap.add_argument("--seeds", default="", help="comma-separated house seeds instead of a split")
+    ap.add_argument("--one-finish", type=float, default=0.0, help="sim.one_finish: one floor and wall finish")
+    ns = ap.parse_args(argv)
+    if ns.size <= 0:
+        raise ValueError(f"--size must be a positive integer, got {ns.size}")
+    return ns
 
 
 def seg_palette() -> np.ndarray:
@@ -127,24 +129,20 @@ def save_topdown_map(house: House, world: World, poses: list[tuple[str, Pose]], 
                  title=f"house seed {house.seed}: view poses coloured by index")
 
 
-def houses_for(args: dict[str, str]) -> list[House]:
+def houses_for(args: argparse.Namespace) -> list[House]:
     """The houses the arguments name: the fixture, explicit seeds, or the first n of a split."""
-    if args["fixture"] not in ("0", ""):
+    if args.fixture:
         return [two_room_house()]
-    if args["seeds"]:
-        seeds = [int(s) for s in args["seeds"].split(",")]
+    if args.seeds:
+        seeds = [int(s) for s in args.seeds.split(",")]
     else:
-        seeds = list(split_seeds(int(args["world_seed"]), args["split"]))[: int(args["n"])]
-    one = float(args["one_finish"])
-    return [generate_house(s, one_finish=one) for s in tqdm(seeds, desc="generate houses")]
+        seeds = list(split_seeds(args.world_seed, args.split))[: args.n]
+    return [generate_house(s, one_finish=args.one_finish) for s in tqdm(seeds, desc="generate houses")]
 
 
 def main(argv: list[str] | None = None) -> None:
     args = parse_args(list(sys.argv[1:] if argv is None else argv))
-    size = int(args["size"])
-    if size <= 0:
-        raise ValueError(f"size must be a positive integer, got {size}")
-    out = Path(args["out"])
+    size, out = args.size, args.out
     out.mkdir(parents=True, exist_ok=True)
     for k, house in enumerate(tqdm(houses_for(args), desc="draw houses")):
         with World(house, img_size=size) as world:
