@@ -135,12 +135,12 @@ def test_a_new_scale_is_one_file(tmp_path: Path):
     """conf/scale/NEW.yaml alone (here small's keys with other sizes) composes every kind of row."""
     folder = tmp_path / "conf" / "scale"
     folder.mkdir(parents=True)
-    text = (CONF_DIR / "scale" / "small.yaml").read_text().replace("name: small", "name: medium")
-    (folder / "medium.yaml").write_text(text.replace("frames: 50000,", "frames: 200000,"))
+    text = (CONF_DIR / "scale" / "small.yaml").read_text().replace("name: small", "name: wide")
+    (folder / "wide.yaml").write_text(text.replace("frames: 50000,", "frames: 200000,"))
     search = f"hydra.searchpath=[file://{tmp_path / 'conf'}]"
     for experiment in ("vlv_yt", "bc_rl_yt", "rl_depth_3cnn_dense", "strong_sup_vlv", "detection_seeker"):
-        cfg = compose_cfg([f"+experiment={experiment}", "scale=medium", search])
+        cfg = compose_cfg([f"+experiment={experiment}", "scale=wide", search])
         validate(cfg)
         resolved = OmegaConf.to_container(cfg, resolve=True)
-        assert resolved["scale"]["name"] == "medium"
-    assert compose_cfg(["+experiment=rl_depth_3cnn_dense", "scale=medium", search]).model.frames == 200_000
+        assert resolved["scale"]["name"] == "wide"
+    assert compose_cfg(["+experiment=rl_depth_3cnn_dense", "scale=wide", search]).model.frames == 200_000
