@@ -57,6 +57,11 @@ def stage_key(deps: Mapping[str, Any]) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
+def partial_dir(path: Path) -> Path:
+    """Where the artifact at `path` is built, and where a stopped build waits to be resumed."""
+    return path.with_name(path.name + ".partial")
+
+
 def is_complete(path: Path) -> bool:
     return (path / MARKER).is_file()
 
@@ -98,7 +103,7 @@ def cached_stage(
             else:
                 log(f"[cache] {stage}: reusing {final} (built by another job)")
                 return final
-        partial = root / f"{key}.partial"
+        partial = partial_dir(root / key)
         fresh = not partial.exists()
         partial.mkdir(parents=True, exist_ok=True)
         log(f"[cache] {stage}: building {final}")

@@ -90,8 +90,6 @@ class Data(Stage):
         return deps
 
     def build(self, p: Run, out: Path) -> None:
-        ds = self._source(p)
+        # a user's `video_dir` is in the dataset config, which build_dataset reads; the corpus is passed
         kw = {"video_dir": str(p.get("walkthrough"))} if self._walkthrough_input(p) else {}
-        if ds["name"] == "yt" and ds.get("video_dir") and not ds.get("store_dir"):
-            kw["video_dir"] = ds["video_dir"]
-        p.build_source(ds, out, **kw)
+        p.build_source(self._source(p), out, **kw)

@@ -28,7 +28,7 @@ from vlv.config import rebuild_stages
 from vlv.data.build import build_dataset, dataset_config
 from vlv.labels.pretrain import TRUNK_NAME, takes_trunk
 from vlv.pipeline import evaluation, label_stages, learner_stages, source_stages
-from vlv.pipeline.cache import cached_stage, is_complete, stage_key
+from vlv.pipeline.cache import cached_stage, is_complete, partial_dir, stage_key
 from vlv.pipeline.inputs import content_keyed, trainer_key
 from vlv.pipeline.stage import Run, Stage, latent_actions, replaced, resolved, uses_pretrain
 from vlv.sim.sim_config import SimConfig
@@ -96,8 +96,14 @@ class Pipeline:
             stage = self.stage(name)
             if not stage.cached:
                 raise ValueError(f"stage {name!r} is not cached: it has no key")
-            self._keys[name] = stage_key({"version": stage_version(name), **stage.deps(self)})
+            self._deps(name, stage)
         return self._keys[name]
+
+    def _deps(self, name: str, stage: Stage) -> dict[str, Any]:
+        """`stage.deps`, its key remembered (a run that cannot have the stage fails here)."""
+        deps = stage.deps(self)
+        self._keys[name] = stage_key({"version": stage_version(name), **deps})
+        return deps
 
     def get(self, name: str) -> Path:
         """The artifact directory of stage `name` (the run directory for evaluate and branching)."""
@@ -106,7 +112,7 @@ class Pipeline:
             if not stage.cached:
                 self._paths[name] = stage.run(self)
             else:
-                deps = stage.deps(self)   # first: a run that cannot have the stage fails before building
+                deps = self._deps(name, stage)   # first: a run that cannot have it fails before building
                 for need in stage.needs(self):
                     self.get(need)
                 self._paths[name] = self.cached(stage.cache_name(self), deps, partial(stage.build, self))
@@ -123,7 +129,7 @@ class Pipeline:
                 return
             stage = self.stage(name)
             if stage.cached:
-                stage.deps(self)   # a run that cannot have the stage fails here, as in `get`
+                self.key(name)   # a run that cannot have the stage fails here, as in `get`
                 for need in stage.needs(self):
                     visit(need)
             order.append(name)
@@ -138,7 +144,7 @@ class Pipeline:
                 continue
             path = self.cache_dir / stage.cache_name(self) / self.key(name)
             built: bool | str = is_complete(path)
-            if not built and path.with_name(path.name + ".partial").exists():
+            if not built and partial_dir(path).exists():
                 built = "partial"
             rows.append({"stage": name, "path": str(path), "built": built})
         return rows
