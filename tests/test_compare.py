@@ -162,10 +162,11 @@ def test_trunk_starts_other_than_the_default_are_their_own_rows(tmp_path: Path):
 def test_runs_with_other_options_are_their_own_rows(tmp_path: Path):
     """A learner option set on the command line (`model.return_bound=true`) makes a row of its own in
     Table 1 and Table S6, pooled over its seeds. Overrides that only say where or how a run ran
-    (`hydra.*`, `trainer.*`, worker counts), or that repeat the value the plain runs have, do not split
-    a row."""
+    (`hydra.*`, `trainer.*`, worker counts, pictures), or that repeat the value the plain runs have, do not
+    split a row."""
     sweep = tmp_path / "sweep"
-    how = ("hydra.sweep.dir=multirun/x", "trainer.accelerator=cpu", "eval.workers=1", "+sweep=ablations")
+    how = ("hydra.sweep.dir=multirun/x", "trainer.accelerator=cpu", "eval.workers=1", "eval.pictures=0",
+           "+sweep=ablations")
     plain, bound = {"return_bound": False, "target_sync": 1000}, {"return_bound": True, "target_sync": 1000}
     scale = {"walkthrough": {"seconds": 180}}
     _write_run(sweep, "0", "vlv_yt", 0, [0.5, 0.5], model=plain, scale=scale)

@@ -65,7 +65,8 @@ def test_a_new_experiment_file_alone_is_a_row_of_table_1(tmp_path: Path, cold_vl
     cfg = compose_cfg([*tiny_run_overrides("wall_follower", root), search])
     assert cfg.table.name == "table1" and cfg.table.row == "Exploration, my variant"
     subprocess.run([sys.executable, "-m", "vlv.train", "+experiment=wall_follower", "scale=tiny", search,
-                    f"paths.root={root}", f"hydra.run.dir={run}", "logger=csv", "eval.workers=1"],
+                    f"paths.root={root}", f"hydra.run.dir={run}", "logger=csv", "eval.workers=1",
+                    "eval.pictures=0"],
                    check=True, cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(SRC)})
     paths = compare([run], tmp_path / "out")
     with paths["table_1__objectgoal_in_e_test"].open() as f:

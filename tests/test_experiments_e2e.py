@@ -59,7 +59,7 @@ def test_experiment_runs_end_to_end(name: str, root: Path, request: pytest.Fixtu
         run_dir = root / "runs" / name
         cfg = compose_cfg(
             [f"+experiment={name}", "scale=tiny", f"paths.root={root}", f"paths.output_dir={run_dir}",
-             "logger=csv", "eval.workers=1", "trainer.enable_progress_bar=false",
+             "logger=csv", "eval.workers=1", "trainer.enable_progress_bar=false", "eval.pictures=1",
              *(["reward.fires_at=0.0"] if name in BC_ROWS else []),
              *(BRANCHING_SMOKE if name == "branching" else ())]
         )

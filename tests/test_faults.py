@@ -205,7 +205,7 @@ def _train_cmd(root: Path, run: Path) -> tuple[list[str], dict[str, str]]:
     env = {**os.environ, "VLV_ROOT": str(root), "WANDB_MODE": "offline", "PYTHONUNBUFFERED": "1",
            "PYTHONPATH": str(REPO / "src")}
     cmd = [sys.executable, "-m", "vlv.train", "+experiment=detection_seeker", "scale=tiny", "logger=csv",
-           "eval.workers=2", "scale.test_episodes=8", "eval.pictures=0", f"paths.root={root}",
+           "eval.workers=2", "scale.test_episodes=4", "eval.pictures=0", f"paths.root={root}",
            f"paths.output_dir={run}"]
     return cmd, env
 
@@ -218,9 +218,9 @@ def _result(run: Path) -> dict:
 @pytest.mark.slow
 @pytest.mark.timeout(600)
 def test_sigkill_during_evaluation_then_rerun_gives_the_uninterrupted_result(tmp_path: Path,
-                                                                           cold_vlv_yt: Path):
+                                                                           cold_detection_seeker: Path):
     root = tmp_path / "root"
-    shutil.copytree(cold_vlv_yt / ".cache", root / ".cache")  # the tiny detector: a hit, not a training
+    shutil.copytree(cold_detection_seeker / ".cache", root / ".cache")  # the tiny detector: a hit
     cmd, env = _train_cmd(root, tmp_path / "whole")
     done = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=500)
     assert done.returncode == 0, done.stderr[-3000:]

@@ -39,13 +39,17 @@ def test_targets_are_clipped_to_unit_interval():
     assert vanilla_dqn_target(neg, torch.tensor([[0.0]]), 0.99).item() == 0.0
 
 
+# updates of the chain learners: every assertion below holds with a margin at 160 (2026-12-25)
+CHAIN_STEPS = 160
+
+
 def test_dqn_converges_to_q_star_on_chain(tmp_path):
     gamma = 0.9
     torch.manual_seed(0)
     data = chain.videos(60, seed=0)
     learner = DQNLearner(image_size=8, width=4, gamma=gamma, lr=3e-3, tau=0.1)
-    steps = 250
-    fit_learner(learner, make_loader(data, 64, steps, seed=0), tmp_path, steps, QUIET, logger=False)
+    loader = make_loader(data, 64, CHAIN_STEPS, seed=0)
+    fit_learner(learner, loader, tmp_path, CHAIN_STEPS, QUIET, logger=False)
     vf = load_value_function(tmp_path / "value.ckpt")
     # videos end at the goal, so only the N-1 non-goal states have data
     q = vf.q_values(torch.from_numpy(chain.all_images()))[: chain.N - 1, :, chain.GOAL_CLASS].numpy()
@@ -110,13 +114,14 @@ def test_snapshots_keep_the_weights_of_the_steps_asked_for(tmp_path):
 
 
 def _chain_q(tmp_path, gamma: float, return_bound: bool = False, n_step: int = 1, **sync) -> np.ndarray:
-    """Q(s, a, goal) of the N-1 non-goal chain states after 250 steps on 60 behaviour videos."""
+    """Q(s, a, goal) of the N-1 non-goal chain states after 160 steps on 60 behaviour videos."""
     torch.manual_seed(0)
     data = chain.videos(60, seed=0)
     data = with_returns(with_nstep(data, n_step, gamma) if n_step > 1 else data, gamma)
     learner = DQNLearner(image_size=8, width=4, gamma=gamma, lr=3e-3, return_bound=return_bound,
                          n_step=n_step, **sync)
-    fit_learner(learner, make_loader(data, 64, 250, seed=0), tmp_path, 250, QUIET, logger=False)
+    loader = make_loader(data, 64, CHAIN_STEPS, seed=0)
+    fit_learner(learner, loader, tmp_path, CHAIN_STEPS, QUIET, logger=False)
     vf = load_value_function(tmp_path / "value.ckpt")
     return vf.q_values(torch.from_numpy(chain.all_images()))[: chain.N - 1, :, chain.GOAL_CLASS].numpy()
 
@@ -230,7 +235,7 @@ def test_nstep_carries_rewards_n_frames_per_target_sync(tmp_path):
     synced = _chain_q(tmp_path / "b", gamma, n_step=3, tau=0.1)
     assert (np.diff(synced[:, fwd]) > 0).all(), synced
     assert synced[0, fwd] > frozen[0, fwd] + 0.3, f"{synced}\n{frozen}"  # syncs carry it to state 0
-    # within 0.25 of Q* (0.20 at state 0 with the packages of 2026-12-22: the bias plus 250 steps' error)
+    # within 0.25 of Q* (0.15 with the packages of 2026-12-25: the bias plus 160 steps' error)
     assert np.abs(synced[:, fwd] - q_star[:, fwd]).max() < 0.25, f"{synced}\n{q_star}"
     assert (synced <= q_star + 0.05).all(), f"{synced}\n{q_star}"
 

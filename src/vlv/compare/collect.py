@@ -152,14 +152,14 @@ def _override_value(overrides: list[str], key: str) -> str | None:
 
 # Overrides that say which row and seed a run is, or where and how it ran, rather than what it computed.
 _NOT_OPTIONS = ("experiment", "ablation", "seed", "sweep", "pretrain", "model.pretrained_path", "prefetch",
-                "rebuild")
+                "rebuild", "eval.pictures")
 _NOT_OPTION_PREFIXES = ("hydra", "paths", "logger", "trainer")
 
 
 def _option_overrides(overrides: list[str]) -> dict[str, str]:
     """{key: override} of the overrides that can change a run's result. Left out: the row and seed keys,
     the trunk's start (its own tag), and where and how a run ran (`hydra.*`, `paths.*`, `logger`,
-    `trainer.*`, worker counts, `prefetch`)."""
+    `trainer.*`, worker counts, `prefetch`, how many episodes are drawn)."""
     keep = {}
     for o in overrides:
         key = o.lstrip("+~").partition("=")[0]
