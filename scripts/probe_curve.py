@@ -72,8 +72,9 @@ def main() -> None:
             print(f"| {label} | {p['frames']:,} | `{p['record']}` | {p['hidden']:.3f} [{p['lo']:.2f}, "
                   f"{p['hi']:.2f}] | {p['visible']:.2f} |")
     print()
-    for label, pts in data:
-        f = fit(pts, args.goal)
+    fits = {label: fit(pts, args.goal) for label, pts in data}
+    for label, _ in data:
+        f = fits[label]
         if f is None:
             continue
         slope, _, cross = f
@@ -93,7 +94,7 @@ def main() -> None:
             err = np.array([[p["hidden"] - p["lo"] for p in pts], [p["hi"] - p["hidden"] for p in pts]])
             jitter = 1 + 0.04 * (np.arange(len(xs)) - (len(xs) - 1) / 2) * (len(set(xs)) < len(xs))
             ax.errorbar(xs * jitter, ys, yerr=err, fmt="o", color=colour, capsize=3, label=label)
-            f = fit(pts, args.goal)
+            f = fits[label]
             if f is not None:
                 slope, intercept, _ = f
                 lx = np.linspace(math.log10(xs.min()), math.log10(xs.max()), 20)

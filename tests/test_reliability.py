@@ -53,14 +53,15 @@ def _last_ckpts(root: Path) -> list[Path]:
 
 # 120 steps (about 16 a second here): the kill lands within about 5 steps of the first checkpoint (step
 # 10) on this 2-core machine, and well before the end even on a machine several times faster
-KILL_ARGS = ["+experiment=strong_sup", "model.steps=120", "model.ckpt_every=10", "model.num_workers=0",
-             "stages=[learner]"]
+KILL_STEPS = 120
+KILL_ARGS = ["+experiment=strong_sup", f"model.steps={KILL_STEPS}", "model.ckpt_every=10",
+             "model.num_workers=0", "stages=[learner]"]
 
 
 @pytest.fixture(scope="session")
 def strong_sup_upstream(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A cache holding every stage the killed learner needs (its V_syn data, the detector and the trunk),
-    built once: what the kill tests exercise is the learner's resume, and each copies this cache."""
+    """A cache holding every stage the killed learner needs (its V_syn data and pretrained trunk), built
+    once: what the kill tests exercise is the learner's resume, and each copies this cache."""
 
     def build(root: Path) -> None:
         from vlv.pipeline.stages import Pipeline
@@ -68,7 +69,7 @@ def strong_sup_upstream(tmp_path_factory: pytest.TempPathFactory) -> Path:
         cfg = compose_cfg([*KILL_ARGS, "scale=tiny", "logger=csv", "eval.workers=1", f"paths.root={root}",
                            f"paths.output_dir={root / 'run'}"])
         run = Pipeline(cfg, root / "run")
-        for need in run.stage("learner").needs(run):   # V_syn, and the detector and trunk it reads
+        for need in run.stage("learner").needs(run):   # V_syn and the pretrained trunk
             run.get(need)
 
     return build_once(tmp_path_factory, "strong_sup_upstream", build) / ".cache"
@@ -81,7 +82,7 @@ def test_killed_training_resumes_from_last_ckpt(tmp_path: Path, sig: signal.Sign
 
     shutil.copytree(strong_sup_upstream, tmp_path / ".cache")
     assert not (tmp_path / ".cache" / "vlv" / "learner").exists()
-    steps, args = 120, KILL_ARGS
+    steps, args = KILL_STEPS, KILL_ARGS
     proc = _vlv_train(tmp_path, *args, wait=False)
     deadline = time.time() + 300
     while not _last_ckpts(tmp_path) and time.time() < deadline and proc.poll() is None:

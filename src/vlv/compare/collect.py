@@ -159,7 +159,7 @@ _NOT_OPTION_PREFIXES = ("hydra", "paths", "logger", "trainer")
 def _option_overrides(overrides: list[str]) -> dict[str, str]:
     """{key: override} of the overrides that can change a run's result. Left out: the row and seed keys,
     the trunk's start (its own tag), and where and how a run ran (`hydra.*`, `paths.*`, `logger`,
-    `trainer.*`, worker counts, `prefetch`, how many episodes are drawn)."""
+    `trainer.*`, worker counts, `prefetch`, how many episodes get pictures)."""
     keep = {}
     for o in overrides:
         key = o.lstrip("+~").partition("=")[0]
