@@ -156,6 +156,20 @@ def test_walkthrough_key_follows_the_resolved_render_interval():
     assert _walkthrough_key(["scale.walkthrough.render_every=9"]) != default
 
 
+def test_calibration_key_holds_what_calibration_reads_of_eval():
+    def key(*overrides: str) -> str:
+        cfg = compose_cfg(["+experiment=vlv_yt", "scale=tiny", *overrides])
+        return Pipeline(cfg, "/nonexistent").key("calibrate")
+
+    default = key()
+    # the E_test evaluation's settings and the worker count leave the calibration as it is
+    assert key("eval.workers=1", "eval.episodes=7", "eval.pictures=0", "eval.bootstrap=10",
+               "eval.stop=policy", "eval.classes=[bed]", "eval.split=video") == default
+    # what choosing d_c reads changes it
+    assert all(key(o) != default for o in ("eval.tau=0.5", "eval.max_steps=99", "eval.d_grid=[1.0]",
+                                            "eval.calib_episodes=3", "eval.seed=1"))
+
+
 def test_a_stage_version_bump_changes_its_key_and_its_dependants_only(monkeypatch):
     from vlv.pipeline import stages
 

@@ -10,6 +10,10 @@ from vlv.evaluate.eval_stages import calibrate_run, evaluate_run
 from vlv.pipeline.stage import Run, Stage, resolved
 from vlv.tracking import log_summary
 
+# The `eval` keys that calibration does not read, left out of its key: how many workers run the episodes
+# (serial and parallel give the same episodes), and what only the E_test evaluation reads.
+EVAL_ONLY = ("workers", "episodes", "split", "classes", "stop", "bootstrap", "pictures")
+
 
 def _learned(p: Run) -> bool:
     """Whether the run's policy has a learner (model is not `none`)."""
@@ -28,7 +32,7 @@ class Calibrate(Stage):
         return {
             **p.world(),
             "nav": p.by_content("nav"),
-            "eval": resolved(p.cfg, "eval"),
+            "eval": {k: v for k, v in resolved(p.cfg, "eval").items() if k not in EVAL_ONLY},
             "learner": p.key("learner") if _learned(p) else None,
             "detector": p.key("detector"),
             "episodes": resolved(p.cfg, "scale.calib_episodes"),
