@@ -144,12 +144,13 @@ def build_once(tmp_path_factory: pytest.TempPathFactory, name: str, build: Calla
     return folder
 
 
-def tiny_run_overrides(experiment: str, root: Path) -> list[str]:
-    """The overrides of a scale=tiny run of `experiment` with its cache under `root`, output in root/run.
-    No episode pictures (a few seconds a run): the end-to-end rows draw them, test_eval_stage checks them."""
+def tiny_run_overrides(experiment: str, root: Path, run: Path | None = None, pictures: int = 0) -> list[str]:
+    """The overrides of a scale=tiny run of `experiment` with its cache under `root`, output in `run`
+    (default root/run). No episode pictures by default (a few seconds a run): the end-to-end rows draw one,
+    test_eval_stage checks them."""
     return [f"+experiment={experiment}", "scale=tiny", f"paths.root={root}",
-            f"paths.output_dir={root / 'run'}", "logger=csv", "eval.workers=1",
-            "trainer.enable_progress_bar=false", "eval.pictures=0"]
+            f"paths.output_dir={run if run is not None else root / 'run'}", "logger=csv", "eval.workers=1",
+            "trainer.enable_progress_bar=false", f"eval.pictures={pictures}"]
 
 
 def cold_run(tmp_path_factory: pytest.TempPathFactory, experiment: str) -> Path:

@@ -57,12 +57,9 @@ def test_experiment_runs_end_to_end(name: str, root: Path, request: pytest.Fixtu
         metrics = json.loads((run_dir / "returned.json").read_text())
     else:
         run_dir = root / "runs" / name
-        cfg = compose_cfg(
-            [f"+experiment={name}", "scale=tiny", f"paths.root={root}", f"paths.output_dir={run_dir}",
-             "logger=csv", "eval.workers=1", "trainer.enable_progress_bar=false", "eval.pictures=1",
-             *(["reward.fires_at=0.0"] if name in BC_ROWS else []),
-             *(BRANCHING_SMOKE if name == "branching" else ())]
-        )
+        cfg = compose_cfg([*tiny_run_overrides(name, root, run=run_dir, pictures=1),
+                           *(["reward.fires_at=0.0"] if name in BC_ROWS else []),
+                           *(BRANCHING_SMOKE if name == "branching" else ())])
         metrics = train(cfg)
     on_disk = json.loads((run_dir / "metrics.json").read_text())
     assert on_disk == json.loads(json.dumps(metrics))
