@@ -205,7 +205,7 @@ def _train_cmd(root: Path, run: Path) -> tuple[list[str], dict[str, str]]:
     env = {**os.environ, "VLV_ROOT": str(root), "WANDB_MODE": "offline", "PYTHONUNBUFFERED": "1",
            "PYTHONPATH": str(REPO / "src")}
     cmd = [sys.executable, "-m", "vlv.train", "+experiment=detection_seeker", "scale=tiny", "logger=csv",
-           "eval.workers=2", "scale.test_episodes=4", "eval.pictures=0", f"paths.root={root}",
+           "eval.workers=2", "eval.pictures=0", f"paths.root={root}",
            f"paths.output_dir={run}"]
     return cmd, env
 
@@ -220,18 +220,17 @@ def _result(run: Path) -> dict:
 def test_sigkill_during_evaluation_then_rerun_gives_the_uninterrupted_result(tmp_path: Path,
                                                                            cold_detection_seeker: Path):
     root = tmp_path / "root"
-    shutil.copytree(cold_detection_seeker / ".cache", root / ".cache")  # the tiny detector: a hit
-    cmd, env = _train_cmd(root, tmp_path / "whole")
-    done = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=500)
-    assert done.returncode == 0, done.stderr[-3000:]
-    whole = _result(tmp_path / "whole")
+    # the session's cold run, uninterrupted and on one worker: its detector and calibration are hits here
+    # (the calibration's key holds no worker count), so the killed run goes straight to evaluation
+    shutil.copytree(cold_detection_seeker / ".cache", root / ".cache")
+    whole = _result(cold_detection_seeker / "run")
 
     run = tmp_path / "killed"
     run.mkdir()
     (run / "metrics.json").write_text(json.dumps({"summary": "a stale result of an earlier run"}))
-    cmd, env = _train_cmd(root, run)         # the same cache: detector and calibration are reused, so
-    proc = subprocess.Popen(cmd, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL,  # it goes straight
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)  # to evaluation
+    cmd, env = _train_cmd(root, run)
+    proc = subprocess.Popen(cmd, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
     for line in proc.stderr:
         if "evaluate (both stop)" in line:   # the episode bar: workers are running episodes
             break
@@ -243,6 +242,8 @@ def test_sigkill_during_evaluation_then_rerun_gives_the_uninterrupted_result(tmp
     again = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=500)
     assert again.returncode == 0, again.stderr[-3000:]
     assert json.dumps(_result(run), sort_keys=True) == json.dumps(whole, sort_keys=True)
+    calibrations = [d.name for d in (root / ".cache" / "vlv" / "calibrate").iterdir() if d.is_dir()]
+    assert len(calibrations) == 1                                       # the cold run's, reused
 
 
 def test_a_run_that_evaluates_nothing_returns_no_stale_metrics(tmp_path: Path):
