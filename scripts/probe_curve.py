@@ -73,8 +73,7 @@ def main() -> None:
                   f"{p['hi']:.2f}] | {p['visible']:.2f} |")
     print()
     fits = {label: fit(pts, args.goal) for label, pts in data}
-    for label, _ in data:
-        f = fits[label]
+    for label, f in fits.items():
         if f is None:
             continue
         slope, _, cross = f

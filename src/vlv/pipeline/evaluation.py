@@ -35,7 +35,6 @@ class Calibrate(Stage):
             "eval": {k: v for k, v in resolved(p.cfg, "eval").items() if k not in EVAL_ONLY},
             "learner": p.key("learner") if _learned(p) else None,
             "detector": p.key("detector"),
-            "episodes": resolved(p.cfg, "scale.calib_episodes"),
             "seed": int(p.cfg.seed),
         }
 
