@@ -20,7 +20,6 @@ import re
 import shutil
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 import pytest
@@ -152,18 +151,21 @@ def test_bench_rejects_arguments_for_all_and_unknown_names(capsys) -> None:
 
 
 @pytest.mark.slow
-def test_bench_all_quick_prints_every_benchmarks_figures(tmp_path, monkeypatch, capsys) -> None:
+def test_bench_all_quick_prints_every_benchmarks_figures(tmp_path) -> None:
     """`python -m vlv.bench all --quick`: each benchmark at its smallest sizes, each ending in its JSON
     line. The nav benchmark is the one the planner's speed work was judged by (its mapping + planning
     share); the figures are only checked for what holds at any speed."""
-    from vlv.bench.__main__ import BENCHES, QUICK, main
+    from vlv.bench.__main__ import BENCHES, QUICK
 
-    monkeypatch.setenv("VLV_BENCH_CACHE", str(tmp_path / "cache"))  # the data benchmark's test videos
-    (tmp_path / "tmp").mkdir()  # and the benchmarks' temporary stores, here and in their workers
-    monkeypatch.setenv("TMPDIR", str(tmp_path / "tmp"))
-    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "tmp"))
-    main(["all", "--quick"])
-    out = capsys.readouterr().out
+    (tmp_path / "tmp").mkdir()  # the benchmarks' temporary stores, here and in their workers
+    env = {**os.environ, "VLV_BENCH_CACHE": str(tmp_path / "cache"), "TMPDIR": str(tmp_path / "tmp"),
+           "PYTHONPATH": str(REPO / "src")}  # the cache: the data benchmark's test videos
+    # Its own process, as a user runs it: the loader benchmark forks DataLoader workers, which must not
+    # inherit the executor threads earlier tests left in this pytest worker.
+    r = subprocess.run([sys.executable, "-m", "vlv.bench", "all", "--quick"], capture_output=True, text=True,
+                       env=env, timeout=900, cwd=REPO)
+    assert r.returncode == 0, r.stderr[-4000:]
+    out = r.stdout
     figures = {}
     for line in out.splitlines():
         if line.startswith("{"):

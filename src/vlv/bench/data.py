@@ -123,6 +123,9 @@ def bench_ingest(cache: Path, minutes: float) -> dict[str, float]:
     return out
 
 
+LOADER_TIMEOUT_S = 120  # seconds a loader worker may take over one batch
+
+
 def bench_loader(n_videos: int = 20, length: int = 100, batches: int = 60) -> dict[str, float]:
     s = SMALL["image_size"]
     rng = np.random.default_rng(0)
@@ -143,6 +146,8 @@ def bench_loader(n_videos: int = 20, length: int = 100, batches: int = 60) -> di
                 num_workers=workers,
                 persistent_workers=workers > 0,
                 generator=__import__("torch").Generator().manual_seed(0),
+                multiprocessing_context=loader_context(workers),
+                timeout=LOADER_TIMEOUT_S if workers else 0,  # a stuck worker is an error, not a hang
             )
             it = iter(dl)
             next(it)  # start-up
