@@ -20,6 +20,7 @@ import re
 import shutil
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -157,13 +158,13 @@ def test_bench_all_quick_prints_every_benchmarks_figures(tmp_path) -> None:
     share); the figures are only checked for what holds at any speed."""
     from vlv.bench.__main__ import BENCHES, QUICK
 
-    (tmp_path / "tmp").mkdir()  # the benchmarks' temporary stores, here and in their workers
-    env = {**os.environ, "VLV_BENCH_CACHE": str(tmp_path / "cache"), "TMPDIR": str(tmp_path / "tmp"),
-           "PYTHONPATH": str(REPO / "src")}  # the cache: the data benchmark's test videos
-    # Its own process, as a user runs it: the loader benchmark forks DataLoader workers, which must not
-    # inherit the executor threads earlier tests left in this pytest worker.
-    r = subprocess.run([sys.executable, "-m", "vlv.bench", "all", "--quick"], capture_output=True, text=True,
-                       env=env, timeout=900, cwd=REPO)
+    # Its own process, as a user runs it, with its temporary stores in a short temp dir of its own (loader
+    # workers open a socket under it, whose path holds 107 bytes: tmp_path can be longer than that allows).
+    with tempfile.TemporaryDirectory(dir="/tmp") as tmp:
+        env = {**os.environ, "VLV_BENCH_CACHE": str(tmp_path / "cache"), "TMPDIR": tmp,
+               "PYTHONPATH": str(REPO / "src")}  # the cache: the data benchmark's test videos
+        r = subprocess.run([sys.executable, "-m", "vlv.bench", "all", "--quick"], capture_output=True,
+                           text=True, env=env, timeout=900, cwd=REPO)
     assert r.returncode == 0, r.stderr[-4000:]
     out = r.stdout
     figures = {}

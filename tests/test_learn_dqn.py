@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 import torch
@@ -265,6 +267,29 @@ def test_a_loader_with_workers_runs_inside_a_joblib_job():
     [drawn] = Parallel(n_jobs=2, backend="loky")(delayed(_draw_with_a_worker)(3) for _ in range(1))
     loader = make_loader(TensorDataset(torch.arange(10.0)), batch_size=2, steps=3, num_workers=0, seed=3)
     assert drawn == [batch[0].tolist() for batch in loader]
+
+
+def test_a_temp_dir_too_long_for_the_workers_socket_is_a_clear_error():
+    """Loader workers send batches through a Unix socket under TMPDIR (at most 107 bytes of path); past
+    that a worker fails in its sending thread and the loader waits forever. `loader_context` says so
+    first, naming TMPDIR, and a 75-character TMPDIR (the longest that fits) still loads."""
+    import subprocess
+    import sys
+    import tempfile
+
+    code = ("from vlv.learn.datamodule import make_loader; from torch.utils.data import TensorDataset; "
+            "import torch; print(sum(len(b[0]) for b in make_loader(TensorDataset(torch.arange(8.0)), "
+            "batch_size=2, steps=4, num_workers=2, seed=0)))")
+    with tempfile.TemporaryDirectory(dir="/tmp") as base:
+        for length, ok in ((75, True), (76, False)):
+            tmp = base + "/" + "x" * (length - len(base) - 1)
+            os.mkdir(tmp)
+            r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                               env={**os.environ, "TMPDIR": tmp})
+            if ok:
+                assert r.returncode == 0 and r.stdout.split() == ["8"], r.stderr[-2000:]
+            else:
+                assert r.returncode != 0 and "(TMPDIR) is too long for DataLoader workers" in r.stderr
 
 
 def _square_in_a_spawned_pool(x: int) -> int:

@@ -13,11 +13,13 @@ project starts its workers with (they also work inside a joblib sweep job).
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 import queue as queue_mod
 import sys
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import util as mp_util
 from typing import Any
 
 from tqdm.auto import tqdm
@@ -37,7 +39,26 @@ def loader_context(num_workers: int) -> Any:
     default context is not a standard one, such as a job of `hydra/launcher=joblib` (loky)."""
     if num_workers <= 0:
         return None
+    check_socket_tempdir()
     return mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
+
+
+# A loader worker hands each batch's tensors to the parent through a Unix socket that multiprocessing
+# opens at <its temp dir>/listener-XXXXXXXX; a socket path holds at most 107 bytes, and past that the
+# worker's sending thread fails and the parent waits for the batch forever.
+SOCKET_PATH_MAX = 107
+
+
+def check_socket_tempdir() -> None:
+    """Raise, naming TMPDIR, when the temp dir is too long for the socket loader workers send through."""
+    d = mp_util.get_temp_dir()  # <TMPDIR>/pymp-XXXXXXXX, made once per process
+    if len(os.fsencode(d)) + len("/listener-XXXXXXXX") > SOCKET_PATH_MAX:
+        raise ValueError(
+            f"the temp dir {os.path.dirname(d)!r} (TMPDIR) is too long for DataLoader workers: they pass "
+            f"batches through a Unix socket under it, whose path holds at most {SOCKET_PATH_MAX} bytes. "
+            f"Set TMPDIR to a folder of at most {SOCKET_PATH_MAX - 32} characters (such as /tmp), or use "
+            "0 workers."
+        )
 
 
 def spawn_context() -> Any:
