@@ -44,20 +44,21 @@ def loader_context(num_workers: int) -> Any:
 
 
 # A loader worker hands each batch's tensors to the parent through a Unix socket that multiprocessing
-# opens at <its temp dir>/listener-XXXXXXXX; a socket path holds at most 107 bytes, and past that the
-# worker's sending thread fails and the parent waits for the batch forever.
+# opens at <TMPDIR>/pymp-XXXXXXXX/listener-XXXXXXXX; a socket path holds at most 107 bytes, and past that
+# the worker's sending thread fails and the parent waits for the batch forever.
 SOCKET_PATH_MAX = 107
+MP_TEMP_DIR, LISTENER = "/pymp-XXXXXXXX", "/listener-XXXXXXXX"  # what multiprocessing adds to TMPDIR
 
 
 def check_socket_tempdir() -> None:
     """Raise, naming TMPDIR, when the temp dir is too long for the socket loader workers send through."""
     d = mp_util.get_temp_dir()  # <TMPDIR>/pymp-XXXXXXXX, made once per process
-    if len(os.fsencode(d)) + len("/listener-XXXXXXXX") > SOCKET_PATH_MAX:
+    if len(os.fsencode(d)) + len(LISTENER) > SOCKET_PATH_MAX:
         raise ValueError(
             f"the temp dir {os.path.dirname(d)!r} (TMPDIR) is too long for DataLoader workers: they pass "
             f"batches through a Unix socket under it, whose path holds at most {SOCKET_PATH_MAX} bytes. "
-            f"Set TMPDIR to a folder of at most {SOCKET_PATH_MAX - 32} characters (such as /tmp), or use "
-            "0 workers."
+            f"Set TMPDIR to a folder of at most {SOCKET_PATH_MAX - len(MP_TEMP_DIR + LISTENER)} characters "
+            "(such as /tmp), or use 0 workers."
         )
 
 
